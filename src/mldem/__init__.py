@@ -1,0 +1,17 @@
+"""mldem: 2D DEM for irregular particles with exact (GeoDEM) or learned (NetDEM) contacts."""
+
+from .geometry import Contact, ContactBatch, GeometricResolver
+from .shapes import Ellipse, FourierShape, Polygon, Shape
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Contact",
+    "ContactBatch",
+    "Ellipse",
+    "FourierShape",
+    "GeometricResolver",
+    "Polygon",
+    "Shape",
+    "__version__",
+]

@@ -1,0 +1,18 @@
+"""Exceptions raised by mldem. Each message names the bad field, its value and what is allowed."""
+
+
+class MldemError(Exception):
+    """Base class of every error mldem raises on purpose."""
+
+
+class InputError(MldemError, ValueError):
+    """A user-supplied value (shape, pose, config field, model file) is invalid."""
+
+
+def require_finite(name: str, value) -> None:
+    """Raise InputError if ``value`` (scalar or array) holds NaN or infinity."""
+    import numpy as np
+
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be finite, got {value!r}")

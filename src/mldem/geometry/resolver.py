@@ -1,0 +1,125 @@
+"""Exact contact detection and resolution (GeoDEM), paper Appendix A.
+
+The public methods validate and broadcast inputs, then call numba kernels:
+closed forms for ellipse pairs (``_ellipse_kernels``) and a boundary-sampling
+kernel with exact refinement for Fourier grains, polygons and mixed pairs
+(``_generic_kernels``). Scalars in give a Contact or None; arrays in give a
+ContactBatch.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from ..errors import InputError
+from ..shapes import Ellipse, Shape
+from .records import OUT_WIDTH, Contact, ContactBatch
+
+
+def _as_pairs(size, pose, name: str) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Validate sizes (n,) and poses (n, 3); return float arrays and whether input was scalar."""
+    s = np.asarray(size, dtype=float)
+    p = np.asarray(pose, dtype=float)
+    scalar = s.ndim == 0 and p.ndim == 1
+    s = np.atleast_1d(s)
+    p = np.atleast_2d(p)
+    if p.shape[-1] != 3:
+        raise InputError(f"{name} pose must be (x, y, angle) or (n, 3), got shape {p.shape}")
+    if not np.all(np.isfinite(s)) or not np.all(np.isfinite(p)):
+        raise InputError(f"{name} size and pose must be finite (no NaN or infinity)")
+    if np.any(s <= 0.0):
+        raise InputError(f"{name} size must be positive, got min {s.min()!r}")
+    return s, p, scalar
+
+
+def _broadcast(n: int, *arrays: np.ndarray) -> list[np.ndarray]:
+    out = []
+    for a in arrays:
+        if len(a) not in (1, n):
+            raise InputError(f"batch lengths differ: {len(a)} vs {n}")
+        out.append(np.ascontiguousarray(np.broadcast_to(a, (n,) + a.shape[1:])))
+    return out
+
+
+class GeometricResolver:
+    """Exact contact features for one shape, or a (shape_1, shape_2) pair.
+
+    ``particle_particle(size1, pose1, size2, pose2)``: particle 1 has shape_1.
+    ``particle_wall(size, pose, alpha, d_o)``: the particle has shape_1; the wall
+    is the line x sin(alpha) - y cos(alpha) - d_o = 0.
+    """
+
+    def __init__(self, shape: Shape | tuple[Shape, Shape]):
+        shapes = tuple(shape) if isinstance(shape, (tuple, list)) else (shape, shape)
+        if len(shapes) != 2 or not all(isinstance(s, Shape) for s in shapes):
+            raise InputError(f"GeometricResolver needs a Shape or a pair of Shapes, got {shape!r}")
+        self.shapes: tuple[Shape, Shape] = shapes
+        self._pairs: dict[tuple[str, str], GeometricResolver] = {}
+
+    def __repr__(self) -> str:
+        return f"GeometricResolver({self.shapes[0]!r}, {self.shapes[1]!r})"
+
+    def for_pair(self, shape1: Shape, shape2: Shape) -> GeometricResolver:
+        """Resolver for particles of ``shape1`` against ``shape2`` (cached)."""
+        if (shape1, shape2) == self.shapes:
+            return self
+        key = (shape1.shape_hash(), shape2.shape_hash())
+        if key not in self._pairs:
+            self._pairs[key] = GeometricResolver((shape1, shape2))
+        return self._pairs[key]
+
+    @cached_property
+    def _both_ellipses(self) -> bool:
+        return all(isinstance(s, Ellipse) for s in self.shapes)
+
+    @cached_property
+    def _packed(self):
+        from . import _generic_kernels
+
+        return tuple(_generic_kernels.pack_shape(s) for s in self.shapes)
+
+    def particle_particle(self, size1, pose1, size2, pose2) -> Contact | None | ContactBatch:
+        """Contact between particle 1 (shape_1) and particle 2 (shape_2), sizes in metres."""
+        s1, p1, scalar1 = _as_pairs(size1, pose1, "particle 1")
+        s2, p2, scalar2 = _as_pairs(size2, pose2, "particle 2")
+        n = max(len(s1), len(s2), len(p1), len(p2))
+        s1, p1, s2, p2 = _broadcast(n, s1, p1, s2, p2)
+        out = np.zeros((n, OUT_WIDTH))
+        if self._both_ellipses:
+            from . import _ellipse_kernels
+
+            a, b = self.shapes
+            _ellipse_kernels.ellipse_ellipse(
+                np.array([a.a, a.b]), np.array([b.a, b.b]), s1, p1, s2, p2, out
+            )
+        else:
+            from . import _generic_kernels
+
+            _generic_kernels.pair(self._packed[0], self._packed[1], s1, p1, s2, p2, out)
+        batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
+        return batch[0] if (scalar1 and scalar2) else batch
+
+    def particle_wall(self, size, pose, alpha, d_o) -> Contact | None | ContactBatch:
+        """Contact between a particle of shape_1 and the wall line (alpha, d_o)."""
+        s, p, scalar = _as_pairs(size, pose, "particle")
+        al = np.atleast_1d(np.asarray(alpha, dtype=float))
+        do = np.atleast_1d(np.asarray(d_o, dtype=float))
+        if not (np.all(np.isfinite(al)) and np.all(np.isfinite(do))):
+            raise InputError("wall alpha and d_o must be finite")
+        n = max(len(s), len(p), len(al), len(do))
+        s, p, al, do = _broadcast(n, s, p, al, do)
+        wall = np.ascontiguousarray(np.column_stack([al, do]))
+        out = np.zeros((n, OUT_WIDTH))
+        shape = self.shapes[0]
+        if isinstance(shape, Ellipse):
+            from . import _ellipse_kernels
+
+            _ellipse_kernels.ellipse_wall(np.array([shape.a, shape.b]), s, p, wall, out)
+        else:
+            from . import _generic_kernels
+
+            _generic_kernels.wall(self._packed[0], s, p, wall, out)
+        batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
+        return batch[0] if (scalar and np.ndim(alpha) == 0 and np.ndim(d_o) == 0) else batch

@@ -1,0 +1,8 @@
+"""Particle shape templates of unit equivalent diameter, centroid at the origin."""
+
+from .base import Shape, shape_from_descriptor
+from .ellipse import Ellipse
+from .fourier import FourierShape
+from .polygon import Polygon
+
+__all__ = ["Ellipse", "FourierShape", "Polygon", "Shape", "shape_from_descriptor"]

@@ -1,0 +1,193 @@
+"""Portable NetDEM model directories: ``weights.npz`` + ``manifest.json``, no pickles, no torch.
+
+Layout of ``manifest.json`` (format "mldem-netdem-model", version 1): the
+shape descriptor and hash, the symmetry order of the rotation encoding, the
+input/output feature order, per kind ("pp", "pw") the input mapminmax scaler
+and the nets (name, layer widths, output type, columns of the feature vector
+it predicts, output scaler), the trained input ranges, training summary,
+metrics (filled by ``mldem evaluate``) and the mldem version. ``weights.npz``
+holds ``<kind>/<net>/W<i>`` (out, in) and ``<kind>/<net>/b<i>`` (out,) float64.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..shapes import Shape, shape_from_descriptor
+from . import features
+
+FORMAT = "mldem-netdem-model"
+FORMAT_VERSION = 1
+KINDS = ("pp", "pw")
+
+
+def _version() -> str:
+    from .. import __version__
+
+    return __version__
+
+
+def save_model(
+    out: str | Path,
+    shape: Shape,
+    symmetry: int,
+    nets: dict,
+    ranges: dict,
+    training: dict,
+    name: str,
+    metrics: dict | None = None,
+) -> Path:
+    """Write a model directory. ``nets`` maps "<kind>/<net>" to dicts with spec, layers,
+    columns, output_scaler, and "<kind>/input_scaler" to a scaler dict."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    arrays: dict[str, np.ndarray] = {}
+    manifest = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "name": name,
+        "mldem_version": _version(),
+        "shape": shape.descriptor(),
+        "shape_hash": shape.shape_hash(),
+        "symmetry_order": int(symmetry),
+        "frame": "object (smaller) particle at origin, zero rotation, unit size",
+        "ranges": ranges,
+        "training": training,
+        "metrics": metrics or {},
+    }
+    for kind in KINDS:
+        entry = {
+            "inputs": list(features.PP_INPUTS if kind == "pp" else features.PW_INPUTS),
+            "outputs": list(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS),
+            "input_scaler": nets[f"{kind}/input_scaler"],
+            "nets": [],
+        }
+        for key, net in nets.items():
+            if not key.startswith(kind + "/") or key.endswith("input_scaler"):
+                continue
+            net_name = key.split("/", 1)[1]
+            spec = net["spec"]
+            for i, (W, b) in enumerate(net["layers"]):
+                arrays[f"{key}/W{i}"] = np.asarray(W, dtype=np.float64)
+                arrays[f"{key}/b{i}"] = np.asarray(b, dtype=np.float64)
+            entry["nets"].append(
+                {
+                    "name": net_name,
+                    "widths": list(spec.widths),
+                    "output": spec.output,
+                    "columns": net["columns"],
+                    "output_scaler": net["output_scaler"],
+                }
+            )
+        manifest[kind] = entry
+    np.savez(out / "weights.npz", **arrays)
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2))
+    return out
+
+
+@dataclass
+class LoadedNet:
+    """One net: layers [(W, b)], output type, feature columns and output scaler."""
+
+    name: str
+    layers: list[tuple[np.ndarray, np.ndarray]]
+    output: str
+    columns: list[int] | None
+    output_scaler: features.MinMaxScaler | None
+
+
+@dataclass
+class LoadedModel:
+    """A model directory read back: manifest dict, shape, and per kind the scaler and nets."""
+
+    path: Path
+    manifest: dict
+    shape: Shape
+    input_scalers: dict[str, features.MinMaxScaler]
+    nets: dict[str, list[LoadedNet]]
+
+
+def _fail(path: Path, why: str):
+    raise InputError(f"model at {str(path)!r} is corrupt or incompatible: {why}")
+
+
+def load_model(path: str | Path) -> LoadedModel:
+    """Read and check a model directory; InputError says what is wrong with it."""
+    path = Path(path)
+    if not (path / "manifest.json").is_file() or not (path / "weights.npz").is_file():
+        _fail(path, "it needs manifest.json and weights.npz")
+    try:
+        manifest = json.loads((path / "manifest.json").read_text())
+    except (OSError, ValueError) as exc:
+        _fail(path, f"manifest.json is not valid JSON ({exc})")
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+        _fail(path, f"manifest format must be {FORMAT!r}")
+    if manifest.get("format_version") != FORMAT_VERSION:
+        _fail(
+            path, f"format_version must be {FORMAT_VERSION}, got {manifest.get('format_version')!r}"
+        )
+    try:
+        shape = shape_from_descriptor(manifest["shape"])
+    except (KeyError, TypeError, InputError) as exc:
+        _fail(path, f"shape descriptor unreadable ({exc})")
+    if shape.shape_hash() != manifest.get("shape_hash"):
+        _fail(path, "shape_hash does not match the shape descriptor")
+    try:
+        weights = np.load(path / "weights.npz", allow_pickle=False)
+        arrays = {k: weights[k] for k in weights.files}
+    except (OSError, ValueError) as exc:
+        _fail(path, f"weights.npz unreadable ({exc})")
+    scalers, nets = {}, {}
+    for kind in KINDS:
+        try:
+            entry = manifest[kind]
+            scalers[kind] = features.MinMaxScaler.from_dict(entry["input_scaler"])
+            expected = list(features.PP_INPUTS if kind == "pp" else features.PW_INPUTS)
+            if entry["inputs"] != expected:
+                _fail(
+                    path, f"{kind} inputs {entry['inputs']} differ from this version's {expected}"
+                )
+            nets[kind] = [_load_net(path, kind, spec, arrays) for spec in entry["nets"]]
+        except (KeyError, TypeError) as exc:
+            _fail(path, f"{kind} section of manifest incomplete (missing {exc})")
+        names = [n.name for n in nets[kind]]
+        if "status" not in names or len(names) < 2:
+            _fail(path, f"{kind} needs a status classifier and regressors, has {names}")
+    return LoadedModel(path, manifest, shape, scalers, nets)
+
+
+def _load_net(path: Path, kind: str, spec: dict, arrays: dict) -> LoadedNet:
+    widths = spec["widths"]
+    layers = []
+    for i in range(len(widths) - 1):
+        key = f"{kind}/{spec['name']}"
+        try:
+            W, b = arrays[f"{key}/W{i}"], arrays[f"{key}/b{i}"]
+        except KeyError:
+            _fail(path, f"weights for {key} layer {i} missing")
+        if W.shape != (widths[i + 1], widths[i]) or b.shape != (widths[i + 1],):
+            _fail(path, f"{key} layer {i} has shape {W.shape}, manifest says {widths}")
+        if not (np.all(np.isfinite(W)) and np.all(np.isfinite(b))):
+            _fail(path, f"{key} layer {i} holds NaN or infinity")
+        layers.append((W, b))
+    scaler = spec.get("output_scaler")
+    return LoadedNet(
+        spec["name"],
+        layers,
+        spec["output"],
+        spec.get("columns"),
+        features.MinMaxScaler.from_dict(scaler) if scaler else None,
+    )
+
+
+def update_metrics(path: str | Path, metrics: dict) -> None:
+    """Store evaluation metrics in an existing model's manifest."""
+    path = Path(path)
+    manifest = json.loads((path / "manifest.json").read_text())
+    manifest["metrics"] = metrics
+    (path / "manifest.json").write_text(json.dumps(manifest, indent=2))

@@ -1,0 +1,104 @@
+"""Network inputs and outputs in the standardized frame (paper Section 3.2, Fig. 6).
+
+Particle-particle: the object (particle 1, the smaller one) is at the origin
+with zero rotation and unit size; the cue has relative size ``rel`` in
+[1, r_max], centroid (x, y) and rotation ``theta``. The net input is
+``[rel, x, y, cos(k theta), sin(k theta)]`` where ``k`` is the rotational
+symmetry order of the cue template (2 for ellipses, which are pi-symmetric,
+else 1), so that the input is continuous in the rotation.
+
+Particle-wall: the particle is at the origin with zero rotation and unit size,
+the wall is the line x sin(alpha) - y cos(alpha) = d. The input is
+``[cos(phi), sin(phi), |d|]`` where phi is the polar angle of the wall's foot
+point d (sin alpha, -cos alpha); this is continuous where (alpha, d) jumps at
+alpha = pi.
+
+Outputs (Appendix A), all in the standardized frame: pp
+``[px, py, overlap, nx, ny]``; pw ``[px, py, overlap]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..shapes import Ellipse, Shape
+
+PP_INPUTS = ("rel_size", "x", "y", "cos_k_theta", "sin_k_theta")
+PW_INPUTS = ("cos_phi", "sin_phi", "distance")
+PP_OUTPUTS = ("point_x", "point_y", "overlap", "normal_x", "normal_y")
+PW_OUTPUTS = ("point_x", "point_y", "overlap")
+
+
+def symmetry_order(shape: Shape) -> int:
+    """Rotational symmetry order used to encode the cue rotation (2 for ellipses, else 1)."""
+    return 2 if isinstance(shape, Ellipse) else 1
+
+
+def pp_inputs(rel, x, y, theta, k: int) -> np.ndarray:
+    """Net inputs (n, 5) from cue relative size, centroid and rotation (rad), arrays (n,)."""
+    kt = k * np.asarray(theta, dtype=float)
+    return np.column_stack([rel, x, y, np.cos(kt), np.sin(kt)]).astype(float)
+
+
+def pw_inputs(alpha, d) -> np.ndarray:
+    """Net inputs (n, 3) from the wall angle alpha (rad) and offset d of the standardized frame."""
+    alpha = np.asarray(alpha, dtype=float)
+    d = np.asarray(d, dtype=float)
+    sign = np.where(d >= 0.0, 1.0, -1.0)
+    return np.column_stack([sign * np.sin(alpha), -sign * np.cos(alpha), np.abs(d)])
+
+
+def pw_wall_from_inputs(inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`pw_inputs`: (alpha in [0, pi), d) from inputs (n, 3)."""
+    u = np.asarray(inputs, dtype=float)
+    phi = np.arctan2(u[:, 1], u[:, 0])  # foot direction = sign * (sin a, -cos a)
+    alpha = np.mod(phi + 0.5 * np.pi, 2.0 * np.pi)
+    flip = alpha >= np.pi
+    alpha = np.where(flip, alpha - np.pi, alpha)
+    d = np.where(flip, -u[:, 2], u[:, 2])
+    return alpha, d
+
+
+def pp_outputs(point: np.ndarray, overlap: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Targets (n, 5) from contact point (n, 2), overlap (n,) and normal (n, 2)."""
+    return np.column_stack([point, overlap, normal])
+
+
+def pw_outputs(point: np.ndarray, overlap: np.ndarray) -> np.ndarray:
+    """Targets (n, 3) from contact point (n, 2) and overlap (n,)."""
+    return np.column_stack([point, overlap])
+
+
+class MinMaxScaler:
+    """Affine map of each column from [lo, hi] to [-1, 1], like MATLAB's mapminmax.
+
+    Columns with hi == lo map to 0 (mapminmax does the same).
+    """
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray):
+        self.lo = np.asarray(lo, dtype=float)
+        self.hi = np.asarray(hi, dtype=float)
+        span = self.hi - self.lo
+        self._gain = np.where(span > 0, 2.0 / np.where(span > 0, span, 1.0), 0.0)
+
+    @classmethod
+    def fit(cls, data: np.ndarray) -> MinMaxScaler:
+        """Fit to the column ranges of ``data`` (n, m)."""
+        data = np.asarray(data, dtype=float)
+        return cls(data.min(axis=0), data.max(axis=0))
+
+    def forward(self, data: np.ndarray) -> np.ndarray:
+        """Map raw values (n, m) to the scaled range."""
+        return (np.asarray(data) - self.lo) * self._gain - 1.0
+
+    def inverse(self, scaled: np.ndarray) -> np.ndarray:
+        """Map scaled values (n, m) back to raw units."""
+        span = self.hi - self.lo
+        return (np.asarray(scaled) + 1.0) * 0.5 * span + self.lo
+
+    def to_dict(self) -> dict:
+        return {"min": self.lo.tolist(), "max": self.hi.tolist()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> MinMaxScaler:
+        return cls(np.asarray(d["min"], dtype=float), np.asarray(d["max"], dtype=float))

@@ -1,0 +1,276 @@
+"""NetDEM: contact detection and resolution by trained nets (numpy, no torch).
+
+``NetworkModel`` evaluates a model directory's nets in the standardized frame;
+``NetworkResolver`` wraps it with the GeometricResolver's interface: pairs are
+moved to the standardized frame (object = the smaller particle), the
+classifier decides the contact status, the regressors give point, overlap
+and normal, and the results are moved back. Inputs outside the trained ranges
+(cue/object size ratio above r_max, centroids closer than r_lower, a wall
+closer than d_lower) go to the GeometricResolver and are counted in
+``fallback_count``, or raise InputError in strict mode. Pairs farther apart
+than the sum of bounding radii are reported apart without evaluating nets.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import ContactBatch, GeometricResolver
+from ..geometry.records import OUT_WIDTH
+from ..geometry.resolver import _as_pairs, _broadcast
+from ..shapes import Shape
+from . import export, features
+
+_RANGE_TOL = 1e-9  # relative slack on the trained ranges
+
+
+def _mlp(layers, x: np.ndarray, softmax: bool) -> np.ndarray:
+    """Forward pass of one tanh MLP on scaled inputs (n, n_in) in the dtype of x."""
+    h = x
+    for W, b in layers[:-1]:
+        h = np.tanh(h @ W.T + b)
+    W, b = layers[-1]
+    z = h @ W.T + b
+    if softmax:
+        z = z - z.max(axis=1, keepdims=True)
+        e = np.exp(z)
+        return e / e.sum(axis=1, keepdims=True)
+    return z
+
+
+class NetworkModel:
+    """The nets of one model directory, evaluated in the standardized frame.
+
+    ``dtype`` is the float type of the forward passes (float32 by default).
+    """
+
+    def __init__(self, loaded: export.LoadedModel, dtype=np.float32):
+        self.loaded = loaded
+        self.manifest = loaded.manifest
+        self.shape: Shape = loaded.shape
+        self.symmetry = int(self.manifest["symmetry_order"])
+        self.ranges = self.manifest["ranges"]
+        self.dtype = np.dtype(dtype)
+        self._nets = {
+            kind: [
+                (n, [(W.astype(self.dtype), b.astype(self.dtype)) for W, b in n.layers])
+                for n in nets
+            ]
+            for kind, nets in loaded.nets.items()
+        }
+
+    @classmethod
+    def load(cls, path: str | Path, dtype=np.float32) -> NetworkModel:
+        return cls(export.load_model(path), dtype)
+
+    def predict(self, kind: str, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Status (n,) bool and features (n, m) (NaN where apart) for raw inputs (n, n_in).
+
+        ``inputs`` as built by features.pp_inputs / pw_inputs.
+        """
+        x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
+        n_out = len(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS)
+        status = np.zeros(len(x), dtype=bool)
+        feats = np.full((len(x), n_out), np.nan)
+        nets = self._nets[kind]
+        for net, layers in nets:
+            if net.name == "status":
+                status = _mlp(layers, x, True)[:, 1] > 0.5
+        idx = np.flatnonzero(status)
+        if len(idx):
+            xt = x[idx]
+            for net, layers in nets:
+                if net.name == "status":
+                    continue
+                y = _mlp(layers, xt, False).astype(float)
+                feats[idx[:, None], np.asarray(net.columns)[None, :]] = net.output_scaler.inverse(y)
+        return status, feats
+
+    def predict_pp_raw(self, raw: np.ndarray):
+        """Predict from raw standardized descriptors (n, 4) [rel, x, y, theta]."""
+        return self.predict(
+            "pp", features.pp_inputs(raw[:, 0], raw[:, 1], raw[:, 2], raw[:, 3], self.symmetry)
+        )
+
+    def predict_pw_raw(self, raw: np.ndarray):
+        """Predict from raw standardized descriptors (n, 2) [alpha, d]."""
+        return self.predict("pw", features.pw_inputs(raw[:, 0], raw[:, 1]))
+
+
+def _shipped_dirs() -> list[Path]:
+    dirs = []
+    if os.environ.get("MLDEM_MODELS"):
+        dirs.append(Path(os.environ["MLDEM_MODELS"]))
+    dirs.append(Path(__file__).resolve().parents[3] / "models")  # source checkout
+    return dirs
+
+
+def resolve_model_path(path_or_name: str | Path) -> Path:
+    """A model directory from a path, or the name of a shipped model (e.g. "ellipse-0.5")."""
+    p = Path(path_or_name)
+    if p.is_dir():
+        return p
+    for d in _shipped_dirs():
+        if (d / str(path_or_name)).is_dir():
+            return d / str(path_or_name)
+    shipped = sorted(
+        q.name for d in _shipped_dirs() if d.is_dir() for q in d.iterdir() if q.is_dir()
+    )
+    raise InputError(
+        f"model {str(path_or_name)!r} is neither a directory nor a shipped model; shipped: {shipped}"
+    )
+
+
+def _rot(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotate vectors (n, 2) anticlockwise by angle (n,)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
+
+
+class NetworkResolver:
+    """Learned contact resolver with the GeometricResolver's interface (paper Sections 3-4).
+
+    ``particle_particle(size1, pose1, size2, pose2)`` and ``particle_wall(size, pose,
+    alpha, d_o)`` return a Contact / None for scalar input, a ContactBatch for
+    arrays. ``fallback_count`` counts pairs resolved exactly because they fell
+    outside the trained ranges; ``strict=True`` raises InputError instead.
+    """
+
+    def __init__(self, model: NetworkModel, strict: bool = False, shape: Shape | None = None):
+        if shape is not None and shape != model.shape:
+            raise InputError(
+                f"model {model.manifest.get('name')!r} was trained for {model.shape!r} "
+                f"(hash {model.shape.shape_hash()}), not for {shape!r} (hash {shape.shape_hash()})"
+            )
+        self.model = model
+        self.strict = bool(strict)
+        self.shapes: tuple[Shape, Shape] = (model.shape, model.shape)
+        self.fallback_count = 0
+        self.evaluated_count = 0
+        self._geo = GeometricResolver(model.shape)
+
+    @classmethod
+    def load(
+        cls,
+        path_or_name: str | Path,
+        strict: bool = False,
+        shape: Shape | None = None,
+        dtype=np.float32,
+    ) -> NetworkResolver:
+        """Load a model directory or shipped model; ``shape`` (optional) must match the model's."""
+        return cls(NetworkModel.load(resolve_model_path(path_or_name), dtype), strict, shape)
+
+    def __repr__(self) -> str:
+        return f"NetworkResolver({self.model.manifest.get('name')!r}, {self.model.shape!r})"
+
+    def for_pair(self, shape1: Shape, shape2: Shape) -> NetworkResolver:
+        """This resolver when both shapes are the model's; InputError otherwise."""
+        if shape1 == self.model.shape and shape2 == self.model.shape:
+            return self
+        raise InputError(
+            f"NetworkResolver model {self.model.manifest.get('name')!r} covers only "
+            f"{self.model.shape!r} pairs, not ({shape1!r}, {shape2!r})"
+        )
+
+    def reset_counts(self) -> None:
+        self.fallback_count = 0
+        self.evaluated_count = 0
+
+    def _fallback(self, mask: np.ndarray, what: str) -> None:
+        n = int(mask.sum())
+        if n and self.strict:
+            raise InputError(
+                f"{n} {what} outside the trained ranges {self.model.ranges} (strict mode)"
+            )
+        self.fallback_count += n
+
+    def particle_particle(self, size1, pose1, size2, pose2):
+        """Contact between particle 1 and particle 2 (sizes in metres, poses (x, y, angle))."""
+        s1, p1, sc1 = _as_pairs(size1, pose1, "particle 1")
+        s2, p2, sc2 = _as_pairs(size2, pose2, "particle 2")
+        n = max(len(s1), len(s2), len(p1), len(p2))
+        s1, p1, s2, p2 = _broadcast(n, s1, p1, s2, p2)
+        swapped = s2 < s1
+        so = np.where(swapped, s2, s1)
+        sc = np.where(swapped, s1, s2)
+        po = np.where(swapped[:, None], p2, p1)
+        pc = np.where(swapped[:, None], p1, p2)
+        rel = sc / so
+        local = _rot(pc[:, :2] - po[:, :2], -po[:, 2]) / so[:, None]
+        theta = pc[:, 2] - po[:, 2]
+        dist = np.hypot(local[:, 0], local[:, 1])
+        rng = self.model.ranges["pp"]
+        r_lower = rng["r_lower"][0] + rng["r_lower"][1] * rel
+        r_upper = rng["r_upper"][0] + rng["r_upper"][1] * rel
+        outside = (rel > rng["rel_size"][1] * (1 + _RANGE_TOL)) | (
+            dist < r_lower * (1 - _RANGE_TOL)
+        )
+        far = (dist > r_upper) & ~outside
+        self._fallback(outside, "particle-particle pairs")
+        out = np.zeros((n, OUT_WIDTH))
+        use = np.flatnonzero(~outside & ~far)
+        self.evaluated_count += len(use)
+        if len(use):
+            raw = np.column_stack([rel[use], local[use], theta[use]])
+            status, f = self.model.predict_pp_raw(raw)
+            i = use[status]
+            f = f[status]
+            normal = f[:, 3:5] / np.hypot(f[:, 3], f[:, 4])[:, None]
+            normal = _rot(normal, po[i, 2])
+            normal[swapped[i]] *= -1.0
+            out[i, 0] = 1.0
+            out[i, 1] = np.maximum(f[:, 2], 0.0) * so[i]
+            out[i, 2:4] = po[i, :2] + _rot(f[:, 0:2], po[i, 2]) * so[i, None]
+            out[i, 4:6] = normal
+        if outside.any():
+            j = np.flatnonzero(outside)
+            geo = self._geo.particle_particle(s1[j], p1[j], s2[j], p2[j])
+            out[j, 0] = geo.touching
+            out[j, 1] = geo.overlap
+            out[j, 2:4] = np.nan_to_num(geo.point)
+            out[j, 4:6] = np.nan_to_num(geo.normal)
+        batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
+        return batch[0] if (sc1 and sc2) else batch
+
+    def particle_wall(self, size, pose, alpha, d_o):
+        """Contact between a particle and the wall x sin(alpha) - y cos(alpha) - d_o = 0."""
+        s, p, scalar = _as_pairs(size, pose, "particle")
+        al = np.atleast_1d(np.asarray(alpha, dtype=float))
+        do = np.atleast_1d(np.asarray(d_o, dtype=float))
+        if not (np.all(np.isfinite(al)) and np.all(np.isfinite(do))):
+            raise InputError("wall alpha and d_o must be finite")
+        n = max(len(s), len(p), len(al), len(do))
+        s, p, al, do = _broadcast(n, s, p, al, do)
+        wall_n = np.column_stack([np.sin(al), -np.cos(al)])
+        signed = np.einsum("ij,ij->i", p[:, :2], wall_n) - do  # centroid side of the wall
+        d_local = -signed / s  # wall offset in the frame: x sin a' - y cos a' = d'
+        a_local = al - p[:, 2]
+        dist = np.abs(d_local)
+        lo, hi = self.model.ranges["pw"]["distance"]
+        outside = dist < lo * (1 - _RANGE_TOL)
+        far = (dist > hi) & ~outside
+        self._fallback(outside, "particle-wall pairs")
+        out = np.zeros((n, OUT_WIDTH))
+        use = np.flatnonzero(~outside & ~far)
+        self.evaluated_count += len(use)
+        if len(use):
+            status, f = self.model.predict_pw_raw(np.column_stack([a_local[use], d_local[use]]))
+            i = use[status]
+            f = f[status]
+            out[i, 0] = 1.0
+            out[i, 1] = np.maximum(f[:, 2], 0.0) * s[i]
+            out[i, 2:4] = p[i, :2] + _rot(f[:, 0:2], p[i, 2]) * s[i, None]
+            out[i, 4:6] = np.sign(signed[i])[:, None] * wall_n[i]
+        if outside.any():
+            j = np.flatnonzero(outside)
+            geo = self._geo.particle_wall(s[j], p[j], al[j], do[j])
+            out[j, 0] = geo.touching
+            out[j, 1] = geo.overlap
+            out[j, 2:4] = np.nan_to_num(geo.point)
+            out[j, 4:6] = np.nan_to_num(geo.normal)
+        batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
+        return batch[0] if (scalar and np.ndim(alpha) == 0 and np.ndim(d_o) == 0) else batch

@@ -1,0 +1,391 @@
+"""Training of the NetDEM nets: Levenberg-Marquardt like MATLAB trainlm, Adam, L-BFGS [torch].
+
+``fit_net`` trains one net on scaled inputs/targets with a 90/10 train/validation
+split of the training half (Table 1). ``train_model`` trains the paper's ten
+nets (1 classifier + 5 regressors particle-particle, 1 + 3 particle-wall) from
+a Dataset and writes a model directory through ``export``.
+
+LM (trainlm): per epoch, J^T J and J^T e are accumulated over chunks of rows
+(bounded memory), the step solves (J^T J + mu I) dx = -J^T e; a step that
+lowers the training MSE is taken and mu /= 10, otherwise mu *= 10 and the
+step is retried; training stops at max_epochs, mu > mu_max, gradient below
+min_grad, a time limit, or max_fail consecutive epochs without a new best
+validation MSE, and returns the weights of the best validation epoch.
+The classifier is trained by LM on MSE of the softmax outputs (as patternnet
+with trainlm), or with cross-entropy when Adam/L-BFGS is chosen.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..errors import InputError
+from . import export, features
+from .nets import NetSpec, forward, init_params, jacobian, residual_outputs, unflatten
+from .sampling import Dataset, pp_radius_bounds, pw_distance_bounds
+
+
+@dataclass
+class TrainConfig:
+    """Training settings; defaults are the paper's Table 1 / MATLAB trainlm defaults."""
+
+    optimizer: str = "lm"  # "lm", "adam" or "lbfgs"
+    hidden: tuple[int, ...] = (15, 15, 15)
+    shared_regressor: bool = False  # one multi-output regressor instead of one per feature
+    max_epochs: int = 5000
+    max_fail: int = 10
+    val_fraction: float = 0.1
+    mu: float = 1e-3
+    mu_dec: float = 0.1
+    mu_inc: float = 10.0
+    mu_max: float = 1e10
+    min_grad: float = 1e-7
+    chunk: int = 16384  # rows of J held at once
+    time_limit_s: float | None = None  # per net
+    max_train: int | None = None  # cap on training rows per net (None: all)
+    lr: float = 1e-3  # Adam
+    batch_size: int = 256  # Adam
+    classifier_loss: str = "mse"  # "mse" (softmax MSE) or "ce" (cross-entropy; not with LM)
+    seed: int = 0
+    threads: int | None = None
+
+    def validate(self) -> None:
+        if self.optimizer not in ("lm", "adam", "lbfgs"):
+            raise InputError(f"optimizer must be lm, adam or lbfgs, got {self.optimizer!r}")
+        if self.classifier_loss not in ("mse", "ce"):
+            raise InputError(f"classifier_loss must be mse or ce, got {self.classifier_loss!r}")
+        if self.optimizer == "lm" and self.classifier_loss == "ce":
+            raise InputError(
+                "classifier_loss 'ce' needs optimizer adam or lbfgs (LM is least squares)"
+            )
+        if not self.hidden or any(int(h) < 1 for h in self.hidden):
+            raise InputError(f"hidden layer widths must be positive integers, got {self.hidden!r}")
+        if not (0.0 < self.val_fraction < 1.0):
+            raise InputError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
+        if self.max_epochs < 1 or self.max_fail < 1:
+            raise InputError("max_epochs and max_fail must be >= 1")
+
+
+@dataclass
+class FitResult:
+    theta: torch.Tensor
+    epochs: int
+    stop: str
+    best_epoch: int
+    train_mse: float
+    val_mse: float
+    seconds: float
+    history: list = field(default_factory=list)
+
+
+def _mse(spec, theta, x, y, chunk) -> float:
+    total = 0.0
+    for i in range(0, len(x), chunk):
+        e = residual_outputs(spec, theta, x[i : i + chunk]) - y[i : i + chunk]
+        total += float((e * e).sum())
+    return total / y.numel()
+
+
+def _targets(spec: NetSpec, y: torch.Tensor) -> torch.Tensor:
+    """Least-squares targets matching residual_outputs (sqrt(2) * one-hot[:, 1] for classifiers)."""
+    return math.sqrt(2.0) * y[:, 1:2] if spec.output == "softmax" else y
+
+
+def _fit_lm(spec, theta, xt, yt, xv, yv, cfg: TrainConfig, log, t0) -> FitResult:
+    P = spec.n_params
+    eye = torch.eye(P, dtype=torch.float64)
+    mu = cfg.mu
+    perf = _mse(spec, theta, xt, yt, cfg.chunk)
+    best = (_mse(spec, theta, xv, yv, cfg.chunk), theta.clone(), 0)
+    fails, stop, epoch = 0, "max_epochs", 0
+    history = []
+    for epoch in range(1, cfg.max_epochs + 1):
+        jj = torch.zeros(P, P, dtype=torch.float64)
+        je = torch.zeros(P, dtype=torch.float64)
+        for i in range(0, len(xt), cfg.chunk):
+            f, J = jacobian(spec, theta, xt[i : i + cfg.chunk])
+            J = J.reshape(-1, P)
+            e = (f - yt[i : i + cfg.chunk]).reshape(-1)
+            jj += J.T @ J
+            je += J.T @ e
+        grad = float(2.0 * je.norm() / yt.numel())
+        if grad < cfg.min_grad:
+            stop = "min_grad"
+            break
+        while mu <= cfg.mu_max:
+            try:
+                step = torch.linalg.solve(jj + mu * eye, je)
+            except RuntimeError:
+                mu *= cfg.mu_inc
+                continue
+            trial = theta - step
+            perf2 = _mse(spec, trial, xt, yt, cfg.chunk)
+            if perf2 < perf:
+                theta, perf = trial, perf2
+                mu = max(mu * cfg.mu_dec, 1e-20)
+                break
+            mu *= cfg.mu_inc
+        if mu > cfg.mu_max:
+            stop = "mu_max"
+            break
+        val = _mse(spec, theta, xv, yv, cfg.chunk)
+        if val < best[0]:
+            best, fails = (val, theta.clone(), epoch), 0
+        else:
+            fails += 1
+        rec = {"epoch": epoch, "train_mse": perf, "val_mse": val, "mu": mu, "grad": grad,
+               "seconds": time.perf_counter() - t0}  # fmt: skip
+        history.append(rec)
+        if log:
+            log(rec)
+        if fails >= cfg.max_fail:
+            stop = "validation"
+            break
+        if cfg.time_limit_s is not None and time.perf_counter() - t0 > cfg.time_limit_s:
+            stop = "time_limit"
+            break
+    return FitResult(
+        best[1], epoch, stop, best[2], perf, best[0], time.perf_counter() - t0, history
+    )
+
+
+def _loss_fn(spec: NetSpec, cfg: TrainConfig, theta, x, y):
+    if spec.output == "softmax" and cfg.classifier_loss == "ce":
+        layers = unflatten(spec, theta)
+        a = x
+        for W, b in layers[:-1]:
+            a = torch.tanh(a @ W.T + b)
+        W, b = layers[-1]
+        return torch.nn.functional.cross_entropy(a @ W.T + b, y.argmax(dim=1))
+    e = residual_outputs(spec, theta, x) - _targets(spec, y)
+    return (e * e).mean()
+
+
+def _fit_torch_opt(spec, theta, xt, yt, xv, yv, cfg: TrainConfig, log, t0, gen) -> FitResult:
+    theta = theta.clone().requires_grad_(True)
+    lbfgs = cfg.optimizer == "lbfgs"
+    opt = (
+        torch.optim.LBFGS([theta], max_iter=20, history_size=50, line_search_fn="strong_wolfe")
+        if lbfgs
+        else torch.optim.Adam([theta], lr=cfg.lr)
+    )
+    yvt = _targets(spec, yv)
+    best = (math.inf, theta.detach().clone(), 0)
+    fails, stop, epoch, history = 0, "max_epochs", 0, []
+    for epoch in range(1, cfg.max_epochs + 1):
+        if lbfgs:
+
+            def closure():
+                opt.zero_grad()
+                loss = _loss_fn(spec, cfg, theta, xt, yt)
+                loss.backward()
+                return loss
+
+            opt.step(closure)
+        else:
+            order = torch.randperm(len(xt), generator=gen)
+            for i in range(0, len(xt), cfg.batch_size):
+                idx = order[i : i + cfg.batch_size]
+                opt.zero_grad()
+                _loss_fn(spec, cfg, theta, xt[idx], yt[idx]).backward()
+                opt.step()
+        with torch.no_grad():
+            th = theta.detach()
+            perf = _mse(spec, th, xt, _targets(spec, yt), cfg.chunk)
+            val = _mse(spec, th, xv, yvt, cfg.chunk)
+        if val < best[0]:
+            best, fails = (val, th.clone(), epoch), 0
+        else:
+            fails += 1
+        rec = {"epoch": epoch, "train_mse": perf, "val_mse": val,
+               "seconds": time.perf_counter() - t0}  # fmt: skip
+        history.append(rec)
+        if log:
+            log(rec)
+        if fails >= cfg.max_fail:
+            stop = "validation"
+            break
+        if cfg.time_limit_s is not None and time.perf_counter() - t0 > cfg.time_limit_s:
+            stop = "time_limit"
+            break
+    return FitResult(
+        best[1], epoch, stop, best[2], perf, best[0], time.perf_counter() - t0, history
+    )
+
+
+def fit_net(
+    spec: NetSpec,
+    x: np.ndarray,
+    y: np.ndarray,
+    cfg: TrainConfig,
+    seed: int = 0,
+    log: Callable[[dict], None] | None = None,
+) -> FitResult:
+    """Train one net on scaled inputs x (n, n_in) and targets y (n, n_out), deterministic in seed.
+
+    Classifier targets are one-hot (n, 2). 10 % (val_fraction) of the rows validate.
+    """
+    cfg.validate()
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(x))
+    if cfg.max_train is not None:
+        order = order[: cfg.max_train]
+    n_val = max(1, int(round(cfg.val_fraction * len(order))))
+    xt_ = torch.as_tensor(x, dtype=torch.float64)
+    yt_ = torch.as_tensor(y, dtype=torch.float64)
+    vi, ti = torch.as_tensor(order[:n_val]), torch.as_tensor(order[n_val:])
+    gen = torch.Generator().manual_seed(int(seed))
+    theta = init_params(spec, gen)
+    t0 = time.perf_counter()
+    if cfg.optimizer == "lm":
+        return _fit_lm(
+            spec, theta, xt_[ti], _targets(spec, yt_[ti]), xt_[vi], _targets(spec, yt_[vi]),
+            cfg, log, t0,
+        )  # fmt: skip
+    return _fit_torch_opt(spec, theta, xt_[ti], yt_[ti], xt_[vi], yt_[vi], cfg, log, t0, gen)
+
+
+def predict(spec: NetSpec, theta: torch.Tensor, x: np.ndarray) -> np.ndarray:
+    """Torch forward pass on scaled inputs (n, n_in) -> (n, n_out) numpy (softmax if classifier)."""
+    with torch.no_grad():
+        return forward(spec, theta, torch.as_tensor(x, dtype=torch.float64)).numpy()
+
+
+def theta_to_layers(spec: NetSpec, theta: torch.Tensor) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Flat parameters -> [(W (out, in), b (out,)), ...] as numpy float64 arrays."""
+    return [
+        (W.detach().numpy().copy(), b.detach().numpy().copy()) for W, b in unflatten(spec, theta)
+    ]
+
+
+def _one_hot(status: np.ndarray) -> np.ndarray:
+    return np.column_stack([~status, status]).astype(float)
+
+
+def _net_plan(kind: str, cfg: TrainConfig) -> list[tuple[str, list[int]]]:
+    names = features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS
+    if cfg.shared_regressor:
+        return [("features", list(range(len(names))))]
+    return [(n, [i]) for i, n in enumerate(names)]
+
+
+def train_model(
+    dataset: Dataset,
+    cfg: TrainConfig,
+    out: str | Path,
+    log_path: str | Path | None = None,
+    progress: bool = True,
+    name: str | None = None,
+) -> Path:
+    """Train the classifier and regressors for pp and pw, write a model directory ``out``.
+
+    Regressors see only the touching training samples. Returns ``out``.
+    """
+    cfg.validate()
+    out = Path(out)
+    shape = dataset.shape
+    k = features.symmetry_order(shape)
+    log_file = open(log_path, "a") if log_path else None  # noqa: SIM115
+    nets: dict[str, dict] = {}
+    summary: dict[str, dict] = {}
+    t_all = time.perf_counter()
+    try:
+        for kind in ("pp", "pw"):
+            raw, status, targets = dataset.split(kind, "train")
+            x_raw = (
+                features.pp_inputs(raw[:, 0], raw[:, 1], raw[:, 2], raw[:, 3], k)
+                if kind == "pp"
+                else features.pw_inputs(raw[:, 0], raw[:, 1])
+            )
+            xs = features.MinMaxScaler.fit(x_raw)
+            x = xs.forward(x_raw)
+            jobs = [("status", None, x, _one_hot(status))]
+            touch = status.astype(bool)
+            for fname, cols in _net_plan(kind, cfg):
+                jobs.append((fname, cols, x[touch], targets[touch][:, cols]))
+            for j, (fname, cols, xj, yj) in enumerate(jobs):
+                net_name = f"{kind}/{fname}"
+                if cols is None:
+                    spec = NetSpec(x.shape[1], 2, tuple(cfg.hidden), "softmax")
+                    ys, y_scaled = None, yj
+                else:
+                    spec = NetSpec(x.shape[1], len(cols), tuple(cfg.hidden), "linear")
+                    ys = features.MinMaxScaler.fit(yj)
+                    y_scaled = ys.forward(yj)
+                log = _make_log(net_name, log_file, progress)
+                res = fit_net(
+                    spec, xj, y_scaled, cfg, seed=cfg.seed * 1000 + 17 * j + (kind == "pw"), log=log
+                )
+                if progress:
+                    print(
+                        f"{net_name}: {res.epochs} epochs, stop={res.stop}, best epoch {res.best_epoch}, "
+                        f"val mse {res.val_mse:.3e}, {res.seconds:.1f} s",
+                        flush=True,
+                    )
+                nets[net_name] = {
+                    "spec": spec,
+                    "layers": theta_to_layers(spec, res.theta),
+                    "columns": cols,
+                    "output_scaler": ys.to_dict() if ys else None,
+                    "n_train_rows": int(len(xj)),
+                }
+                summary[net_name] = {
+                    "epochs": res.epochs, "stop": res.stop, "best_epoch": res.best_epoch,
+                    "train_mse_scaled": res.train_mse, "val_mse_scaled": res.val_mse,
+                    "seconds": res.seconds, "rows": int(len(xj)),
+                }  # fmt: skip
+            nets[f"{kind}/input_scaler"] = xs.to_dict()
+    finally:
+        if log_file:
+            log_file.close()
+    ranges = model_ranges(dataset)
+    training = {
+        "config": {**asdict(cfg), "hidden": list(cfg.hidden)},
+        "nets": summary,
+        "wall_seconds": time.perf_counter() - t_all,
+        "dataset": dataset.metadata(),
+    }
+    export.save_model(out, shape, k, nets, ranges, training, name=name or out.name)
+    return out
+
+
+def _make_log(net_name: str, log_file, progress: bool):
+    last = [0.0]
+
+    def log(rec: dict) -> None:
+        if log_file:
+            log_file.write(json.dumps({"net": net_name, **rec}) + "\n")
+            log_file.flush()
+        if progress and rec["seconds"] - last[0] > 10.0:
+            last[0] = rec["seconds"]
+            print(
+                f"  {net_name} epoch {rec['epoch']}: train {rec['train_mse']:.3e} "
+                f"val {rec['val_mse']:.3e}" + (f" mu {rec['mu']:.1e}" if "mu" in rec else ""),
+                flush=True,
+            )
+
+    return log
+
+
+def model_ranges(dataset: Dataset) -> dict:
+    """Trained input ranges: rel size, r_lower/r_upper = c0 + c1 rel, wall distance."""
+    shape = dataset.shape
+    lo, hi = pp_radius_bounds(shape, shape, np.array([0.0, 1.0]))
+    return {
+        "pp": {
+            "rel_size": [1.0, float(dataset.r_max)],
+            "r_lower": [float(lo[0]), float(lo[1] - lo[0])],
+            "r_upper": [float(hi[0]), float(hi[1] - hi[0])],
+        },
+        "pw": {"distance": [float(v) for v in pw_distance_bounds(shape)]},
+    }

@@ -1,19 +1,20 @@
 """Write a run's Record to HDF5 (and read it back) and to VTK files for ParaView.
 
-HDF5 layout (units in each dataset's ``units`` attribute; 2D, unit thickness,
-so masses are kg, forces N and energies J per metre of thickness)::
+HDF5 layout (units in each dataset's ``units`` attribute; 2D, so forces are
+N/m and energies J/m, per metre of thickness)::
 
     /                 attrs: format, format_version, mldem_version, config (JSON)
     /time             [T]            s
     /particles/       position [T,N,2] m, angle [T,N] rad, velocity [T,N,2] m/s,
                       omega [T,N] rad/s, size [N] m, shape_id [N], density [N] kg/m^3
     /shapes           attrs: descriptors (JSON list; index = shape_id)
-    /energy/<name>    [T]            J
+    /energy/<name>    [T]            J/m
     /contacts/        offsets [T+1]; frame t is rows offsets[t]:offsets[t+1] of
                       pairs [K,2] (wall contacts: second index -1 - wall_index),
-                      point [K,2] m, normal [K,2], normal_force [K] N, shear_force [K] N
+                      point [K,2] m, normal [K,2], normal_force [K] N/m, shear_force [K] N/m
     /walls/           offsets [T+1]; segments [S,2,2] m (frame t: rows offsets[t]:offsets[t+1]);
-                      force [T,W,2] N
+                      force [T,W,2] N/m (absent when the record has no wall_force);
+                      removed walls have NaN end points
 
 VTK: one ``.vtu`` per frame and kind (particles, contacts, walls) written by
 meshio, indexed by time in ``particles.pvd``, ``contacts.pvd``, ``walls.pvd``.
@@ -49,10 +50,10 @@ CONTACT_UNITS = {
     "pairs": "1",
     "point": "m",
     "normal": "1",
-    "normal_force": "N",
-    "shear_force": "N",
+    "normal_force": "N/m",
+    "shear_force": "N/m",
 }
-ENERGY_UNITS = "J"
+ENERGY_UNITS = "J/m"
 
 
 def _json_default(obj):
@@ -129,7 +130,8 @@ def write_hdf5(record, path: str | Path) -> Path:
         segs = [np.asarray(w, dtype=float).reshape(-1, 2, 2) for w in (record.walls or [])]
         _dataset(walls, "offsets", _ragged_offsets(len(s) for s in segs), "1")
         _dataset(walls, "segments", np.concatenate(segs) if segs else np.zeros((0, 2, 2)), "m")
-        _dataset(walls, "force", np.asarray(record.wall_force, dtype=float), "N")
+        if record.wall_force is not None:
+            _dataset(walls, "force", np.asarray(record.wall_force, dtype=float), "N/m")
     return path
 
 
@@ -166,7 +168,7 @@ def _read_fields(path: str | Path) -> dict:
         w = f["walls"]
         woff, segs = w["offsets"][()], w["segments"][()]
         fields["walls"] = [segs[woff[t] : woff[t + 1]] for t in range(len(woff) - 1)]
-        fields["wall_force"] = w["force"][()]
+        fields["wall_force"] = w["force"][()] if "force" in w else None
         fields["config"] = json.loads(f.attrs["config"])
     return fields
 
@@ -246,11 +248,15 @@ def _contacts_vtu(record, frame: int, path: Path) -> None:
 
 
 def _walls_vtu(record, frame: int, path: Path) -> None:
+    """Walls as line cells with wall_id and force (N/m); removed (NaN) walls are left out."""
     segs = np.asarray(record.walls[frame], dtype=float).reshape(-1, 2, 2)
-    data = {"wall_id": np.arange(len(segs), dtype=np.int64)}
-    wf = np.asarray(record.wall_force, dtype=float)
-    if wf.ndim == 3 and wf.shape[0] > frame and wf.shape[1] == len(segs):
-        data["force"] = _xyz(wf[frame])
+    keep = np.all(np.isfinite(segs), axis=(1, 2))
+    data = {"wall_id": np.flatnonzero(keep).astype(np.int64)}
+    if record.wall_force is not None:
+        wf = np.asarray(record.wall_force[frame], dtype=float).reshape(-1, 2)
+        if len(wf) == len(segs):
+            data["force"] = _xyz(wf[keep])
+    segs = segs[keep]
     cells = np.arange(2 * len(segs), dtype=np.int64).reshape(-1, 2)
     _write_mesh(path, _xyz(segs.reshape(-1, 2)), "line", cells, data)
 

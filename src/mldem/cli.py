@@ -1,0 +1,188 @@
+"""The ``mldem`` command line: ``mldem run deck.toml --out DIR``, ``mldem version``.
+
+Subsystems add their own commands: at startup each module of
+``SUBCOMMAND_MODULES`` that exists is imported and its ``register(app)``
+called. Errors derived from :class:`mldem.errors.MldemError` print one line
+(no traceback) and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import shutil
+import signal
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from typer.core import TyperGroup
+
+from .errors import MldemError
+
+SUBCOMMAND_MODULES = ("mldem.ml.cli", "mldem.experiments.cli", "mldem.demo")
+
+EXIT_INPUT_ERROR = 2
+EXIT_INTERRUPTED = 130  # conventional status after SIGINT
+INTERRUPT_CHECK_STEPS = 50  # steps between checks for a pending Ctrl-C
+
+
+class _MldemGroup(TyperGroup):
+    """Command group that turns MldemError into a one-line message and exit status 2."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except MldemError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(EXIT_INPUT_ERROR) from None
+
+
+app = typer.Typer(
+    name="mldem",
+    cls=_MldemGroup,
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    help="2D DEM for irregular particles with exact (GeoDEM) or learned (NetDEM) contacts.",
+)
+
+
+@app.command()
+def version() -> None:
+    """Print the mldem version."""
+    from . import __version__
+
+    typer.echo(f"mldem {__version__}")
+
+
+class _Interrupted(Exception):
+    """Raised between steps after Ctrl-C so the run stops in a consistent state."""
+
+
+def _json_default(obj):
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return repr(obj)
+
+
+def _write_json(path: Path, data) -> None:
+    path.write_text(json.dumps(data, indent=2, default=_json_default, sort_keys=True) + "\n")
+
+
+def _summary(record, deck_path: Path, wall_s: float, dt: float, outputs: list[str]) -> dict:
+    steps = round(float(record.time[-1] - record.time[0]) / dt) if len(record.time) else 0
+    final = {k: float(v[-1]) for k, v in record.energy.items() if len(v)}
+    return {
+        "deck": str(deck_path),
+        "particles": int(len(record.size)),
+        "records": int(len(record.time)),
+        "simulated_time_s": float(record.time[-1]) if len(record.time) else 0.0,
+        "steps": steps,
+        "wall_clock_s": wall_s,
+        "steps_per_s": steps / wall_s if wall_s > 0 else None,
+        "final_energy_J_per_m": final,
+        "final_contacts": int(len(record.contacts[-1])) if record.contacts else 0,
+        "outputs": outputs,
+    }
+
+
+@app.command()
+def run(
+    deck: Annotated[Path, typer.Argument(help="TOML input deck")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="output folder (created)")],
+    duration: Annotated[float | None, typer.Option(help="override run.duration (s)")] = None,
+    progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+) -> None:
+    """Run a deck; write record.h5, vtk/, summary.json, deck.toml and config.json under OUT."""
+    from .deck import build_simulation, load_deck
+    from .engine.recorders import write_hdf5, write_vtk
+    from .errors import InputError
+
+    spec = load_deck(deck)
+    if duration is not None and not duration > 0:
+        raise InputError(f"--duration must be > 0 s, got {duration!r}")
+    out.mkdir(parents=True, exist_ok=True)
+    if deck.resolve() != (out / "deck.toml").resolve():
+        shutil.copyfile(deck, out / "deck.toml")
+    sim, run_kwargs = build_simulation(spec)
+    if duration is not None:
+        run_kwargs["duration"] = duration
+    _write_json(out / "config.json", sim.config())
+
+    interrupted = {"flag": False}
+
+    def on_sigint(signum, frame):
+        interrupted["flag"] = True
+        signal.signal(signal.SIGINT, previous)  # a second Ctrl-C stops at once
+
+    def stop_if_interrupted(*_args) -> None:
+        if interrupted["flag"]:
+            raise _Interrupted
+
+    sim.add_callback(stop_if_interrupted, every_steps=INTERRUPT_CHECK_STEPS)
+    previous = signal.signal(signal.SIGINT, on_sigint)
+    start = time.perf_counter()
+    try:
+        record = sim.run(**run_kwargs, progress=progress)
+    except (_Interrupted, KeyboardInterrupt):
+        path = out / "checkpoint.h5"
+        sim.save_checkpoint(path)
+        typer.echo(f"interrupted at t = {sim.time:.6g} s; checkpoint saved to {path}", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    wall_s = time.perf_counter() - start
+
+    outputs = ["deck.toml", "config.json"]
+    if spec.output.hdf5:
+        write_hdf5(record, out / "record.h5")
+        outputs.append("record.h5")
+    if spec.output.vtk_every > 0:
+        frames = range(0, len(record.time), spec.output.vtk_every)
+        write_vtk(record, out / "vtk", frames=frames)
+        outputs.append("vtk/")
+    if spec.output.checkpoint:
+        sim.save_checkpoint(out / "checkpoint.h5")
+        outputs.append("checkpoint.h5")
+    outputs.append("summary.json")
+    _write_json(out / "summary.json", _summary(record, deck, wall_s, spec.run.dt, outputs))
+    typer.echo(f"wrote {', '.join(outputs)} under {out}")
+
+
+_registered = False
+
+
+def register_subsystems(target: typer.Typer = app) -> None:
+    """Import each module of SUBCOMMAND_MODULES that exists and call its ``register(app)``.
+
+    Only a missing module itself (or its missing parent package) is skipped; any
+    other import error propagates.
+    """
+    for name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name is not None and (name == exc.name or name.startswith(exc.name + ".")):
+                continue
+            raise
+        module.register(target)
+
+
+def get_app() -> typer.Typer:
+    """The app with every subsystem's commands registered (once)."""
+    global _registered
+    if not _registered:
+        register_subsystems(app)
+        _registered = True
+    return app
+
+
+def main() -> None:
+    """Entry point of the ``mldem`` console script."""
+    get_app()()

@@ -121,7 +121,8 @@ def resolve_model_path(path_or_name: str | Path) -> Path:
         q.name for d in _shipped_dirs() if d.is_dir() for q in d.iterdir() if q.is_dir()
     )
     raise InputError(
-        f"model {str(path_or_name)!r} is neither a directory nor a shipped model; shipped: {shipped}"
+        f"model {str(path_or_name)!r} is neither a directory nor a shipped model "
+        f"(shipped: {shipped})"
     )
 
 

@@ -328,7 +328,8 @@ def train_model(
                 )
                 if progress:
                     print(
-                        f"{net_name}: {res.epochs} epochs, stop={res.stop}, best epoch {res.best_epoch}, "
+                        f"{net_name}: {res.epochs} epochs, stop={res.stop}, "
+                        f"best epoch {res.best_epoch}, "
                         f"val mse {res.val_mse:.3e}, {res.seconds:.1f} s",
                         flush=True,
                     )

@@ -1,0 +1,157 @@
+"""``mldem dataset | train | evaluate``: NetDEM commands, registered on the main typer app.
+
+torch is imported inside ``train`` only, so the other commands run without it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..errors import InputError
+from ..shapes import Ellipse, FourierShape, Shape, shape_from_descriptor
+
+
+def parse_shape(text: str) -> Shape:
+    """ "ellipse:<aspect>", a shipped grain template name ("grain-1"), or a descriptor JSON file."""
+    if text.startswith("ellipse:"):
+        try:
+            return Ellipse(float(text.split(":", 1)[1]))
+        except ValueError:
+            raise InputError(f"--shape ellipse:<aspect> needs a number, got {text!r}") from None
+    p = Path(text)
+    if p.suffix == ".json" and p.is_file():
+        return shape_from_descriptor(json.loads(p.read_text()))
+    return FourierShape.template(text)
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        return [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"--size-study must be comma-separated integers, got {text!r}") from None
+
+
+def register(app: typer.Typer) -> None:
+    """Add the dataset, train and evaluate commands to ``app``."""
+
+    @app.command()
+    def dataset(
+        shape: Annotated[str, typer.Option(help='"ellipse:0.5", "grain-1" or a descriptor .json')],
+        out: Annotated[Path, typer.Option(help="output directory (dataset.npz + dataset.json)")],
+        pp: Annotated[
+            int, typer.Option(help="particle-particle samples (half train, half test)")
+        ] = 400_000,
+        pw: Annotated[
+            int, typer.Option(help="particle-wall samples (half train, half test)")
+        ] = 100_000,
+        r_max: Annotated[float, typer.Option(help="largest cue/object size ratio")] = 2.0,
+        seed: Annotated[int, typer.Option(help="random seed")] = 0,
+    ) -> None:
+        """Draw and label training/testing samples (paper Section 3.3)."""
+        from .sampling import SamplingConfig, make_dataset
+
+        t0 = time.perf_counter()
+        ds = make_dataset(parse_shape(shape), SamplingConfig(pp, pw, r_max, seed), progress=True)
+        ds.save(out)
+        typer.echo(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
+
+    @app.command()
+    def train(
+        shape: Annotated[str, typer.Option(help='"ellipse:0.5", "grain-1" or a descriptor .json')],
+        out: Annotated[
+            Path, typer.Option(help="model directory to write (e.g. models/ellipse-0.5)")
+        ],
+        data: Annotated[
+            Path | None, typer.Option(help="existing dataset directory to reuse")
+        ] = None,
+        pp: Annotated[int, typer.Option(help="particle-particle samples")] = 400_000,
+        pw: Annotated[int, typer.Option(help="particle-wall samples")] = 100_000,
+        r_max: Annotated[float, typer.Option(help="largest cue/object size ratio")] = 2.0,
+        seed: Annotated[int, typer.Option(help="random seed (data and training)")] = 0,
+        optimizer: Annotated[str, typer.Option(help="lm, adam or lbfgs")] = "lm",
+        hidden: Annotated[str, typer.Option(help="hidden layer widths")] = "15,15,15",
+        shared_regressor: Annotated[
+            bool, typer.Option(help="one multi-output regressor per kind")
+        ] = False,
+        max_epochs: Annotated[int, typer.Option(help="epoch cap per net")] = 5000,
+        max_fail: Annotated[int, typer.Option(help="validation failures before stopping")] = 10,
+        time_limit: Annotated[
+            float | None, typer.Option(help="seconds per net (stop early)")
+        ] = None,
+        max_train: Annotated[int | None, typer.Option(help="cap on training rows per net")] = None,
+        threads: Annotated[int | None, typer.Option(help="torch threads")] = None,
+        results: Annotated[Path | None, typer.Option(help="default results/models/<name>")] = None,
+        evaluate: Annotated[bool, typer.Option(help="evaluate and draw figures afterwards")] = True,
+    ) -> None:
+        """Generate data, train the ten nets and evaluate them, end to end."""
+        from .evaluate import evaluate_model
+        from .sampling import Dataset, SamplingConfig, make_dataset
+        from .train import TrainConfig, train_model
+
+        t0 = time.perf_counter()
+        sh = parse_shape(shape)
+        res_dir = results or Path("results/models") / out.name
+        res_dir.mkdir(parents=True, exist_ok=True)
+        if data is not None:
+            ds = Dataset.load(data)
+        else:
+            ds = make_dataset(sh, SamplingConfig(pp, pw, r_max, seed), progress=True)
+            ds.save(res_dir / "dataset")
+        if ds.shape != sh:
+            raise InputError(f"dataset is for {ds.shape!r}, --shape says {sh!r}")
+        t_data = time.perf_counter() - t0
+        cfg = TrainConfig(
+            optimizer=optimizer,
+            hidden=tuple(_sizes(hidden)),
+            shared_regressor=shared_regressor,
+            max_epochs=max_epochs,
+            max_fail=max_fail,
+            time_limit_s=time_limit,
+            max_train=max_train,
+            seed=seed,
+            threads=threads,
+        )
+        train_model(ds, cfg, out, log_path=res_dir / "training_log.jsonl", name=out.name)
+        t_train = time.perf_counter() - t0 - t_data
+        if evaluate:
+            m = evaluate_model(out, res_dir, data=res_dir / "dataset" if data is None else data)
+            for kind in ("pw", "pp"):
+                te = m[kind]["test"]
+                typer.echo(
+                    f"{kind} test: status {te['status_accuracy_percent']:.3f} %, MAE "
+                    + ", ".join(f"{k} {v:.2e}" for k, v in te["mae"].items() if v is not None)
+                )
+        typer.echo(
+            f"data {t_data:.1f} s, training {t_train:.1f} s, "
+            f"total wall time {time.perf_counter() - t0:.1f} s"
+        )
+
+    @app.command()
+    def evaluate(
+        model: Annotated[str, typer.Argument(help="model directory or shipped model name")],
+        data: Annotated[
+            Path | None, typer.Option(help="dataset directory (default: regenerate)")
+        ] = None,
+        out: Annotated[Path | None, typer.Option(help="default results/models/<name>")] = None,
+        figures: Annotated[bool, typer.Option(help="draw Figs. 9-12 and 32")] = True,
+        size_study: Annotated[
+            str, typer.Option(help="Fig. 9 training sizes, e.g. 1000,5000,20000")
+        ] = "",
+        size_epochs: Annotated[int, typer.Option(help="epoch cap of the Fig. 9 classifiers")] = 200,
+    ) -> None:
+        """Accuracy, MAE and figures of a trained model, in results/models/<name>/."""
+        from .evaluate import evaluate_model
+        from .inference import resolve_model_path
+
+        path = resolve_model_path(model)
+        res_dir = out or Path("results/models") / path.name
+        if data is None and (res_dir / "dataset").exists():
+            data = res_dir / "dataset"
+        m = evaluate_model(path, res_dir, data, figures, _sizes(size_study) or None, size_epochs)
+        typer.echo(json.dumps({k: m[k] for k in ("pp", "pw")}, indent=1))
+        typer.echo(f"wrote {res_dir / 'metrics.json'}")

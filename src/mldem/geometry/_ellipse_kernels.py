@@ -1,0 +1,335 @@
+"""Exact ellipse contact kernels (GeoDEM for ellipses), paper Appendix A.
+
+Ellipse-wall: closed form through the support function. Ellipse-ellipse: the
+boundary of ellipse 1 is mapped to the unit circle, where ellipse 2 becomes a
+conic; its implicit function along the circle is a degree-2 trigonometric
+polynomial Q(t), whose real roots (at most 4) are the boundary intersections.
+They are found as roots of a quartic in u = tan(tau / 2) (tau measured from
+the sample point where |Q| is largest, so no root sits at u = infinity),
+isolated between the critical points of the quartic (which are isolated by the
+critical points of its derivative) and refined by safeguarded Newton, then
+polished by Newton on Q(t). Overlap: line-ellipse intersections (quadratics).
+
+Rules (docs/contact-geometry.md): more than two intersections -> the farthest
+pair; one intersection (tangency) -> not touching; no intersection and one
+ellipse inside the other -> containment contact with n = unit(O1 - O2).
+
+Kernels fill ``out`` (n, 6) = [touching, overlap, px, py, nx, ny] in place.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..errors import InputError
+from .records import OUT_WIDTH
+
+_CHUNK = 512  # pairs per parallel task (one scratch array each)
+_R = 0.5 * np.sqrt(2.0)
+_COS8 = (1.0, _R, 0.0, -_R, -1.0, -_R, 0.0, _R)  # cos(j pi / 4); sin(j pi/4) = _COS8[j + 6]
+
+
+@numba.njit(cache=True, fastmath=False)
+def _poly(c, off, deg, x):
+    """Value and derivative at x of sum_k c[off + k] x**k, k = 0..deg."""
+    f = c[off + deg]
+    df = 0.0
+    for k in range(deg - 1, -1, -1):
+        df = df * x + f
+        f = f * x + c[off + k]
+    return f, df
+
+
+@numba.njit(cache=True, fastmath=False)
+def _bracket_root(c, off, deg, lo, hi, flo):
+    """Root of the polynomial in [lo, hi] where it changes sign (f(lo) = flo): Newton
+    steps, bisection whenever Newton leaves the bracket."""
+    x = 0.5 * (lo + hi)
+    for _ in range(200):
+        f, df = _poly(c, off, deg, x)
+        if f == 0.0:
+            return x
+        if (f < 0.0) == (flo < 0.0):
+            lo = x
+        else:
+            hi = x
+        xn = 0.5 * (lo + hi)
+        if df != 0.0:
+            xt = x - f / df
+            if lo < xt < hi:
+                xn = xt
+        if abs(xn - x) <= 4e-16 * (1.0 + abs(x)) or hi - lo <= 4e-16 * (1.0 + abs(x)):
+            return xn
+        x = xn
+    return x
+
+
+@numba.njit(cache=True, fastmath=False)
+def _roots_in(c, off, deg, ends, n_ends, roots, roots_off):
+    """Roots of the polynomial between consecutive sorted ``ends[0:n_ends]`` where it
+    changes sign; written to roots[roots_off:]; returns how many."""
+    count = 0
+    f_prev, _ = _poly(c, off, deg, ends[0])
+    for i in range(n_ends - 1):
+        f_next, _ = _poly(c, off, deg, ends[i + 1])
+        if (f_prev < 0.0 and f_next > 0.0) or (f_prev > 0.0 and f_next < 0.0):
+            roots[roots_off + count] = _bracket_root(c, off, deg, ends[i], ends[i + 1], f_prev)
+            count += 1
+        f_prev = f_next
+    return count
+
+
+@numba.njit(cache=True, fastmath=False)
+def _quartic_real_roots(p4, p3, p2, p1, p0, w):
+    """Real roots of p4 u^4 + ... + p0 (p4 != 0), ascending, in w[20:24]; returns count.
+
+    Scratch w (>= 32): w[0:5] quartic, w[5:9] its derivative (cubic), w[10:16]
+    interval ends, w[16:19] cubic roots.
+    """
+    inv = 1.0 / p4
+    w[0], w[1], w[2], w[3], w[4] = p0 * inv, p1 * inv, p2 * inv, p3 * inv, 1.0
+    w[5], w[6], w[7], w[8] = w[1], 2.0 * w[2], 3.0 * w[3], 4.0
+    bound = 1.0 + max(max(abs(w[0]), abs(w[1])), max(abs(w[2]), abs(w[3])))
+    # critical points of the cubic: roots of 12 u^2 + 6 a3 u + 2 a2
+    qa, qb, qc = 12.0, 6.0 * w[3], 2.0 * w[2]
+    disc = qb * qb - 4.0 * qa * qc
+    n_ends = 0
+    w[10] = -bound
+    n_ends = 1
+    if disc > 0.0:
+        sq = np.sqrt(disc)
+        q = -0.5 * (qb + sq) if qb >= 0.0 else -0.5 * (qb - sq)
+        e1, e2 = q / qa, qc / q
+        if e1 > e2:
+            e1, e2 = e2, e1
+        if -bound < e1 < bound:
+            w[10 + n_ends] = e1
+            n_ends += 1
+        if -bound < e2 < bound:
+            w[10 + n_ends] = e2
+            n_ends += 1
+    w[10 + n_ends] = bound
+    n_ends += 1
+    n_crit = _roots_in(w, 5, 3, w[10:], n_ends, w, 16)
+    # interval ends for the quartic: -bound, cubic roots, bound
+    w[10] = -bound
+    for k in range(n_crit):
+        w[11 + k] = w[16 + k]
+    w[11 + n_crit] = bound
+    return _roots_in(w, 0, 4, w[10:], n_crit + 2, w, 20)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _line_hit(mx, my, nx, ny, c, s, a, b, cx, cy, oc, os, oa, ob, ocx, ocy):
+    """Signed distance along (nx, ny) from M to where the line meets ellipse (c, s, a, b,
+    centre): the hit inside the other ellipse (oc, os, oa, ob, ocentre) nearest to M,
+    else the nearest hit."""
+    rx, ry = mx - cx, my - cy
+    qx, qy = (c * rx + s * ry) / a, (-s * rx + c * ry) / b
+    vx, vy = (c * nx + s * ny) / a, (-s * nx + c * ny) / b
+    qa = vx * vx + vy * vy
+    qb = qx * vx + qy * vy
+    qc = qx * qx + qy * qy - 1.0
+    disc = max(qb * qb - qa * qc, 0.0)
+    sq = np.sqrt(disc)
+    q = -(qb + sq) if qb >= 0.0 else -(qb - sq)
+    if q == 0.0:
+        return 0.0
+    s1, s2 = q / qa, qc / q
+    best, best_in = 0.0, False
+    for k in range(2):
+        sk = s1 if k == 0 else s2
+        px, py = mx + sk * nx - ocx, my + sk * ny - ocy
+        ux, uy = (oc * px + os * py) / oa, (-os * px + oc * py) / ob
+        inside = ux * ux + uy * uy <= 1.0
+        if k == 0:
+            best, best_in = sk, inside
+        elif (inside and not best_in) or (inside == best_in and abs(sk) < abs(best)):
+            best, best_in = sk, inside
+    return best
+
+
+@numba.njit(cache=True, fastmath=False)
+def _support_point(c, s, a, b, cx, cy, dx, dy):
+    """Point of the ellipse (rotation cos c, sin s; semi-axes a, b; centre) maximizing p.d."""
+    ux, uy = c * dx + s * dy, -s * dx + c * dy
+    h = np.hypot(a * ux, b * uy)
+    bx, by = a * a * ux / h, b * b * uy / h
+    return cx + c * bx - s * by, cy + s * bx + c * by
+
+
+@numba.njit(cache=True, fastmath=False)
+def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
+    """Contact of one ellipse pair (world semi-axes, centres, angles) into out[i]."""
+    for k in range(6):
+        out[i, k] = 0.0
+    dx, dy = x2 - x1, y2 - y1
+    reach = max(a1, b1) + max(a2, b2)
+    if dx * dx + dy * dy >= reach * reach:
+        return
+    c1, s1 = np.cos(t1), np.sin(t1)
+    c2, s2 = np.cos(t2), np.sin(t2)
+    # separating axis along the centre line: h1(u) + h2(-u) < |d| (ellipses are symmetric)
+    h1 = np.hypot(a1 * (c1 * dx + s1 * dy), b1 * (-s1 * dx + c1 * dy))
+    h2 = np.hypot(a2 * (c2 * dx + s2 * dy), b2 * (-s2 * dx + c2 * dy))
+    if h1 + h2 < dx * dx + dy * dy:  # both sides times |d|
+        return
+    # ellipse 2 in the frame of ellipse 1: d' = R1^T d, relative rotation phi
+    ddx, ddy = c1 * dx + s1 * dy, -s1 * dx + c1 * dy
+    cp, sp = c1 * c2 + s1 * s2, c1 * s2 - s1 * c2
+    ia2, ib2 = 1.0 / (a2 * a2), 1.0 / (b2 * b2)
+    g11 = cp * cp * ia2 + sp * sp * ib2
+    g22 = sp * sp * ia2 + cp * cp * ib2
+    g12 = cp * sp * (ia2 - ib2)
+    # conic q^T A q + 2 bv.q + cc with q on the unit circle (q = S1^-1 R1^T (p - O1))
+    A11, A22, A12 = a1 * a1 * g11, b1 * b1 * g22, a1 * b1 * g12
+    bvx = -a1 * (g11 * ddx + g12 * ddy)
+    bvy = -b1 * (g12 * ddx + g22 * ddy)
+    cc = g11 * ddx * ddx + 2.0 * g12 * ddx * ddy + g22 * ddy * ddy - 1.0
+    k0 = 0.5 * (A11 + A22) + cc
+    k1, k2 = 2.0 * bvx, 2.0 * bvy
+    k3, k4 = 0.5 * (A11 - A22), A12
+    # base angle: the sample of |Q| largest, so no root lies at u = infinity
+    big, t0, q_at_t0 = -1.0, 0.0, 0.0
+    for j in range(8):
+        cj, sj = _COS8[j], _COS8[(j + 6) % 8]
+        qj = k0 + k1 * cj + k2 * sj + k3 * _COS8[(2 * j) % 8] + k4 * _COS8[(2 * j + 6) % 8]
+        if abs(qj) > big:
+            big, t0, q_at_t0 = abs(qj), 0.25 * np.pi * j, qj
+    base = t0 + np.pi
+    cb, sb = np.cos(base), np.sin(base)
+    c2b, s2b = np.cos(2 * base), np.sin(2 * base)
+    r1, r2 = k1 * cb + k2 * sb, k2 * cb - k1 * sb
+    r3, r4 = k3 * c2b + k4 * s2b, k4 * c2b - k3 * s2b
+    n_roots = _quartic_real_roots(
+        k0 - r1 + r3, 2.0 * r2 - 4.0 * r4, 2.0 * k0 - 6.0 * r3, 2.0 * r2 + 4.0 * r4, k0 + r1 + r3, w
+    )
+    if n_roots < 2:
+        if n_roots == 1:
+            return  # tangency: zero overlap
+        one_in_two = q_at_t0 < 0.0
+        ex, ey = ddx / a1, ddy / b1
+        two_in_one = ex * ex + ey * ey < 1.0
+        if not (one_in_two or two_in_one):
+            return
+        nrm = np.hypot(dx, dy)
+        nx, ny = (-dx / nrm, -dy / nrm) if nrm > 0.0 else (1.0, 0.0)
+        px2, py2 = _support_point(c2, s2, a2, b2, x2, y2, nx, ny)
+        px1, py1 = _support_point(c1, s1, a1, b1, x1, y1, -nx, -ny)
+        out[i, 0] = 1.0
+        out[i, 1] = nx * (px2 - px1) + ny * (py2 - py1)
+        out[i, 2], out[i, 3] = 0.5 * (px1 + px2), 0.5 * (py1 + py2)
+        out[i, 4], out[i, 5] = nx, ny
+        return
+    # intersection points, Newton-polished on Q(t), in world coordinates (w[24:32])
+    for k in range(n_roots):
+        t = base + 2.0 * np.arctan(w[20 + k])
+        for _ in range(1):
+            ct, st = np.cos(t), np.sin(t)
+            c2t, s2t = ct * ct - st * st, 2.0 * st * ct
+            f = k0 + k1 * ct + k2 * st + k3 * c2t + k4 * s2t
+            df = -k1 * st + k2 * ct - 2.0 * k3 * s2t + 2.0 * k4 * c2t
+            if df != 0.0 and abs(f) < 0.01 * abs(df):
+                t -= f / df
+        ex, ey = a1 * np.cos(t), b1 * np.sin(t)
+        w[24 + 2 * k] = x1 + c1 * ex - s1 * ey
+        w[25 + 2 * k] = y1 + s1 * ex + c1 * ey
+    best, ia, ib = -1.0, 0, 1
+    for p in range(n_roots):
+        for q in range(p + 1, n_roots):
+            ddxp = w[24 + 2 * q] - w[24 + 2 * p]
+            ddyp = w[25 + 2 * q] - w[25 + 2 * p]
+            dd = ddxp * ddxp + ddyp * ddyp
+            if dd > best:
+                best, ia, ib = dd, p, q
+    ix1, iy1 = w[24 + 2 * ia], w[25 + 2 * ia]
+    ix2, iy2 = w[24 + 2 * ib], w[25 + 2 * ib]
+    chord = np.sqrt(best)
+    if chord == 0.0:
+        return
+    tx, ty = (ix2 - ix1) / chord, (iy2 - iy1) / chord
+    nx, ny = ty, -tx  # tangent rotated clockwise
+    mx, my = 0.5 * (ix1 + ix2), 0.5 * (iy1 + iy2)
+    if nx * (x1 - mx) + ny * (y1 - my) < 0.0:
+        nx, ny = -nx, -ny
+    sn1 = _line_hit(mx, my, nx, ny, c1, s1, a1, b1, x1, y1, c2, s2, a2, b2, x2, y2)
+    sn2 = _line_hit(mx, my, nx, ny, c2, s2, a2, b2, x2, y2, c1, s1, a1, b1, x1, y1)
+    out[i, 0] = 1.0
+    out[i, 1] = abs(sn1 - sn2)
+    out[i, 2], out[i, 3] = mx, my
+    out[i, 4], out[i, 5] = nx, ny
+
+
+@numba.njit(parallel=True, cache=True, fastmath=False)
+def _ellipse_ellipse_kernel(semi1, semi2, size1, pose1, size2, pose2, out):
+    n = out.shape[0]
+    n_chunks = (n + _CHUNK - 1) // _CHUNK
+    for ch in numba.prange(n_chunks):
+        w = np.empty(32)
+        for i in range(ch * _CHUNK, min(n, (ch + 1) * _CHUNK)):
+            _pair(
+                semi1[0] * size1[i], semi1[1] * size1[i], pose1[i, 0], pose1[i, 1], pose1[i, 2],
+                semi2[0] * size2[i], semi2[1] * size2[i], pose2[i, 0], pose2[i, 1], pose2[i, 2],
+                w, out, i,
+            )  # fmt: skip
+
+
+@numba.njit(parallel=True, cache=True, fastmath=False)
+def _ellipse_wall_kernel(semi, size, pose, wall, out):
+    for i in numba.prange(out.shape[0]):
+        a, b = semi[0] * size[i], semi[1] * size[i]
+        x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+        wx, wy = np.sin(wall[i, 0]), -np.cos(wall[i, 0])
+        f_centre = x * wx + y * wy - wall[i, 1]
+        for k in range(6):
+            out[i, k] = 0.0
+        if abs(f_centre) >= max(a, b):
+            continue
+        side = 1.0 if f_centre >= 0.0 else -1.0
+        c, s = np.cos(th), np.sin(th)
+        ax, ay = _support_point(c, s, a, b, x, y, -side * wx, -side * wy)
+        f_deep = ax * wx + ay * wy - wall[i, 1]
+        depth = -side * f_deep
+        if depth <= 0.0:
+            continue
+        u = f_deep / (f_deep - f_centre)
+        out[i, 0] = 1.0
+        out[i, 1] = depth
+        out[i, 2] = ax + 0.5 * u * (x - ax)
+        out[i, 3] = ay + 0.5 * u * (y - ay)
+        out[i, 4], out[i, 5] = side * wx, side * wy
+
+
+def _check(name: str, arr: np.ndarray, shape: tuple) -> None:
+    if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+        raise InputError(f"{name} must be a C-contiguous float64 array, got {arr.dtype}")
+    if arr.shape != shape:
+        raise InputError(f"{name} must have shape {shape}, got {arr.shape}")
+
+
+def ellipse_ellipse(semi1, semi2, size1, pose1, size2, pose2, out) -> None:
+    """Fill out (n, 6) with ellipse-ellipse contacts.
+
+    semi1, semi2: (a, b) semi-axes of the unit templates (2,); size1, size2 (n,)
+    equivalent diameters; pose1, pose2 (n, 3) = (x, y, angle rad); all float64.
+    """
+    n = out.shape[0]
+    for name, arr, shape in (
+        ("semi1", semi1, (2,)), ("semi2", semi2, (2,)), ("size1", size1, (n,)),
+        ("pose1", pose1, (n, 3)), ("size2", size2, (n,)), ("pose2", pose2, (n, 3)),
+        ("out", out, (n, OUT_WIDTH)),
+    ):  # fmt: skip
+        _check(name, arr, shape)
+    _ellipse_ellipse_kernel(semi1, semi2, size1, pose1, size2, pose2, out)
+
+
+def ellipse_wall(semi, size, pose, wall, out) -> None:
+    """Fill out (n, 6) with ellipse-wall contacts; wall (n, 2) = (alpha rad, d_o)."""
+    n = out.shape[0]
+    for name, arr, shape in (
+        ("semi", semi, (2,)), ("size", size, (n,)), ("pose", pose, (n, 3)),
+        ("wall", wall, (n, 2)), ("out", out, (n, OUT_WIDTH)),
+    ):  # fmt: skip
+        _check(name, arr, shape)
+    _ellipse_wall_kernel(semi, size, pose, wall, out)

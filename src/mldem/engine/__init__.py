@@ -1,0 +1,17 @@
+"""The DEM engine: Simulation, walls, contact law, damping, records."""
+
+from .contact_law import LinearSpring, LocalDamping
+from .record import ContactSnapshot, Record
+from .simulation import Simulation
+from .state import ParticleState
+from .walls import Wall
+
+__all__ = [
+    "ContactSnapshot",
+    "LinearSpring",
+    "LocalDamping",
+    "ParticleState",
+    "Record",
+    "Simulation",
+    "Wall",
+]

@@ -1,0 +1,424 @@
+"""Numba kernels of one DEM step (private; wrappers in simulation.py / broadphase.py).
+
+Time stepping is velocity Verlet (= central difference with half-step
+velocities): v(n+1/2) = v(n) + dt/2 F(n)/m; x(n+1) = x(n) + dt v(n+1/2);
+F(n+1) from x(n+1) and v(n+1/2); v(n+1) = v(n+1/2) + dt/2 F(n+1)/m.
+Velocity-dependent forces (tangential increment, dashpot, local damping) use
+v(n+1/2), the velocity that actually carried x(n) to x(n+1).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .buffers import (
+    ACC_DAMPING,
+    ACC_FRICTION,
+    ACC_STRAIN,
+    ACC_WALL_WORK,
+    OUT_FN,
+    OUT_FS,
+    OUT_TOUCH,
+    PRM_ALPHA,
+    PRM_CORRECT,
+    PRM_DT,
+    PRM_GX,
+    PRM_GY,
+    PRM_INC,
+)
+from .contact_law import LAW_KN, LAW_KT, LAW_MU, LAW_TENSION, LAW_Z
+from .walls import (
+    W_ACTIVE,
+    W_ALPHA,
+    W_CX,
+    W_CY,
+    W_DO,
+    W_INF,
+    W_OM,
+    W_VX,
+    W_VY,
+    W_X0,
+    W_X1,
+    W_Y0,
+    W_Y1,
+)
+
+
+@numba.njit(cache=True)
+def predict(p, dt):
+    """Half kick and drift of all particles; returns the largest displacement since ref_pos."""
+    d2max = 0.0
+    for i in range(p.mass.shape[0]):
+        im = 1.0 / p.mass[i]
+        vx = p.vel[i, 0] + 0.5 * dt * p.force[i, 0] * im
+        vy = p.vel[i, 1] + 0.5 * dt * p.force[i, 1] * im
+        p.vel[i, 0] = vx
+        p.vel[i, 1] = vy
+        p.pos[i, 0] += dt * vx
+        p.pos[i, 1] += dt * vy
+        w = p.omega[i] + 0.5 * dt * p.torque[i] / p.inertia[i]
+        p.omega[i] = w
+        p.angle[i] += dt * w
+        dx = p.pos[i, 0] - p.ref_pos[i, 0]
+        dy = p.pos[i, 1] - p.ref_pos[i, 1]
+        d2 = dx * dx + dy * dy
+        if d2 > d2max:
+            d2max = d2
+    return math.sqrt(d2max)
+
+
+@numba.njit(cache=True)
+def build_pairs(pos, radius, skin, cell, x0, y0, nx, ny):
+    """Cell-list broad phase: all pairs i < j with |x_i - x_j| < r_i + r_j + skin, (M, 2).
+
+    ``cell`` >= 2 max(radius) + skin; the grid of nx * ny cells starts at (x0, y0)
+    (positions outside are clamped into the border cells, which stays exact).
+    """
+    n = pos.shape[0]
+    ncell = nx * ny
+    cell_of = np.empty(n, dtype=np.int64)
+    count = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(n):
+        cx = min(max(int((pos[i, 0] - x0) / cell), 0), nx - 1)
+        cy = min(max(int((pos[i, 1] - y0) / cell), 0), ny - 1)
+        cell_of[i] = cy * nx + cx
+        count[cell_of[i] + 1] += 1
+    for c in range(ncell):
+        count[c + 1] += count[c]
+    start = count.copy()
+    order = np.empty(n, dtype=np.int64)
+    fill = count[:-1].copy()
+    for i in range(n):
+        order[fill[cell_of[i]]] = i
+        fill[cell_of[i]] += 1
+    per = np.zeros(n + 1, dtype=np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            for i in range(n):
+                per[i + 1] += per[i]
+            out = np.empty((per[n], 2), dtype=np.int64)
+        else:
+            out = np.empty((0, 2), dtype=np.int64)
+        for i in range(n):
+            ci = cell_of[i]
+            cx = ci % nx
+            cy = ci // nx
+            k = per[i]
+            m = 0
+            for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+                for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+                    g = gy * nx + gx
+                    for s in range(start[g], start[g + 1]):
+                        j = order[s]
+                        if j <= i:
+                            continue
+                        dx = pos[i, 0] - pos[j, 0]
+                        dy = pos[i, 1] - pos[j, 1]
+                        r = radius[i] + radius[j] + skin
+                        if dx * dx + dy * dy < r * r:
+                            if sweep == 1:
+                                out[k + m, 0] = i
+                                out[k + m, 1] = j
+                            m += 1
+            if sweep == 0:
+                per[i + 1] = m
+    return out
+
+
+@numba.njit(cache=True)
+def gather_pairs(p, pb):
+    """Compact the candidates whose bounding circles overlap now into the resolver inputs.
+
+    Fills pb.act, size/pose arrays and pb.group_cnt; clears the history of the
+    others (they cannot touch). Returns the number of active rows.
+    """
+    k = 0
+    for g in range(pb.group_off.shape[0] - 1):
+        first = k
+        for c in range(pb.group_off[g], pb.group_off[g + 1]):
+            i = pb.pairs[c, 0]
+            j = pb.pairs[c, 1]
+            dx = p.pos[i, 0] - p.pos[j, 0]
+            dy = p.pos[i, 1] - p.pos[j, 1]
+            r = p.radius[i] + p.radius[j]
+            if dx * dx + dy * dy < r * r:
+                pb.act[k] = c
+                pb.size1[k] = p.size[i]
+                pb.size2[k] = p.size[j]
+                pb.pose1[k, 0] = p.pos[i, 0]
+                pb.pose1[k, 1] = p.pos[i, 1]
+                pb.pose1[k, 2] = p.angle[i]
+                pb.pose2[k, 0] = p.pos[j, 0]
+                pb.pose2[k, 1] = p.pos[j, 1]
+                pb.pose2[k, 2] = p.angle[j]
+                k += 1
+            else:
+                pb.hist[c] = 0.0
+        pb.group_cnt[g] = k - first
+    return k
+
+
+@numba.njit(cache=True)
+def _wall_distance(walls, w, x, y):
+    """Distance (m) from (x, y) to wall w (segment or infinite line)."""
+    x0 = walls[w, W_X0]
+    y0 = walls[w, W_Y0]
+    ux = walls[w, W_X1] - x0
+    uy = walls[w, W_Y1] - y0
+    s = ((x - x0) * ux + (y - y0) * uy) / (ux * ux + uy * uy)
+    if walls[w, W_INF] < 0.5:
+        s = min(max(s, 0.0), 1.0)
+    dx = x - (x0 + s * ux)
+    dy = y - (y0 + s * uy)
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@numba.njit(cache=True)
+def gather_walls(p, shape_id, n_shapes, wb):
+    """Particle-wall candidates (bounding circle reaches the wall), grouped by shape."""
+    k = 0
+    n_walls = wb.walls.shape[0]
+    for s in range(n_shapes):
+        first = k
+        for i in range(p.mass.shape[0]):
+            if shape_id[i] != s:
+                continue
+            for w in range(n_walls):
+                if wb.walls[w, W_ACTIVE] < 0.5:
+                    continue
+                if _wall_distance(wb.walls, w, p.pos[i, 0], p.pos[i, 1]) < p.radius[i]:
+                    wb.idx[k, 0] = i
+                    wb.idx[k, 1] = w
+                    wb.size[k] = p.size[i]
+                    wb.pose[k, 0] = p.pos[i, 0]
+                    wb.pose[k, 1] = p.pos[i, 1]
+                    wb.pose[k, 2] = p.angle[i]
+                    wb.line[k, 0] = wb.walls[w, W_ALPHA]
+                    wb.line[k, 1] = wb.walls[w, W_DO]
+                    k += 1
+                else:
+                    wb.hist[i, w] = 0.0
+        wb.group_cnt[s] = k - first
+    return k
+
+
+@numba.njit(cache=True)
+def _law(law, overlap, vn, vt, m_eff, fs_old, dt, inc):
+    """Linear spring with dashpot and Coulomb-capped incremental tangential spring.
+
+    vn, vt: relative velocity of particle 1 w.r.t. 2 at the contact point along
+    the normal (toward 1) and tangent; the overlap rate is -vn. Returns
+    (Fn, Fs, friction dissipated, damping dissipated, strain energy) for this
+    step; Fn along n and Fs along t act on particle 1.
+    """
+    kn = law[LAW_KN]
+    kt = law[LAW_KT]
+    c = 2.0 * law[LAW_Z] * math.sqrt(kn * m_eff)
+    fn = kn * overlap - c * vn
+    if fn < 0.0 and law[LAW_TENSION] < 0.5:
+        fn = 0.0
+    damp = -(fn - kn * overlap) * vn * dt * inc
+    fs = 0.0
+    fric = 0.0
+    strain = 0.5 * kn * overlap * overlap
+    if kt > 0.0:
+        trial = fs_old - kt * vt * dt * inc
+        cap = law[LAW_MU] * abs(fn)
+        if abs(trial) > cap:
+            fs = math.copysign(cap, trial)
+            fric = cap * (abs(trial) - cap) / kt
+        else:
+            fs = trial
+        strain += 0.5 * fs * fs / kt
+    return fn, fs, fric, damp, strain
+
+
+@numba.njit(cache=True)
+def _pair_contact(k, p, law, pb, dt, inc):
+    """Contact law of active pair row k; writes hist, out and fbuf rows; returns energies."""
+    c = pb.act[k]
+    i = pb.pairs[c, 0]
+    j = pb.pairs[c, 1]
+    overlap = pb.geo[k, 1]
+    if pb.geo[k, 0] < 0.5 or not overlap > 0.0:
+        pb.hist[c] = 0.0
+        for q in range(3):
+            pb.out[k, q] = 0.0
+        for q in range(4):
+            pb.fbuf[k, q] = 0.0
+        return 0.0, 0.0, 0.0
+    mx = pb.geo[k, 2]
+    my = pb.geo[k, 3]
+    nx = pb.geo[k, 4]
+    ny = pb.geo[k, 5]
+    tx = -ny
+    ty = nx
+    rix = mx - p.pos[i, 0]  # r = M - O = -branch
+    riy = my - p.pos[i, 1]
+    rjx = mx - p.pos[j, 0]
+    rjy = my - p.pos[j, 1]
+    # exact relative velocity of 1 w.r.t. 2 at M: v + omega x r (omega x r = omega (-ry, rx));
+    # its tangential part equals the paper's (v_p - v_q).t - (w_p l_p + w_q l_q) when the
+    # branch vectors are parallel to n (disks), and is the correct one otherwise.
+    vrx = (p.vel[i, 0] - p.omega[i] * riy) - (p.vel[j, 0] - p.omega[j] * rjy)
+    vry = (p.vel[i, 1] + p.omega[i] * rix) - (p.vel[j, 1] + p.omega[j] * rjx)
+    vn = vrx * nx + vry * ny
+    vt = vrx * tx + vry * ty
+    m_eff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j])
+    # the history is a scalar along t, so it turns with the contact frame
+    fn, fs, fric, damp, strain = _law(law, overlap, vn, vt, m_eff, pb.hist[c], dt, inc)
+    pb.hist[c] = fs
+    fx = fn * nx + fs * tx
+    fy = fn * ny + fs * ty
+    pb.out[k, OUT_TOUCH] = 1.0
+    pb.out[k, OUT_FN] = fn
+    pb.out[k, OUT_FS] = fs
+    pb.fbuf[k, 0] = fx
+    pb.fbuf[k, 1] = fy
+    pb.fbuf[k, 2] = rix * fy - riy * fx
+    pb.fbuf[k, 3] = -(rjx * fy - rjy * fx)
+    return fric, damp, strain
+
+
+@numba.njit(cache=True)
+def pair_law_serial(p, law, pb, n_act, dt, inc):
+    """Contact law on all active pairs; returns (friction, damping, strain) energies."""
+    e0 = 0.0
+    e1 = 0.0
+    e2 = 0.0
+    for k in range(n_act):
+        a, b, c = _pair_contact(k, p, law, pb, dt, inc)
+        e0 += a
+        e1 += b
+        e2 += c
+    return e0, e1, e2
+
+
+@numba.njit(cache=True, parallel=True)
+def pair_law_parallel(p, law, pb, n_act, dt, inc):
+    """Same as pair_law_serial, rows split over threads (each row writes only its own outputs)."""
+    e0 = 0.0
+    e1 = 0.0
+    e2 = 0.0
+    for k in numba.prange(n_act):
+        a, b, c = _pair_contact(k, p, law, pb, dt, inc)
+        e0 += a
+        e1 += b
+        e2 += c
+    return e0, e1, e2
+
+
+@numba.njit(cache=True)
+def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, pair_e):
+    """Sum pair forces, add wall contacts, tethers, gravity and local damping, then
+    finish the step with the second half kick (when prm[PRM_CORRECT]); updates acc."""
+    dt = prm[PRM_DT]
+    inc = prm[PRM_INC]
+    n = p.mass.shape[0]
+    for i in range(n):
+        p.force[i, 0] = p.mass[i] * prm[PRM_GX]
+        p.force[i, 1] = p.mass[i] * prm[PRM_GY]
+        p.torque[i] = 0.0
+    for k in range(n_act):
+        if pb.out[k, OUT_TOUCH] > 0.5:
+            c = pb.act[k]
+            i = pb.pairs[c, 0]
+            j = pb.pairs[c, 1]
+            p.force[i, 0] += pb.fbuf[k, 0]
+            p.force[i, 1] += pb.fbuf[k, 1]
+            p.force[j, 0] -= pb.fbuf[k, 0]
+            p.force[j, 1] -= pb.fbuf[k, 1]
+            p.torque[i] += pb.fbuf[k, 2]
+            p.torque[j] += pb.fbuf[k, 3]
+    fric = pair_e[0]
+    damp = pair_e[1]
+    strain = pair_e[2]
+    wall_work = 0.0
+    walls = wb.walls
+    for w in range(walls.shape[0]):
+        wb.force[w, 0] = 0.0
+        wb.force[w, 1] = 0.0
+    for k in range(n_w):
+        i = wb.idx[k, 0]
+        w = wb.idx[k, 1]
+        overlap = wb.geo[k, 1]
+        mx = wb.geo[k, 2]
+        my = wb.geo[k, 3]
+        touching = wb.geo[k, 0] > 0.5 and overlap > 0.0
+        if touching and walls[w, W_INF] < 0.5:
+            ux = walls[w, W_X1] - walls[w, W_X0]
+            uy = walls[w, W_Y1] - walls[w, W_Y0]
+            s = ((mx - walls[w, W_X0]) * ux + (my - walls[w, W_Y0]) * uy) / (ux * ux + uy * uy)
+            touching = 0.0 <= s <= 1.0
+        if not touching:
+            wb.hist[i, w] = 0.0
+            for q in range(3):
+                wb.out[k, q] = 0.0
+            continue
+        nx = wb.geo[k, 4]
+        ny = wb.geo[k, 5]
+        tx = -ny
+        ty = nx
+        rx = mx - p.pos[i, 0]
+        ry = my - p.pos[i, 1]
+        om = walls[w, W_OM]
+        vwx = walls[w, W_VX] - om * (my - walls[w, W_CY])
+        vwy = walls[w, W_VY] + om * (mx - walls[w, W_CX])
+        vrx = p.vel[i, 0] - p.omega[i] * ry - vwx
+        vry = p.vel[i, 1] + p.omega[i] * rx - vwy
+        vn = vrx * nx + vry * ny
+        vt = vrx * tx + vry * ty
+        fn, fs, e0, e1, e2 = _law(law, overlap, vn, vt, p.mass[i], wb.hist[i, w], dt, inc)
+        wb.hist[i, w] = fs
+        fx = fn * nx + fs * tx
+        fy = fn * ny + fs * ty
+        wb.out[k, OUT_TOUCH] = 1.0
+        wb.out[k, OUT_FN] = fn
+        wb.out[k, OUT_FS] = fs
+        p.force[i, 0] += fx
+        p.force[i, 1] += fy
+        p.torque[i] += rx * fy - ry * fx
+        wb.force[w, 0] -= fx
+        wb.force[w, 1] -= fy
+        wall_work += (fx * vwx + fy * vwy) * dt * inc
+        fric += e0
+        damp += e1
+        strain += e2
+    for q in range(tethers.shape[0]):
+        i = int(tethers[q, 0])
+        dx = p.pos[i, 0] - tethers[q, 1]
+        dy = p.pos[i, 1] - tethers[q, 2]
+        dist = math.sqrt(dx * dx + dy * dy)
+        ext = dist - tethers[q, 3]
+        if ext > 0.0:
+            f = tethers[q, 4] * ext / dist
+            p.force[i, 0] -= f * dx
+            p.force[i, 1] -= f * dy
+            strain += 0.5 * tethers[q, 4] * ext * ext
+    alpha = prm[PRM_ALPHA]
+    if alpha > 0.0:
+        for i in range(n):
+            for d in range(2):
+                v = p.vel[i, d]
+                if v != 0.0:
+                    fd = -alpha * abs(p.force[i, d]) * math.copysign(1.0, v)
+                    p.force[i, d] += fd
+                    damp -= fd * v * dt * inc
+            w = p.omega[i]
+            if w != 0.0:
+                md = -alpha * abs(p.torque[i]) * math.copysign(1.0, w)
+                p.torque[i] += md
+                damp -= md * w * dt * inc
+    if prm[PRM_CORRECT] > 0.5:
+        for i in range(n):
+            im = 0.5 * dt / p.mass[i]
+            p.vel[i, 0] += im * p.force[i, 0]
+            p.vel[i, 1] += im * p.force[i, 1]
+            p.omega[i] += 0.5 * dt * p.torque[i] / p.inertia[i]
+    acc[ACC_FRICTION] += fric
+    acc[ACC_DAMPING] += damp
+    acc[ACC_WALL_WORK] += wall_work
+    acc[ACC_STRAIN] = strain

@@ -1,0 +1,92 @@
+"""What a run returns: time series of the particle state, energies, contacts and walls."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..shapes import Shape
+
+ENERGY_KEYS = (
+    "kinetic",
+    "rotational",
+    "gravitational",
+    "strain",
+    "friction_dissipated",
+    "damping_dissipated",
+    "wall_work",
+)
+
+
+@dataclass
+class ContactSnapshot:
+    """Touching contacts at one record, k of them.
+
+    pairs[k,2] int: (i, j) particle indices, or (i, -1 - wall_index) for a
+    wall contact; point[k,2] contact point M (m); normal[k,2] unit normal
+    toward particle i; normal_force[k] (N/m, >= 0 unless the law allows
+    tension); shear_force[k] (N/m) along the tangent (normal rotated
+    anticlockwise by 90 deg), acting on particle i.
+    """
+
+    pairs: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    normal_force: np.ndarray
+    shear_force: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+
+@dataclass
+class Record:
+    """Frames of one :meth:`Simulation.run`, T records of N particles and W walls.
+
+    time[T] (s); position[T,N,2] (m); angle[T,N] (rad); velocity[T,N,2] (m/s);
+    omega[T,N] (rad/s); size[N] (m, equivalent diameter); shape_id[N];
+    shapes (list of Shape, index = shape_id); density[N] (kg/m^3);
+    energy: dict of [T] arrays (J per m of thickness) with keys ENERGY_KEYS;
+    ``friction_dissipated``, ``damping_dissipated`` and ``wall_work`` are
+    cumulative since t = 0 of the simulation, so kinetic + rotational +
+    gravitational + strain + friction_dissipated + damping_dissipated -
+    wall_work stays constant; contacts: list of T ContactSnapshot; walls:
+    list of T arrays [W,2,2] of end points (line walls clipped to
+    +-1000 m along the line from their foot point; removed walls NaN);
+    wall_force[T,W,2] total contact force exerted by the particles on each
+    wall (N/m; zero for removed walls); config: Simulation.config().
+    """
+
+    time: np.ndarray
+    position: np.ndarray
+    angle: np.ndarray
+    velocity: np.ndarray
+    omega: np.ndarray
+    size: np.ndarray
+    shape_id: np.ndarray
+    shapes: list[Shape]
+    density: np.ndarray
+    energy: dict[str, np.ndarray]
+    contacts: list[ContactSnapshot] = field(default_factory=list)
+    walls: list[np.ndarray] = field(default_factory=list)
+    wall_force: np.ndarray | None = None
+    config: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+    def total_energy(self) -> np.ndarray:
+        """kinetic + rotational + gravitational + strain (J/m), [T]."""
+        e = self.energy
+        return e["kinetic"] + e["rotational"] + e["gravitational"] + e["strain"]
+
+    def energy_balance(self) -> np.ndarray:
+        """Total mechanical energy plus dissipation minus wall work, [T]; constant if consistent."""
+        e = self.energy
+        return (
+            self.total_energy()
+            + e["friction_dissipated"]
+            + e["damping_dissipated"]
+            - e["wall_work"]
+        )

@@ -1,5 +1,6 @@
 """mldem: 2D DEM for irregular particles with exact (GeoDEM) or learned (NetDEM) contacts."""
 
+from .engine import LinearSpring, LocalDamping, Record, Simulation, Wall
 from .geometry import Contact, ContactBatch, GeometricResolver
 from .shapes import Ellipse, FourierShape, Polygon, Shape
 
@@ -11,7 +12,12 @@ __all__ = [
     "Ellipse",
     "FourierShape",
     "GeometricResolver",
+    "LinearSpring",
+    "LocalDamping",
     "Polygon",
+    "Record",
     "Shape",
+    "Simulation",
+    "Wall",
     "__version__",
 ]

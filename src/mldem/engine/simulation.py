@@ -20,7 +20,6 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from .. import __version__
 from ..errors import InputError, require_finite
 from ..shapes import Shape
 from . import _kernels
@@ -619,6 +618,8 @@ class Simulation:
                     "active": bool(row[W_ACTIVE] > 0.5),
                 }
             )
+        from .. import __version__
+
         return {
             "mldem_version": __version__,
             "resolver": repr(self.resolver),

@@ -11,7 +11,6 @@ from __future__ import annotations
 import importlib
 import json
 import shutil
-import signal
 import time
 from pathlib import Path
 from typing import Annotated
@@ -25,7 +24,7 @@ SUBCOMMAND_MODULES = ("mldem.ml.cli", "mldem.experiments.cli", "mldem.demo")
 
 EXIT_INPUT_ERROR = 2
 EXIT_INTERRUPTED = 130  # conventional status after SIGINT
-INTERRUPT_CHECK_STEPS = 50  # steps between checks for a pending Ctrl-C
+CHECKPOINT_NAME = "checkpoint.npz"
 
 
 class _MldemGroup(TyperGroup):
@@ -57,10 +56,6 @@ def version() -> None:
     typer.echo(f"mldem {__version__}")
 
 
-class _Interrupted(Exception):
-    """Raised between steps after Ctrl-C so the run stops in a consistent state."""
-
-
 def _json_default(obj):
     import numpy as np
 
@@ -75,8 +70,7 @@ def _write_json(path: Path, data) -> None:
     path.write_text(json.dumps(data, indent=2, default=_json_default, sort_keys=True) + "\n")
 
 
-def _summary(record, deck_path: Path, wall_s: float, dt: float, outputs: list[str]) -> dict:
-    steps = round(float(record.time[-1] - record.time[0]) / dt) if len(record.time) else 0
+def _summary(record, deck_path: Path, wall_s: float, steps: int, outputs: list[str]) -> dict:
     final = {k: float(v[-1]) for k, v in record.energy.items() if len(v)}
     return {
         "deck": str(deck_path),
@@ -115,28 +109,20 @@ def run(
         run_kwargs["duration"] = duration
     _write_json(out / "config.json", sim.config())
 
-    interrupted = {"flag": False}
-
-    def on_sigint(signum, frame):
-        interrupted["flag"] = True
-        signal.signal(signal.SIGINT, previous)  # a second Ctrl-C stops at once
-
-    def stop_if_interrupted(*_args) -> None:
-        if interrupted["flag"]:
-            raise _Interrupted
-
-    sim.add_callback(stop_if_interrupted, every_steps=INTERRUPT_CHECK_STEPS)
-    previous = signal.signal(signal.SIGINT, on_sigint)
+    checkpoint = out / CHECKPOINT_NAME
+    checkpoint.unlink(missing_ok=True)  # a stale one must not pass for this run's
+    steps_before = sim.step_count
     start = time.perf_counter()
     try:
-        record = sim.run(**run_kwargs, progress=progress)
-    except (_Interrupted, KeyboardInterrupt):
-        path = out / "checkpoint.h5"
-        sim.save_checkpoint(path)
-        typer.echo(f"interrupted at t = {sim.time:.6g} s; checkpoint saved to {path}", err=True)
+        # the engine stops at a step boundary on Ctrl-C and writes the checkpoint
+        record = sim.run(**run_kwargs, progress=progress, checkpoint_path=checkpoint)
+    except KeyboardInterrupt:
+        if not checkpoint.exists():
+            sim.save_checkpoint(checkpoint)
+        typer.echo(
+            f"interrupted at t = {sim.time:.6g} s; checkpoint saved to {checkpoint}", err=True
+        )
         raise typer.Exit(EXIT_INTERRUPTED) from None
-    finally:
-        signal.signal(signal.SIGINT, previous)
     wall_s = time.perf_counter() - start
 
     outputs = ["deck.toml", "config.json"]
@@ -148,10 +134,11 @@ def run(
         write_vtk(record, out / "vtk", frames=frames)
         outputs.append("vtk/")
     if spec.output.checkpoint:
-        sim.save_checkpoint(out / "checkpoint.h5")
-        outputs.append("checkpoint.h5")
+        sim.save_checkpoint(checkpoint)
+        outputs.append(CHECKPOINT_NAME)
     outputs.append("summary.json")
-    _write_json(out / "summary.json", _summary(record, deck, wall_s, spec.run.dt, outputs))
+    steps = sim.step_count - steps_before
+    _write_json(out / "summary.json", _summary(record, deck, wall_s, steps, outputs))
     typer.echo(f"wrote {', '.join(outputs)} under {out}")
 
 

@@ -665,17 +665,15 @@ def _apply(sim, wall, event: WallEvent) -> None:
 
 
 def _schedule(sim, wall, events: list[WallEvent]) -> None:
-    """Apply events at t = 0 now; the others from a callback at their time."""
-    pending = [e for e in events if e.at > 0.0]
-    for e in events:
-        if e.at <= 0.0:
-            _apply(sim, wall, e)
-    if not pending:
-        return
-    half_dt = 0.5 * sim.dt
+    """Apply events at step 0 now, the others from one-shot callbacks at step round(at / dt)."""
+    for event in events:
+        step = round(event.at / sim.dt)
+        if step == 0:
+            _apply(sim, wall, event)
+            continue
 
-    def fire(sim_) -> None:
-        while pending and sim_.time >= pending[0].at - half_dt:
-            _apply(sim_, wall, pending.pop(0))
+        def fire(sim_, event=event, step=step) -> None:
+            if sim_.step_count == step:
+                _apply(sim_, wall, event)
 
-    sim.add_callback(fire, every_steps=1)
+        sim.add_callback(fire, every_steps=step)

@@ -211,3 +211,66 @@ def test_example_decks_are_valid(path):
 def test_ellipse_spec_builds_the_shape():
     deck = parse_deck(_deck())
     assert deck.shapes["ell"].build() == Ellipse(0.5)
+
+
+def _free_fall_deck(**changes):
+    raw = _deck(damping={"type": "none"}, **changes)
+    raw["walls"] = [{"type": "line", "alpha": 0.0, "d_o": -0.5}]  # floor y = -0.5, out of reach
+    return raw
+
+
+def test_deck_builds_and_runs_a_few_steps_in_free_fall():
+    from mldem.deck import build_simulation
+
+    sim, kwargs = build_simulation(parse_deck(_free_fall_deck()))
+    assert kwargs == {"duration": 0.01, "record_every": 0.005}
+    assert sim.state.n == 20 and len(sim.walls) == 1
+    record = sim.run(duration=0.002, record_every=0.001)
+    np.testing.assert_allclose(record.time, [0.0, 0.001, 0.002])
+    t = record.time[:, None]
+    # generator placement is contact-free, so every particle falls freely: y = y0 - g t^2 / 2
+    np.testing.assert_allclose(record.position[:, :, 1], record.position[0, :, 1] - 9.81 * t**2 / 2)
+    np.testing.assert_allclose(record.velocity[:, :, 1], -9.81 * np.broadcast_to(t, (3, 20)))
+    assert all(len(c) == 0 for c in record.contacts)
+
+
+def test_explicit_velocities_reach_the_simulation():
+    from mldem.deck import build_simulation
+
+    block = {
+        "shape": "ell",
+        "positions": [[0.2, 0.2], [0.6, 0.2]],
+        "sizes": [0.05, 0.04],
+        "angles": [0.3, 1.1],
+        "velocities": [[1.0, 2.0], [-1.0, 0.5]],
+        "omegas": [3.0, -2.0],
+    }
+    sim, _ = build_simulation(parse_deck(_free_fall_deck(particles=[block])))
+    record = sim.run(duration=0.0, record_every=None)
+    np.testing.assert_array_equal(record.position[0], block["positions"])
+    np.testing.assert_array_equal(record.size, block["sizes"])
+    np.testing.assert_array_equal(record.angle[0], block["angles"])
+    np.testing.assert_array_equal(record.velocity[0], block["velocities"])
+    np.testing.assert_array_equal(record.omega[0], block["omegas"])
+
+
+def test_wall_motion_schedule_moves_then_removes_the_wall():
+    from mldem.deck import build_simulation
+
+    raw = _free_fall_deck()
+    raw["walls"].append(
+        {
+            "type": "segment",
+            "p0": [2.0, 1.0],
+            "p1": [3.0, 1.0],
+            "motion": [{"at": 0.001, "velocity": [0.0, -0.1]}, {"at": 0.003, "remove": True}],
+        }
+    )
+    sim, _ = build_simulation(parse_deck(raw))
+    record = sim.run(duration=0.004, record_every=0.0005)
+    y = np.array([w[1, :, 1] for w in record.walls])  # both end points of the segment
+    moving = (record.time > 0.0) & (record.time < 0.003 - 1e-12)
+    expected = 1.0 - 0.1 * np.clip(record.time - 0.001, 0.0, None)
+    np.testing.assert_allclose(y[moving], np.repeat(expected[moving, None], 2, axis=1), atol=1e-12)
+    assert np.all(np.isnan(y[record.time >= 0.003 - 1e-12]))
+    np.testing.assert_array_equal(record.walls[-1][0], record.walls[0][0])  # the floor stays

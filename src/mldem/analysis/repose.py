@@ -3,20 +3,25 @@
 Method (documented in docs/analysis.md):
 
 1. Profile: the particles' boundaries (``n_boundary`` points each, in world
-   coordinates) are binned by x in bins of width ``bin_width`` (default: the
-   mean particle size); the profile height of a bin is the highest boundary
-   point in it. Empty bins are NaN.
+   coordinates) are binned by x in bins of width ``bin_width`` (default: a
+   quarter of the mean particle size); the profile height of a bin is the
+   highest boundary point in it. Empty bins are NaN. Bins much narrower than
+   a particle trace the scalloped upper envelope of the grains; bins as wide as
+   a grain alias with the grain spacing and bias the slope (we measured about
+   1 deg on a hand-built 37.5 deg slope).
 2. Slope part: a heap's profile has a flat crest or a wall-side plateau, the
    slope, and a toe of scattered particles on the floor. The fit keeps the
    bins whose height lies between ``h_min + f_lo (h_max - h_min)`` and
    ``h_min + f_hi (h_max - h_min)`` (``height_band`` = (f_lo, f_hi), default
    (0.15, 0.85)), or the bins inside an explicit ``x_range``.
 3. Fit: ordinary least squares h = m x + c (scipy.stats.linregress); the
-   angle is atan(|m|) in degrees; its standard error comes from the slope's
-   (delta method: se_angle = se_m / (1 + m^2)). A paired bootstrap over the
-   kept bins (scipy.stats.bootstrap, percentile) gives a second standard error
-   and a 95 % interval. Neighbouring bins can be set by the same particle, so
-   both are lower bounds when bins are narrower than a particle.
+   angle is atan(|m|) in degrees. Neighbouring bins are set by the same grain,
+   so they are not independent: with ``block`` = round(mean size / bin_width)
+   bins per grain, the regression standard error is multiplied by
+   sqrt(block) (delta method to degrees: se_m / (1 + m^2)), and a moving-block
+   bootstrap (blocks of ``block`` consecutive fitted bins, written here since
+   scipy.stats.bootstrap resamples single observations) gives a second
+   standard error and a 95 % percentile interval.
 """
 
 from __future__ import annotations
@@ -33,12 +38,14 @@ from .frame import frame, world_outlines
 @dataclass(frozen=True)
 class SurfaceProfile:
     """x (B,) m bin centres; height (B,) m highest boundary point (NaN if empty);
-    particle (B,) index of the particle that sets it (-1 if empty); bin_width m."""
+    particle (B,) index of the particle that sets it (-1 if empty); bin_width m;
+    grain_size: mean particle size m (sets the bootstrap block length)."""
 
     x: np.ndarray
     height: np.ndarray
     particle: np.ndarray
     bin_width: float
+    grain_size: float
 
 
 def surface_profile(
@@ -53,7 +60,7 @@ def surface_profile(
 ) -> SurfaceProfile:
     """Free-surface profile: highest particle boundary point per x bin (see module doc)."""
     d = np.asarray(sizes, dtype=float)
-    width = float(np.mean(d)) if bin_width is None else float(bin_width)
+    width = 0.25 * float(np.mean(d)) if bin_width is None else float(bin_width)
     if not width > 0:
         raise InputError(f"bin_width must be positive (m), got {bin_width!r}")
     pts = world_outlines(shapes, shape_id, d, positions, angles, n_boundary)
@@ -74,15 +81,16 @@ def surface_profile(
     height[k[last]] = py[last]
     particle[k[last]] = owner[last]
     x = lo + width * (np.arange(nbins) + 0.5)
-    return SurfaceProfile(x, height, particle, width)
+    return SurfaceProfile(x, height, particle, width, float(np.mean(d)))
 
 
 @dataclass(frozen=True)
 class ReposeFit:
     """Angle of repose from a profile fit.
 
-    angle_deg: atan(|slope|) in degrees; stderr_deg: from the regression;
-    bootstrap_stderr_deg and ci95_deg (2,): paired bootstrap; slope,
+    angle_deg: atan(|slope|) in degrees; stderr_deg: from the regression
+    (block-corrected); bootstrap_stderr_deg and ci95_deg (2,): moving-block
+    bootstrap; slope,
     intercept (m): h = slope x + intercept; used (B,) bool: bins in the fit.
     """
 
@@ -95,8 +103,17 @@ class ReposeFit:
     used: np.ndarray
 
 
-def _angle_deg(x, h) -> float:
-    return float(np.degrees(np.arctan(abs(np.polyfit(x, h, 1)[0]))))
+def _block_bootstrap(x, h, block: int, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Angles (n,) deg of line fits to moving-block resamples of the points (x, h)."""
+    m = len(x)
+    starts = np.arange(max(m - block + 1, 1))
+    n_blocks = int(np.ceil(m / block))
+    out = np.empty(n)
+    for k in range(n):
+        idx = (rng.choice(starts, n_blocks)[:, None] + np.arange(block)).ravel()[:m]
+        idx = np.minimum(idx, m - 1)
+        out[k] = np.degrees(np.arctan(abs(np.polyfit(x[idx], h[idx], 1)[0])))
+    return out
 
 
 def fit_angle_of_repose(
@@ -121,19 +138,18 @@ def fit_angle_of_repose(
     if used.sum() < 4:
         raise InputError(f"the slope part holds {used.sum()} profile bins; the fit needs >= 4")
     xs, hs = x[used], h[used]
+    block = max(int(round(profile.grain_size / profile.bin_width)), 1)
     reg = stats.linregress(xs, hs)
     slope = float(reg.slope)
-    stderr = float(np.degrees(reg.stderr / (1.0 + slope**2)))
-    boot = stats.bootstrap(
-        (xs, hs), _angle_deg, paired=True, vectorized=False, n_resamples=int(n_bootstrap),
-        method="percentile", rng=np.random.default_rng(0) if rng is None else rng,
-    )  # fmt: skip
-    ci = boot.confidence_interval
+    stderr = float(np.degrees(reg.stderr * np.sqrt(block) / (1.0 + slope**2)))
+    rng = np.random.default_rng(0) if rng is None else rng
+    boot = _block_bootstrap(xs, hs, block, int(n_bootstrap), rng)
+    ci = np.percentile(boot, [2.5, 97.5])
     return ReposeFit(
         float(np.degrees(np.arctan(abs(slope)))),
         stderr,
-        float(boot.standard_error),
-        (float(ci.low), float(ci.high)),
+        float(np.std(boot, ddof=1)),
+        (float(ci[0]), float(ci[1])),
         slope,
         float(reg.intercept),
         used,

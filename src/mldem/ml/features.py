@@ -89,7 +89,7 @@ class MinMaxScaler:
 
     def forward(self, data: np.ndarray) -> np.ndarray:
         """Map raw values (n, m) to the scaled range."""
-        return (np.asarray(data) - self.lo) * self._gain - 1.0
+        return np.where(self._gain > 0, (np.asarray(data) - self.lo) * self._gain - 1.0, 0.0)
 
     def inverse(self, scaled: np.ndarray) -> np.ndarray:
         """Map scaled values (n, m) back to raw units."""

@@ -132,6 +132,37 @@ def _rot(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
 
 
+def standardize_pair(s1, p1, s2, p2):
+    """Standardized frame of pairs (Fig. 6; object = the smaller particle).
+
+    Sizes (n,), poses (n, 3). Returns cue relative size (n,), cue centroid (n, 2)
+    and rotation (n,) in the frame, ``swapped`` (n,) (particle 2 is the
+    object), and the object's size (n,) and pose (n, 3) that define the frame.
+    """
+    swapped = s2 < s1
+    so = np.where(swapped, s2, s1)
+    sc = np.where(swapped, s1, s2)
+    po = np.where(swapped[:, None], p2, p1)
+    pc = np.where(swapped[:, None], p1, p2)
+    local = _rot(pc[:, :2] - po[:, :2], -po[:, 2]) / so[:, None]
+    return sc / so, local, pc[:, 2] - po[:, 2], swapped, so, po
+
+
+def standardize_wall(s, p, alpha, d_o):
+    """Wall (alpha', d') in the frame of a particle of size s (n,) and pose p (n, 3).
+
+    The wall x sin(alpha) - y cos(alpha) = d_o becomes x sin(alpha') - y cos(alpha') = d'.
+    """
+    normal = np.column_stack([np.sin(alpha), -np.cos(alpha)])
+    signed = np.einsum("ij,ij->i", p[:, :2], normal) - d_o
+    return alpha - p[:, 2], -signed / s
+
+
+def frame_to_world(points: np.ndarray, size: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Points (n, 2) of the standardized frame to world coordinates."""
+    return pose[:, :2] + _rot(points, pose[:, 2]) * size[:, None]
+
+
 class NetworkResolver:
     """Learned contact resolver with the GeometricResolver's interface (paper Sections 3-4).
 
@@ -195,14 +226,7 @@ class NetworkResolver:
         s2, p2, sc2 = _as_pairs(size2, pose2, "particle 2")
         n = max(len(s1), len(s2), len(p1), len(p2))
         s1, p1, s2, p2 = _broadcast(n, s1, p1, s2, p2)
-        swapped = s2 < s1
-        so = np.where(swapped, s2, s1)
-        sc = np.where(swapped, s1, s2)
-        po = np.where(swapped[:, None], p2, p1)
-        pc = np.where(swapped[:, None], p1, p2)
-        rel = sc / so
-        local = _rot(pc[:, :2] - po[:, :2], -po[:, 2]) / so[:, None]
-        theta = pc[:, 2] - po[:, 2]
+        rel, local, theta, swapped, so, po = standardize_pair(s1, p1, s2, p2)
         dist = np.hypot(local[:, 0], local[:, 1])
         rng = self.model.ranges["pp"]
         r_lower = rng["r_lower"][0] + rng["r_lower"][1] * rel
@@ -225,7 +249,7 @@ class NetworkResolver:
             normal[swapped[i]] *= -1.0
             out[i, 0] = 1.0
             out[i, 1] = np.maximum(f[:, 2], 0.0) * so[i]
-            out[i, 2:4] = po[i, :2] + _rot(f[:, 0:2], po[i, 2]) * so[i, None]
+            out[i, 2:4] = frame_to_world(f[:, 0:2], so[i], po[i])
             out[i, 4:6] = normal
         if outside.any():
             j = np.flatnonzero(outside)
@@ -246,10 +270,9 @@ class NetworkResolver:
             raise InputError("wall alpha and d_o must be finite")
         n = max(len(s), len(p), len(al), len(do))
         s, p, al, do = _broadcast(n, s, p, al, do)
+        a_local, d_local = standardize_wall(s, p, al, do)
         wall_n = np.column_stack([np.sin(al), -np.cos(al)])
-        signed = np.einsum("ij,ij->i", p[:, :2], wall_n) - do  # centroid side of the wall
-        d_local = -signed / s  # wall offset in the frame: x sin a' - y cos a' = d'
-        a_local = al - p[:, 2]
+        signed = -d_local * s  # signed distance of the centroid from the wall
         dist = np.abs(d_local)
         lo, hi = self.model.ranges["pw"]["distance"]
         outside = dist < lo * (1 - _RANGE_TOL)
@@ -264,7 +287,7 @@ class NetworkResolver:
             f = f[status]
             out[i, 0] = 1.0
             out[i, 1] = np.maximum(f[:, 2], 0.0) * s[i]
-            out[i, 2:4] = p[i, :2] + _rot(f[:, 0:2], p[i, 2]) * s[i, None]
+            out[i, 2:4] = frame_to_world(f[:, 0:2], s[i], p[i])
             out[i, 4:6] = np.sign(signed[i])[:, None] * wall_n[i]
         if outside.any():
             j = np.flatnonzero(outside)

@@ -1,0 +1,186 @@
+"""NetworkResolver: export fidelity, parity with GeometricResolver, fallback, refusals."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from mldem import ContactBatch, Ellipse, FourierShape, GeometricResolver
+from mldem.errors import InputError
+from mldem.ml import NetworkModel, NetworkResolver
+from mldem.ml.evaluate import compute_metrics
+from mldem.ml.sampling import SamplingConfig, make_dataset
+
+torch = pytest.importorskip("torch")
+
+SHAPE = Ellipse(0.5)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A small model trained for a few seconds, its dataset and measured test metrics."""
+    from mldem.ml.train import TrainConfig, train_model
+
+    torch.set_num_threads(1)
+    out = tmp_path_factory.mktemp("model") / "tiny"
+    ds = make_dataset(SHAPE, SamplingConfig(n_pp=3000, n_pw=1500, seed=7))
+    train_model(ds, TrainConfig(max_epochs=20, hidden=(12, 12)), out, progress=False)
+    model = NetworkModel.load(out, dtype=np.float64)
+    return out, ds, compute_metrics(model, ds)
+
+
+def test_exported_weights_reproduce_torch(tiny):
+    from mldem.ml import export
+    from mldem.ml.nets import NetSpec, forward
+
+    out, ds, _ = tiny
+    loaded = export.load_model(out)
+    x = loaded.input_scalers["pp"].forward(_pp_in(ds.pp_raw[:50]))
+    for net in loaded.nets["pp"]:
+        widths = [net.layers[0][0].shape[1]] + [W.shape[0] for W, _ in net.layers]
+        spec = NetSpec(widths[0], widths[-1], tuple(widths[1:-1]), net.output)
+        theta = torch.cat([torch.as_tensor(a).reshape(-1) for W, b in net.layers for a in (W, b)])
+        ref = forward(spec, theta, torch.as_tensor(x)).numpy()
+        from mldem.ml.inference import _mlp
+
+        np.testing.assert_allclose(_mlp(net.layers, x, net.output == "softmax"), ref, atol=1e-12)
+        layers32 = [(W.astype(np.float32), b.astype(np.float32)) for W, b in net.layers]
+        got32 = _mlp(layers32, x.astype(np.float32), net.output == "softmax")
+        np.testing.assert_allclose(got32, ref, atol=2e-5)
+
+
+def _pp_in(raw):
+    from mldem.ml import features
+
+    return features.pp_inputs(raw[:, 0], raw[:, 1], raw[:, 2], raw[:, 3], 2)
+
+
+def _world_pairs(rng, n):
+    s1 = rng.uniform(0.02, 0.05, n)
+    s2 = s1 * rng.uniform(0.55, 1.8, n)  # both orders of object/cue, inside r_max = 2
+    p1 = np.column_stack([rng.uniform(-1, 1, (n, 2)), rng.uniform(-7, 7, n)])
+    ang = rng.uniform(0, 2 * np.pi, n)
+    r = 0.5 * (s1 + s2) * rng.uniform(0.75, 1.35, n)
+    p2 = np.column_stack([p1[:, 0] + r * np.cos(ang), p1[:, 1] + r * np.sin(ang),
+                          rng.uniform(-7, 7, n)])  # fmt: skip
+    return s1, p1, s2, p2
+
+
+def test_parity_with_geometric_resolver(tiny):
+    """World-frame results agree with exact geometry to within a few times the measured MAE."""
+    out, _, metrics = tiny
+    net = NetworkResolver.load(out)
+    geo = GeometricResolver(SHAPE)
+    rng = np.random.default_rng(8)
+    s1, p1, s2, p2 = _world_pairs(rng, 3000)
+    a = net.particle_particle(s1, p1, s2, p2)
+    b = geo.particle_particle(s1, p1, s2, p2)
+    assert isinstance(a, ContactBatch)
+    test = metrics["pp"]["test"]
+    # status: world pairs are a different distribution than the test set; allow 2 points
+    assert np.mean(a.touching == b.touching) * 100 > test["status_accuracy_percent"] - 2.0
+    both = a.touching & b.touching
+    so = np.minimum(s1, s2)[both]
+    assert np.mean(np.abs(a.overlap - b.overlap)[both] / so) < 3 * test["mae"]["overlap"]
+    assert np.mean(np.abs(a.point - b.point)[both] / so[:, None]) < 3 * test["mae"]["point"]
+    assert np.mean(np.abs(a.normal - b.normal)[both]) < 3 * test["mae"]["normal"]
+    # record conventions hold for learned contacts too
+    np.testing.assert_allclose(np.hypot(*a.normal[both].T), 1.0, atol=1e-6)
+    np.testing.assert_allclose(a.tangent[both], np.column_stack([-a.normal[both, 1],
+                                                                 a.normal[both, 0]]))  # fmt: skip
+    np.testing.assert_allclose(a.branch1[both], p1[both, :2] - a.point[both])
+    np.testing.assert_allclose(a.branch2[both], p2[both, :2] - a.point[both])
+    assert np.all(a.overlap[both] >= 0)
+
+
+def test_swapping_particles_flips_only_the_normal(tiny):
+    out, _, _ = tiny
+    net = NetworkResolver.load(out)
+    rng = np.random.default_rng(9)
+    s1, p1, s2, p2 = _world_pairs(rng, 500)
+    keep = np.abs(s1 - s2) > 1e-3 * s1
+    a = net.particle_particle(s1[keep], p1[keep], s2[keep], p2[keep])
+    b = net.particle_particle(s2[keep], p2[keep], s1[keep], p1[keep])
+    np.testing.assert_array_equal(a.touching, b.touching)
+    t = a.touching
+    np.testing.assert_allclose(a.point[t], b.point[t], atol=1e-12)
+    np.testing.assert_allclose(a.normal[t], -b.normal[t], atol=1e-12)
+
+
+def test_wall_parity(tiny):
+    out, _, metrics = tiny
+    net = NetworkResolver.load(out)
+    geo = GeometricResolver(SHAPE)
+    rng = np.random.default_rng(10)
+    n = 2000
+    s = rng.uniform(0.02, 0.05, n)
+    p = np.column_stack([rng.uniform(-1, 1, (n, 2)), rng.uniform(-7, 7, n)])
+    al = rng.uniform(0, np.pi, n)
+    dist = rng.choice([-1, 1], n) * rng.uniform(0.33, 0.7, n) * s  # inside d_lower..d_upper
+    d_o = p[:, 0] * np.sin(al) - p[:, 1] * np.cos(al) - dist
+    a, b = net.particle_wall(s, p, al, d_o), geo.particle_wall(s, p, al, d_o)
+    assert net.fallback_count == 0
+    test = metrics["pw"]["test"]
+    assert np.mean(a.touching == b.touching) * 100 > test["status_accuracy_percent"] - 2.0
+    both = a.touching & b.touching
+    assert np.mean(np.abs(a.overlap - b.overlap)[both] / s[both]) < 3 * test["mae"]["overlap"]
+    np.testing.assert_allclose(a.normal[both], b.normal[both], atol=1e-12)  # exact by construction
+    assert np.all(np.isnan(a.branch2))
+
+
+def test_out_of_range_pairs_fall_back_and_are_counted(tiny):
+    out, _, _ = tiny
+    net = NetworkResolver.load(out)
+    geo = GeometricResolver(SHAPE)
+    # size ratio 3 > r_max = 2, touching
+    pose2 = np.array([0.9, 0.1, 0.3])
+    c = net.particle_particle(1.0, np.zeros(3), 3.0, pose2)
+    g = geo.particle_particle(1.0, np.zeros(3), 3.0, pose2)
+    assert net.fallback_count == 1
+    assert c is not None and c.overlap == pytest.approx(g.overlap, abs=1e-12)
+    # centroids closer than r_lower = 0.9 (r_in1 + r_in2)
+    c = net.particle_particle(1.0, np.zeros(3), 1.0, (0.1, 0.0, 0.0))
+    assert net.fallback_count == 2 and c is not None
+    # far apart (beyond bounding circles): None, no fallback, no net evaluation
+    assert net.particle_particle(1.0, np.zeros(3), 1.0, (3.0, 0.0, 0.0)) is None
+    assert net.fallback_count == 2
+    # wall through the centroid
+    assert net.particle_wall(1.0, np.zeros(3), 0.3, 0.0) is not None
+    assert net.fallback_count == 3
+    strict = NetworkResolver.load(out, strict=True)
+    with pytest.raises(InputError, match="strict"):
+        strict.particle_particle(1.0, np.zeros(3), 3.0, pose2)
+    with pytest.raises(InputError, match="strict"):
+        strict.particle_wall(1.0, np.zeros(3), 0.3, 0.0)
+
+
+def test_wrong_shape_and_corrupt_models_are_refused(tiny, tmp_path):
+    out, _, _ = tiny
+    with pytest.raises(InputError, match="trained for"):
+        NetworkResolver.load(out, shape=FourierShape.template("grain-1"))
+    net = NetworkResolver.load(out, shape=Ellipse(0.5))
+    with pytest.raises(InputError, match="covers only"):
+        net.for_pair(SHAPE, Ellipse(0.7))
+    assert net.for_pair(SHAPE, Ellipse(0.5)) is net
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad)
+    (bad / "manifest.json").write_text("{ truncated")
+    with pytest.raises(InputError, match="corrupt"):
+        NetworkResolver.load(bad)
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["shape"]["aspect"] = 0.6  # hash no longer matches
+    (bad / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(InputError, match="shape_hash"):
+        NetworkResolver.load(bad)
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["pp"]["nets"][1]["widths"][1] += 1
+    (bad / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(InputError, match="manifest says"):
+        NetworkResolver.load(bad)
+    shutil.copy(out / "manifest.json", bad / "manifest.json")
+    (bad / "weights.npz").write_bytes(b"not a zip file")
+    with pytest.raises(InputError, match="weights"):
+        NetworkResolver.load(bad)
+    with pytest.raises(InputError, match="shipped"):
+        NetworkResolver.load(tmp_path / "does-not-exist")

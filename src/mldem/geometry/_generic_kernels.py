@@ -38,7 +38,7 @@ ELLIPSE, FOURIER, POLYGON = 0, 1, 2
 _RB, _RIN, _LIP, _SPEED, _A, _B, _NTAB, _STEP = range(8)
 _PRM_WIDTH = 8
 _TAB_WIDTH = 5
-_N_TABLE = 4096  # Fourier table nodes over the pseudo-angle u in [0, 4)
+_N_TABLE = 4096  # Fourier table nodes over the pseudo-angle u in [0, 4); a power of two
 _N_STEPS = 1024  # walk step h: 1/_N_STEPS of a full turn of the boundary parameter
 _MAX_CROSS = 32  # boundary intersections kept per pair
 _ROOT_TOL = 1e-14  # parameter tolerance of the root refinement (unit frame)
@@ -139,7 +139,7 @@ def _direction(u):
     """Unit vector of pseudo-angle u (any real; taken modulo 4)."""
     fl = np.floor(u)
     f = u - fl
-    q = int(fl) % 4
+    q = int(fl) & 3
     if q == 0:
         cx, cy = 1.0 - f, f
     elif q == 1:
@@ -158,10 +158,8 @@ def _radius(tab, ntab, u):
     x = u * (ntab * 0.25)
     fl = np.floor(x)
     t = x - fl
-    i = int(fl) % ntab
-    j = i + 1
-    if j == ntab:
-        j = 0
+    i = int(fl) & (ntab - 1)  # ntab is a power of two
+    j = (i + 1) & (ntab - 1)
     h = 4.0 / ntab
     r0, r1 = tab[i, 0], tab[j, 0]
     d0, d1 = tab[i, 1] * h, tab[j, 1] * h
@@ -175,7 +173,7 @@ def _radius(tab, ntab, u):
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _point(kind, prm, tab, piece, u):
     """Boundary point (unit frame) at parameter u of piece (polygon edge index, else 0)."""
     if kind == ELLIPSE:
@@ -187,7 +185,7 @@ def _point(kind, prm, tab, piece, u):
     return tab[piece, 0] + u * tab[piece, 2], tab[piece, 1] + u * tab[piece, 3]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _polygon_gauge(tab, n, x, y):
     """Signed distance to a polygon (unit frame): > 0 outside, < 0 inside."""
     best = 1e300
@@ -215,7 +213,7 @@ def _polygon_gauge(tab, n, x, y):
     return -d if inside else d
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _gauge(kind, prm, tab, x, y):
     """Gauge of a unit-frame point: > 0 outside, 0 on the boundary, < 0 inside."""
     if kind == ELLIPSE:
@@ -227,7 +225,7 @@ def _gauge(kind, prm, tab, x, y):
     return _polygon_gauge(tab, int(prm[_NTAB]), x, y)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _eval(mode, sa, sb, xf, piece, u):
     """G(u): gauge of shape sb at a point of the walker mapped by xf into sb's unit frame.
 
@@ -313,7 +311,7 @@ def _dip(mode, sa, sb, xf, piece, a, b, fa, fb, sgn, lip):
 
 
 @numba.njit(cache=True)
-def _near_known(sa, xf_unused, piece, a, b, known, nknown):
+def _near_known(sa, piece, a, b, known, nknown):
     """True when a known crossing (walker unit frame) lies within the chord circle of [a, b]."""
     if nknown == 0:
         return False
@@ -332,40 +330,52 @@ def _near_known(sa, xf_unused, piece, a, b, known, nknown):
 def _walk(mode, sa, sb, xf, piece, lo, hi, h, lip, roots, nroot, known, nknown, first):
     """Zeros of G on [lo, hi] appended to roots[nroot:] (parameters); returns the new count.
 
-    With ``first`` > 0 stops after that many roots (ray searches). Crossings
-    whose bracket contains a ``known`` point (walker unit frame, mode 0 only)
-    are skipped.
+    Steps max(h, |G| / lip). A sign change between samples is refined; a
+    sample where |G| is a discrete local minimum (same sign on both
+    neighbours) that the Lipschitz bound cannot clear starts a dip search on
+    its two neighbouring intervals (shallow lens between samples). With
+    ``first`` > 0 stops after that many roots (ray searches). Crossings whose
+    bracket contains a ``known`` point (walker unit frame, mode 0 only) are
+    skipped.
     """
-    u = lo
-    g = _eval(mode, sa, sb, xf, piece, u)
+    u1 = lo
+    g1 = _eval(mode, sa, sb, xf, piece, u1)
+    u0, g0 = u1, g1
     cap = roots.shape[0]
     start = nroot
-    while u < hi and nroot < cap:
-        step = abs(g) / lip
+    while u1 < hi and nroot < cap:
+        step = abs(g1) / lip
         if step < h:
             step = h
-        un = u + step
-        if un > hi:
-            un = hi
-        gn = _eval(mode, sa, sb, xf, piece, un)
-        if (g > 0.0) != (gn > 0.0):
-            if not (mode == 0 and _near_known(sa, xf, piece, u, un, known, nknown)):
-                roots[nroot] = _root(mode, sa, sb, xf, piece, u, un, g, gn)
+        u2 = u1 + step
+        if u2 > hi:
+            u2 = hi
+        g2 = _eval(mode, sa, sb, xf, piece, u2)
+        if (g1 > 0.0) != (g2 > 0.0):
+            if not (mode == 0 and _near_known(sa, piece, u1, u2, known, nknown)):
+                roots[nroot] = _root(mode, sa, sb, xf, piece, u1, u2, g1, g2)
                 nroot += 1
-        elif abs(g) + abs(gn) < lip * (un - u):
-            sgn = 1.0 if g > 0.0 else -1.0
-            m = _dip(mode, sa, sb, xf, piece, u, un, sgn * g, sgn * gn, sgn, lip)
+        elif (
+            (g0 > 0.0) == (g1 > 0.0)
+            and u0 < u1
+            and abs(g1) <= abs(g0)
+            and abs(g1) <= abs(g2)
+            and (abs(g0) + abs(g1) < lip * (u1 - u0) or abs(g1) + abs(g2) < lip * (u2 - u1))
+        ):
+            sgn = 1.0 if g1 > 0.0 else -1.0
+            m = _dip(mode, sa, sb, xf, piece, u0, u2, sgn * g0, sgn * g2, sgn, lip)
             if not np.isnan(m):
                 gm = _eval(mode, sa, sb, xf, piece, m)
-                if not (mode == 0 and _near_known(sa, xf, piece, u, un, known, nknown)):
-                    roots[nroot] = _root(mode, sa, sb, xf, piece, u, m, g, gm)
+                if not (mode == 0 and _near_known(sa, piece, u0, u2, known, nknown)):
+                    roots[nroot] = _root(mode, sa, sb, xf, piece, u0, m, g0, gm)
                     nroot += 1
                     if nroot < cap:
-                        roots[nroot] = _root(mode, sa, sb, xf, piece, m, un, gm, gn)
+                        roots[nroot] = _root(mode, sa, sb, xf, piece, m, u2, gm, g2)
                         nroot += 1
         if first > 0 and nroot - start >= first:
             break
-        u, g = un, gn
+        u0, g0 = u1, g1
+        u1, g1 = u2, g2
     return nroot
 
 

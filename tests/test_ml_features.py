@@ -1,11 +1,9 @@
-"""Network input encodings, scalers and the standardized-frame transforms of NetDEM."""
+"""Network input encodings and scalers of NetDEM (the frame itself is tested with geometry)."""
 
 import numpy as np
-import pytest
 
 from mldem import Ellipse, GeometricResolver
 from mldem.ml import features
-from mldem.ml.inference import frame_to_world, standardize_pair, standardize_wall
 
 
 def test_pw_encoding_round_trip_and_continuity():
@@ -52,44 +50,3 @@ def test_minmax_scaler_maps_to_unit_interval_and_back():
     np.testing.assert_allclose(sc.inverse(z), data, atol=1e-12)
     sc2 = features.MinMaxScaler.from_dict(sc.to_dict())
     np.testing.assert_allclose(sc2.forward(data), z)
-
-
-def _random_pairs(rng, n):
-    s1, s2 = rng.uniform(0.01, 0.1, (2, n))
-    p1 = np.column_stack([rng.uniform(-5, 5, (n, 2)), rng.uniform(-7, 7, n)])
-    p2 = np.column_stack([rng.uniform(-5, 5, (n, 2)), rng.uniform(-7, 7, n)])
-    return s1, p1, s2, p2
-
-
-def test_pair_frame_round_trip():
-    rng = np.random.default_rng(4)
-    s1, p1, s2, p2 = _random_pairs(rng, 400)
-    rel, local, theta, swapped, so, po = standardize_pair(s1, p1, s2, p2)
-    assert np.all(rel >= 1.0)
-    np.testing.assert_array_equal(swapped, s2 < s1)
-    np.testing.assert_allclose(so, np.minimum(s1, s2))
-    cue = np.where(swapped[:, None], p1, p2)
-    np.testing.assert_allclose(frame_to_world(local, so, po), cue[:, :2], atol=1e-12)
-    np.testing.assert_allclose(np.cos(po[:, 2] + theta), np.cos(cue[:, 2]), atol=1e-9)
-    np.testing.assert_allclose(np.sin(po[:, 2] + theta), np.sin(cue[:, 2]), atol=1e-9)
-    np.testing.assert_allclose(rel * so, np.maximum(s1, s2))
-
-
-@pytest.mark.parametrize("seed", [5, 6])
-def test_wall_frame_preserves_the_line(seed):
-    """Points on the world wall map to points on the standardized wall."""
-    rng = np.random.default_rng(seed)
-    n = 300
-    s = rng.uniform(0.01, 0.1, n)
-    p = np.column_stack([rng.uniform(-3, 3, (n, 2)), rng.uniform(-7, 7, n)])
-    alpha, d_o = rng.uniform(0, np.pi, n), rng.uniform(-3, 3, n)
-    a_loc, d_loc = standardize_wall(s, p, alpha, d_o)
-    t = rng.uniform(-2, 2, n)
-    on_wall = d_o[:, None] * np.column_stack([np.sin(alpha), -np.cos(alpha)]) + t[:, None] * (
-        np.column_stack([np.cos(alpha), np.sin(alpha)])
-    )
-    c, si = np.cos(-p[:, 2]), np.sin(-p[:, 2])
-    q = (on_wall - p[:, :2]) / s[:, None]
-    q = np.column_stack([c * q[:, 0] - si * q[:, 1], si * q[:, 0] + c * q[:, 1]])
-    np.testing.assert_allclose(q[:, 0] * np.sin(a_loc) - q[:, 1] * np.cos(a_loc), d_loc,
-                               atol=1e-9)  # fmt: skip

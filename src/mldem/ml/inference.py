@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry import ContactBatch, GeometricResolver
+from ..geometry.frame import pair_to_world, to_standard_pair, to_standard_wall, wall_to_world
 from ..geometry.records import OUT_WIDTH
 from ..geometry.resolver import _as_pairs, _broadcast
 from ..shapes import Shape
@@ -126,41 +127,9 @@ def resolve_model_path(path_or_name: str | Path) -> Path:
     )
 
 
-def _rot(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotate vectors (n, 2) anticlockwise by angle (n,)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
-
-
-def standardize_pair(s1, p1, s2, p2):
-    """Standardized frame of pairs (Fig. 6; object = the smaller particle).
-
-    Sizes (n,), poses (n, 3). Returns cue relative size (n,), cue centroid (n, 2)
-    and rotation (n,) in the frame, ``swapped`` (n,) (particle 2 is the
-    object), and the object's size (n,) and pose (n, 3) that define the frame.
-    """
-    swapped = s2 < s1
-    so = np.where(swapped, s2, s1)
-    sc = np.where(swapped, s1, s2)
-    po = np.where(swapped[:, None], p2, p1)
-    pc = np.where(swapped[:, None], p1, p2)
-    local = _rot(pc[:, :2] - po[:, :2], -po[:, 2]) / so[:, None]
-    return sc / so, local, pc[:, 2] - po[:, 2], swapped, so, po
-
-
-def standardize_wall(s, p, alpha, d_o):
-    """Wall (alpha', d') in the frame of a particle of size s (n,) and pose p (n, 3).
-
-    The wall x sin(alpha) - y cos(alpha) = d_o becomes x sin(alpha') - y cos(alpha') = d'.
-    """
-    normal = np.column_stack([np.sin(alpha), -np.cos(alpha)])
-    signed = np.einsum("ij,ij->i", p[:, :2], normal) - d_o
-    return alpha - p[:, 2], -signed / s
-
-
-def frame_to_world(points: np.ndarray, size: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """Points (n, 2) of the standardized frame to world coordinates."""
-    return pose[:, :2] + _rot(points, pose[:, 2]) * size[:, None]
+def _subframe(frame, idx: np.ndarray):
+    """The rows ``idx`` of a StandardFrame."""
+    return type(frame)(frame.origin[idx], frame.angle[idx], frame.scale[idx], frame.swapped[idx])
 
 
 class NetworkResolver:
@@ -226,8 +195,8 @@ class NetworkResolver:
         s2, p2, sc2 = _as_pairs(size2, pose2, "particle 2")
         n = max(len(s1), len(s2), len(p1), len(p2))
         s1, p1, s2, p2 = _broadcast(n, s1, p1, s2, p2)
-        rel, local, theta, swapped, so, po = standardize_pair(s1, p1, s2, p2)
-        dist = np.hypot(local[:, 0], local[:, 1])
+        rel, cue, _, frame = to_standard_pair(s1, p1, s2, p2)
+        dist = np.hypot(cue[:, 0], cue[:, 1])
         rng = self.model.ranges["pp"]
         r_lower = rng["r_lower"][0] + rng["r_lower"][1] * rel
         r_upper = rng["r_upper"][0] + rng["r_upper"][1] * rel
@@ -240,16 +209,16 @@ class NetworkResolver:
         use = np.flatnonzero(~outside & ~far)
         self.evaluated_count += len(use)
         if len(use):
-            raw = np.column_stack([rel[use], local[use], theta[use]])
-            status, f = self.model.predict_pp_raw(raw)
+            status, f = self.model.predict_pp_raw(np.column_stack([rel[use], cue[use]]))
             i = use[status]
             f = f[status]
             normal = f[:, 3:5] / np.hypot(f[:, 3], f[:, 4])[:, None]
-            normal = _rot(normal, po[i, 2])
-            normal[swapped[i]] *= -1.0
+            point, normal, overlap = pair_to_world(
+                _subframe(frame, i), f[:, 0:2], normal, np.maximum(f[:, 2], 0.0)
+            )
             out[i, 0] = 1.0
-            out[i, 1] = np.maximum(f[:, 2], 0.0) * so[i]
-            out[i, 2:4] = frame_to_world(f[:, 0:2], so[i], po[i])
+            out[i, 1] = overlap
+            out[i, 2:4] = point
             out[i, 4:6] = normal
         if outside.any():
             j = np.flatnonzero(outside)
@@ -270,9 +239,7 @@ class NetworkResolver:
             raise InputError("wall alpha and d_o must be finite")
         n = max(len(s), len(p), len(al), len(do))
         s, p, al, do = _broadcast(n, s, p, al, do)
-        a_local, d_local = standardize_wall(s, p, al, do)
-        wall_n = np.column_stack([np.sin(al), -np.cos(al)])
-        signed = -d_local * s  # signed distance of the centroid from the wall
+        a_local, d_local, frame = to_standard_wall(s, p, al, do)
         dist = np.abs(d_local)
         lo, hi = self.model.ranges["pw"]["distance"]
         outside = dist < lo * (1 - _RANGE_TOL)
@@ -285,10 +252,16 @@ class NetworkResolver:
             status, f = self.model.predict_pw_raw(np.column_stack([a_local[use], d_local[use]]))
             i = use[status]
             f = f[status]
+            # normal toward the particle: from the wall's foot point back to the origin
+            sign = -np.sign(d_local[i])[:, None]
+            normal = sign * np.column_stack([np.sin(a_local[i]), -np.cos(a_local[i])])
+            point, normal, overlap = wall_to_world(
+                _subframe(frame, i), f[:, 0:2], normal, np.maximum(f[:, 2], 0.0)
+            )
             out[i, 0] = 1.0
-            out[i, 1] = np.maximum(f[:, 2], 0.0) * s[i]
-            out[i, 2:4] = frame_to_world(f[:, 0:2], s[i], p[i])
-            out[i, 4:6] = np.sign(signed[i])[:, None] * wall_n[i]
+            out[i, 1] = overlap
+            out[i, 2:4] = point
+            out[i, 4:6] = normal
         if outside.any():
             j = np.flatnonzero(outside)
             geo = self._geo.particle_wall(s[j], p[j], al[j], do[j])

@@ -18,7 +18,6 @@ from scipy.spatial import Voronoi, cKDTree
 
 from .errors import InputError
 from .shapes import Shape
-from .shapes.base import polygon_area_centroid_inertia
 
 
 @dataclass(frozen=True)
@@ -78,14 +77,30 @@ def voronoi_cells(points: np.ndarray, box) -> list[np.ndarray]:
 
 
 def _lloyd_step(points: np.ndarray, box) -> tuple[np.ndarray, float]:
-    """Centroids of the clipped cells (n, 2) and the CVT energy of ``points``."""
-    centroids = np.empty_like(points)
-    energy = 0.0
-    for i, cell in enumerate(voronoi_cells(points, box)):
-        area, centroid, polar = polygon_area_centroid_inertia(cell)
-        centroids[i] = centroid
-        energy += polar + area * float(np.sum((centroid - points[i]) ** 2))
-    return centroids, energy
+    """Centroids of the clipped cells (n, 2) and the CVT energy of ``points`` (vectorised)."""
+    vor = Voronoi(_mirrored(points, box))
+    regions = [vor.regions[r] for r in vor.point_region[: len(points)]]
+    if any(-1 in r or len(r) < 3 for r in regions):
+        raise InputError("a generator has an unbounded Voronoi cell; are all inside the box?")
+    counts = np.array([len(r) for r in regions])
+    cell = np.repeat(np.arange(len(points)), counts)
+    verts = vor.vertices[np.concatenate(regions)]
+    mean = np.column_stack([np.bincount(cell, verts[:, k]) for k in (0, 1)]) / counts[:, None]
+    # order each convex cell's vertices by polar angle about the mean, cell by cell
+    rel = verts - mean[cell]
+    order = np.lexsort((np.arctan2(rel[:, 1], rel[:, 0]), cell))
+    v = verts[order] - points[cell]  # coordinates relative to the generator
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    nxt = np.arange(len(v)) + 1
+    nxt[start + counts - 1] = start  # wrap around within each cell
+    x, y, xn, yn = v[:, 0], v[:, 1], v[nxt, 0], v[nxt, 1]
+    cross = x * yn - xn * y
+    area = 0.5 * np.bincount(cell, cross)
+    cx = np.bincount(cell, (x + xn) * cross) / (6.0 * area)
+    cy = np.bincount(cell, (y + yn) * cross) / (6.0 * area)
+    # int |x - z|^2 dA about the generator z (polar moment of the polygon, shoelace)
+    polar = np.bincount(cell, (x * x + x * xn + xn * xn + y * y + y * yn + yn * yn) * cross) / 12
+    return points + np.column_stack([cx, cy]), float(polar.sum())
 
 
 def lloyd_cvt(

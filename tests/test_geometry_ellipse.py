@@ -18,13 +18,15 @@ def compare_pairs(aspects, n, n_vertices, seed):
     e1, e2 = Ellipse(aspects[0]), Ellipse(aspects[1])
     s1, p1, s2, p2 = sample_pairs(e1, e2, n, np.random.default_rng(seed))
     batch = GeometricResolver((e1, e2)).particle_particle(s1, p1, s2, p2)
-    err = dict(overlap=0.0, point=0.0, normal=0.0, status=0, near_tangent=0, touching=0)
+    err = dict(overlap=0.0, point=0.0, normal=0.0, status=0, touching=0)
+    err.update(near_tangent=0, near_tangent_status_differs=0)
     for i in range(n):
         ref = reference_pair(e1, s1[i], p1[i], e2, s2[i], p2[i], n_vertices)
         small = min(s1[i], s2[i])
         ref_overlap = 0.0 if ref is None else ref["overlap"]
         if max(ref_overlap, batch.overlap[i]) < NEAR_TANGENT * small:
-            err["near_tangent"] += int((ref is not None) != batch.touching[i])
+            err["near_tangent"] += 1
+            err["near_tangent_status_differs"] += int((ref is not None) != batch.touching[i])
             continue
         if (ref is not None) != batch.touching[i]:
             err["status"] += 1
@@ -42,12 +44,14 @@ def compare_walls(aspect, n, n_vertices, seed):
     shape = Ellipse(aspect)
     size, pose, alpha, d_o = sample_walls(shape, n, np.random.default_rng(seed))
     batch = GeometricResolver(shape).particle_wall(size, pose, alpha, d_o)
-    err = dict(overlap=0.0, point=0.0, normal=0.0, status=0, near_tangent=0, touching=0)
+    err = dict(overlap=0.0, point=0.0, normal=0.0, status=0, touching=0)
+    err.update(near_tangent=0, near_tangent_status_differs=0)
     for i in range(n):
         ref = reference_wall(shape, size[i], pose[i], alpha[i], d_o[i], n_vertices)
         ref_overlap = 0.0 if ref is None else ref["overlap"]
         if max(ref_overlap, batch.overlap[i]) < NEAR_TANGENT * size[i]:
-            err["near_tangent"] += int((ref is not None) != batch.touching[i])
+            err["near_tangent"] += 1
+            err["near_tangent_status_differs"] += int((ref is not None) != batch.touching[i])
             continue
         if (ref is not None) != batch.touching[i]:
             err["status"] += 1

@@ -53,11 +53,11 @@ def touch_distance(table1, size1, angle1, table2, size2, angle2, polar) -> np.nd
         h += size2[:, None] * _support(table2, psi + np.pi - angle2[:, None])
         return h / np.cos(psi - polar)
 
-    coarse = np.linspace(-0.5 * np.pi, 0.5 * np.pi, 34)[1:-1]
+    coarse = np.linspace(-0.5 * np.pi, 0.5 * np.pi, 26)[1:-1]
     val = objective(polar + coarse[None, :])
     best = coarse[np.argmin(val, axis=1)][:, None]
     step = coarse[1] - coarse[0]
-    fine = np.linspace(-step, step, 41)[None, :]
+    fine = np.linspace(-step, step, 25)[None, :]
     psi = np.clip(best + fine, -0.5 * np.pi + 1e-9, 0.5 * np.pi - 1e-9)
     return np.min(objective(polar + psi), axis=1)
 

@@ -1,0 +1,192 @@
+"""Contact kernel throughput (pairs/s) on candidate pairs from the sampling region.
+
+Run: ``.venv/bin/python benchmarks/contacts.py [--quick] [--n N]``. Writes
+benchmarks/results/contacts.json: machine info, numba version, and for every
+pair type and thread count the number of pairs, touching fraction and pairs/s
+(best of ``repeats`` kernel calls, compile excluded). Generic (Fourier,
+polygon, mixed) kernels are timed when mldem.geometry._generic_kernels exists.
+``time_resolver`` times any object with the Resolver methods (e.g. a
+NetworkResolver) on the same cases; add such timings with ``--resolver``-style
+code in ``extra_resolvers``. Needs no shapely.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from mldem import Ellipse, FourierShape, Polygon
+from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.sampling_region import sample_pair_cases, sample_wall_cases
+
+RESULTS = Path(__file__).resolve().parent / "results" / "contacts.json"
+
+
+def _best_time(fn, repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def _warm(fn_small) -> None:
+    """Compile (or load from cache) on a tiny batch before timing."""
+    fn_small()
+
+
+def pair_cases(shape1, shape2, n: int, seed: int):
+    return sample_pair_cases(shape1, shape2, n, np.random.default_rng(seed))
+
+
+def wall_cases(shape, n: int, seed: int):
+    size, pose, alpha, d_o = sample_wall_cases(shape, n, np.random.default_rng(seed))
+    return size, pose, np.ascontiguousarray(np.column_stack([alpha, d_o]))
+
+
+def kernel_call(kind: str, shapes, cases):
+    """A zero-argument callable running the exact kernel on ``cases``, and its output array."""
+    n = len(cases[0])
+    out = np.zeros((n, OUT_WIDTH))
+    ellipses = all(isinstance(s, Ellipse) for s in shapes)
+    if ellipses:
+        from mldem.geometry import _ellipse_kernels as k
+
+        semi = [np.array([s.a, s.b]) for s in shapes]
+        if kind == "pair":
+            return (lambda: k.ellipse_ellipse(semi[0], semi[1], *cases, out)), out
+        return (lambda: k.ellipse_wall(semi[0], *cases, out)), out
+    from mldem.geometry import _generic_kernels as g
+
+    packed = [g.pack_shape(s) for s in shapes]
+    if kind == "pair":
+        return (lambda: g.pair(packed[0], packed[1], *cases, out)), out
+    return (lambda: g.wall(packed[0], *cases, out)), out
+
+
+def time_kernel(kind: str, shapes, cases, threads: int, repeats: int) -> dict:
+    """pairs/s of the exact kernel with ``threads`` numba threads."""
+    small = tuple(np.ascontiguousarray(c[:64]) for c in cases)
+    warm, _ = kernel_call(kind, shapes, small)
+    numba.set_num_threads(threads)
+    warm()
+    fn, out = kernel_call(kind, shapes, cases)
+    dt = _best_time(fn, repeats)
+    n = len(cases[0])
+    return dict(
+        threads=threads,
+        n_pairs=n,
+        touching_fraction=float(np.mean(out[:, 0] > 0.5)),
+        seconds=dt,
+        pairs_per_s=n / dt,
+    )
+
+
+def time_resolver(resolver, kind: str, cases, repeats: int = 3) -> dict:
+    """pairs/s of ``resolver.particle_particle`` / ``particle_wall`` (public API, any resolver).
+
+    ``cases``: (size1, pose1, size2, pose2) for pairs, (size, pose, wall (n, 2)) for walls.
+    """
+    if kind == "pair":
+
+        def fn():
+            return resolver.particle_particle(*cases)
+    else:
+        size, pose, wall = cases
+
+        def fn():
+            return resolver.particle_wall(size, pose, wall[:, 0], wall[:, 1])
+
+    batch = fn()
+    dt = _best_time(fn, repeats)
+    n = len(cases[0])
+    return dict(
+        resolver=repr(resolver),
+        threads=numba.get_num_threads(),
+        n_pairs=n,
+        touching_fraction=float(np.mean(batch.touching)),
+        seconds=dt,
+        pairs_per_s=n / dt,
+    )
+
+
+def benchmark_types(n_ellipse: int, n_generic: int):
+    """(name, kind, shapes, n) of every benchmarked pair type."""
+    ell = Ellipse(0.5)
+    types = [
+        ("ellipse-wall", "wall", (ell,), n_ellipse),
+        ("ellipse-ellipse", "pair", (ell, ell), n_ellipse),
+    ]
+    if importlib.util.find_spec("mldem.geometry._generic_kernels") is not None:
+        grain = FourierShape.template("grain-1")
+        poly = Polygon([[0.0, 0.0], [2.0, 0.0], [2.5, 1.0], [1.0, 1.8], [-0.3, 1.0]])
+        types += [
+            ("fourier-wall", "wall", (grain,), n_generic),
+            ("fourier-fourier", "pair", (grain, grain), n_generic),
+            ("polygon-polygon", "pair", (poly, poly), n_generic),
+            ("ellipse-polygon", "pair", (ell, poly), n_generic),
+        ]
+    return types
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small batches, one repeat")
+    parser.add_argument("--n", type=int, default=None, help="pairs per ellipse type")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args()
+    n_ell = args.n or (50_000 if args.quick else 1_000_000)
+    n_gen = max(n_ell // 5, 1000)
+    repeats = 1 if args.quick else 3
+    all_threads = numba.config.NUMBA_NUM_THREADS
+    thread_counts = sorted({1, all_threads})
+    rows = []
+    for seed, (name, kind, shapes, n) in enumerate(benchmark_types(n_ell, n_gen)):
+        t = time.perf_counter()
+        if kind == "pair":
+            cases = pair_cases(shapes[0], shapes[-1], n, seed)
+        else:
+            cases = wall_cases(shapes[0], n, seed)
+        sampling = time.perf_counter() - t
+        for threads in thread_counts:
+            row = dict(pair_type=name, shapes=[repr(s) for s in shapes])
+            row.update(time_kernel(kind, shapes, cases, threads, repeats))
+            row["sampling_seconds"] = sampling
+            rows.append(row)
+            print(
+                f"{name:16s} threads={threads} n={row['n_pairs']:8d} "
+                f"touching={row['touching_fraction']:.3f} pairs/s={row['pairs_per_s']:.3g}",
+                flush=True,
+            )
+    numba.set_num_threads(all_threads)
+    result = dict(
+        machine=dict(
+            platform=platform.platform(),
+            processor=platform.processor() or platform.machine(),
+            cpu_count=os.cpu_count(),
+            python=platform.python_version(),
+            load_average=os.getloadavg(),
+        ),
+        numba_version=numba.__version__,
+        numpy_version=np.__version__,
+        quick=args.quick,
+        repeats=repeats,
+        results=rows,
+        resolvers=[],  # time_resolver(...) rows (e.g. NetworkResolver) go here
+    )
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""NetDEM rows for ``benchmarks/contacts.py``: NetworkResolver vs GeometricResolver pairs/s.
+
+Both resolvers are timed through their public methods on the same candidate
+pairs (``geometry.sampling_region``), best of ``repeats`` calls after a warm-up
+call (numba compile excluded). No torch.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..geometry import GeometricResolver
+from ..geometry.sampling_region import sample_pair_cases, sample_wall_cases
+from .inference import NetworkResolver
+
+
+def _best(fn, repeats: int) -> float:
+    fn()
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def _pair_call(cases):
+    return lambda r: r.particle_particle(*cases)
+
+
+def _wall_call(cases):
+    return lambda r: r.particle_wall(*cases)
+
+
+def benchmark_rows(
+    models: tuple[str, ...] = ("ellipse-0.5", "grain-1"),
+    n_pairs: int = 100_000,
+    repeats: int = 3,
+    seed: int = 0,
+) -> list[dict]:
+    """One row per (model, pair kind): pairs/s of both resolvers, speed-up, status agreement.
+
+    ``models`` are model directories or shipped names; a model that cannot be
+    loaded gives a row with an "error" field instead.
+    """
+    rows = []
+    for name in models:
+        try:
+            net = NetworkResolver.load(name)
+        except Exception as exc:  # noqa: BLE001 - report and go on
+            rows.append({"model": name, "error": str(exc)})
+            continue
+        shape = net.model.shape
+        geo = GeometricResolver(shape)
+        rng = np.random.default_rng(seed)
+        calls = {
+            "pair": _pair_call(sample_pair_cases(shape, shape, n_pairs, rng)),
+            "wall": _wall_call(sample_wall_cases(shape, n_pairs, rng)),
+        }
+        for kind, call in calls.items():
+            t_geo = _best(lambda c=call, r=geo: c(r), repeats)
+            net.reset_counts()
+            t_net = _best(lambda c=call, r=net: c(r), repeats)
+            fallbacks = net.fallback_count / ((repeats + 1) * n_pairs)
+            agree = float(np.mean(call(net).touching == call(geo).touching))
+            rows.append(
+                {
+                    "model": name,
+                    "shape": repr(shape),
+                    "kind": kind,
+                    "n_pairs": n_pairs,
+                    "geometric_pairs_per_s": n_pairs / t_geo,
+                    "network_pairs_per_s": n_pairs / t_net,
+                    "speedup": t_geo / t_net,
+                    "status_agreement": agree,
+                    "fallback_fraction": fallbacks,
+                    "dtype": str(net.model.dtype),
+                }
+            )
+    return rows

@@ -8,6 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
+import h5py
 import pytest
 import typer
 from typer.testing import CliRunner
@@ -126,6 +127,8 @@ def test_run_writes_record_vtk_summary_and_config(tmp_path):
     assert summary["particles"] == 6 and summary["records"] == len(record.time)
     assert summary["steps"] == 100
     assert (out / "deck.toml").read_text() == SMALL_DECK
+    with h5py.File(out / "record.h5") as f:
+        assert f.attrs["deck"] == SMALL_DECK
     assert json.loads((out / "config.json").read_text())
     assert len(list((out / "vtk").glob("particles_*.vtu"))) == len(record.time)
     assert (out / "vtk" / "particles.pvd").is_file()

@@ -185,3 +185,18 @@ def test_vtk_walls_and_pvd_collection(record, tmp_path):
 def test_vtk_rejects_frames_out_of_range(record, tmp_path):
     with pytest.raises(InputError, match="frames"):
         write_vtk(record, tmp_path, frames=[0, N_FRAMES])
+
+
+def test_vtk_line_walls_are_shortened_to_the_particles(record, tmp_path):
+    foot, direction = np.array([0.3, -0.2]), np.array([np.cos(0.4), np.sin(0.4)])
+    for w in record.walls:  # wall 1 is an infinite line, recorded as +-1000 m about its foot
+        w[1] = [foot - 1000 * direction, foot + 1000 * direction]
+    record.config["walls"] = [{"type": "segment"}, {"type": "line"}, {"type": "segment"}]
+    write_vtk(record, tmp_path, frames=[0])
+    mesh = _frame_mesh(tmp_path, "walls", 0)
+    seg = mesh.points[mesh.cells[0].data[1], :2]
+    rel = seg - foot
+    np.testing.assert_allclose(rel[:, 0] * direction[1] - rel[:, 1] * direction[0], 0, atol=1e-12)
+    length = np.hypot(*(seg[1] - seg[0]))
+    assert 1.0 < length < 10.0  # positions span [0, 1]^2: a few metres, not 2 km
+    np.testing.assert_allclose(mesh.points[mesh.cells[0].data[0], :2], record.walls[0][0])

@@ -127,7 +127,7 @@ def run(
 
     outputs = ["deck.toml", "config.json"]
     if spec.output.hdf5:
-        write_hdf5(record, out / "record.h5")
+        write_hdf5(record, out / "record.h5", attrs={"deck": deck.read_text()})
         outputs.append("record.h5")
     if spec.output.vtk_every > 0:
         frames = range(0, len(record.time), spec.output.vtk_every)

@@ -3,7 +3,8 @@
 HDF5 layout (units in each dataset's ``units`` attribute; 2D, so forces are
 N/m and energies J/m, per metre of thickness)::
 
-    /                 attrs: format, format_version, mldem_version, config (JSON)
+    /                 attrs: format, format_version, mldem_version, config (JSON),
+                      plus any extra ones given (the CLI stores the deck text as deck)
     /time             [T]            s
     /particles/       position [T,N,2] m, angle [T,N] rad, velocity [T,N,2] m/s,
                       omega [T,N] rad/s, size [N] m, shape_id [N], density [N] kg/m^3
@@ -80,8 +81,11 @@ def _ragged_offsets(lengths: Iterable[int]) -> np.ndarray:
     return np.concatenate([[0], np.cumsum(np.fromiter(lengths, dtype=np.int64))]).astype(np.int64)
 
 
-def write_hdf5(record, path: str | Path) -> Path:
-    """Write ``record`` (an engine Record) to the HDF5 file ``path``; returns the path."""
+def write_hdf5(record, path: str | Path, attrs: dict[str, str] | None = None) -> Path:
+    """Write ``record`` (an engine Record) to the HDF5 file ``path``; returns the path.
+
+    ``attrs``: extra root attributes (strings), e.g. ``{"deck": toml_text}``.
+    """
     from .. import __version__
 
     path = Path(path)
@@ -92,6 +96,10 @@ def write_hdf5(record, path: str | Path) -> Path:
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["mldem_version"] = __version__
         f.attrs["config"] = json.dumps(record.config or {}, default=_json_default, sort_keys=True)
+        for key, value in (attrs or {}).items():
+            if key in f.attrs:
+                raise InputError(f"write_hdf5 attrs: {key!r} is a reserved attribute name")
+            f.attrs[key] = str(value)
         _dataset(f, "time", np.asarray(record.time, dtype=float), "s")
 
         particles = f.create_group("particles")
@@ -256,9 +264,45 @@ def _walls_vtu(record, frame: int, path: Path) -> None:
         wf = np.asarray(record.wall_force[frame], dtype=float).reshape(-1, 2)
         if len(wf) == len(segs):
             data["force"] = _xyz(wf[keep])
+    lines = _line_walls(record, len(segs))
+    if lines.any():
+        segs[lines & keep] = _clip_lines(segs[lines & keep], _view_box(record))
     segs = segs[keep]
     cells = np.arange(2 * len(segs), dtype=np.int64).reshape(-1, 2)
     _write_mesh(path, _xyz(segs.reshape(-1, 2)), "line", cells, data)
+
+
+def _line_walls(record, n_walls: int) -> np.ndarray:
+    """Mask (W,) of infinite line walls, from ``record.config["walls"][w]["type"]``."""
+    walls = (record.config or {}).get("walls", [])
+    mask = np.zeros(n_walls, dtype=bool)
+    for w, cfg in enumerate(walls[:n_walls]):
+        mask[w] = isinstance(cfg, dict) and cfg.get("type") == "line"
+    return mask
+
+
+def _view_box(record) -> np.ndarray:
+    """[xmin, ymin, xmax, ymax] (m) around all recorded particles, padded by 25 %."""
+    pos = np.asarray(record.position, dtype=float).reshape(-1, 2)
+    pos = pos[np.all(np.isfinite(pos), axis=1)]
+    if len(pos) == 0:
+        return np.array([-1.0, -1.0, 1.0, 1.0])
+    lo, hi = pos.min(axis=0), pos.max(axis=0)
+    pad = 0.25 * np.max(hi - lo) + 2.0 * float(np.max(record.size, initial=0.0))
+    return np.concatenate([lo - pad, hi + pad])
+
+
+def _clip_lines(segs: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """Shorten (k, 2, 2) segments of infinite lines to the span of ``box``'s corners on them."""
+    mid = segs.mean(axis=1)
+    direction = segs[:, 1] - segs[:, 0]
+    direction /= np.hypot(direction[:, 0], direction[:, 1])[:, None]
+    corners = box[[[0, 1], [2, 1], [2, 3], [0, 3]]]  # (4, 2)
+    s = np.einsum("kcj,kj->kc", corners[None] - mid[:, None], direction)  # (k, 4)
+    return np.stack(
+        [mid + s.min(axis=1)[:, None] * direction, mid + s.max(axis=1)[:, None] * direction],
+        axis=1,
+    )
 
 
 def _write_pvd(path: Path, entries: list[tuple[float, str]]) -> None:
@@ -278,7 +322,8 @@ def write_vtk(record, out_dir: str | Path, frames: Iterable[int] | None = None) 
 
     Per frame k: ``particles_k.vtu`` (outline polygons with velocity, omega, angle,
     size, shape_id), ``contacts_k.vtu`` (lines carrying normal/shear force) and
-    ``walls_k.vtu``. Returns the paths of the ``<kind>.pvd`` collections.
+    ``walls_k.vtu`` (infinite line walls shortened to the particles' padded bounding
+    box, so ParaView's camera frames the particles). Returns the ``<kind>.pvd`` paths.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -200,3 +200,29 @@ def test_vtk_line_walls_are_shortened_to_the_particles(record, tmp_path):
     length = np.hypot(*(seg[1] - seg[0]))
     assert 1.0 < length < 10.0  # positions span [0, 1]^2: a few metres, not 2 km
     np.testing.assert_allclose(mesh.points[mesh.cells[0].data[0], :2], record.walls[0][0])
+
+
+def test_round_trip_of_a_real_run(tmp_path):
+    import mldem
+
+    sim = mldem.Simulation(
+        resolver=mldem.GeometricResolver(mldem.Ellipse(0.5)),
+        dt=1e-4,
+        contact=mldem.LinearSpring(kn=1e6, kt=1e6, friction=0.2),
+    )
+    # two ellipses pressed onto a floor: contacts with the wall and with each other
+    sim.add_particles(mldem.Ellipse(0.5), [0.05, 0.05], [[0.0, 0.0172], [0.05, 0.0172]], [0, 0])
+    sim.add_wall(mldem.Wall.segment((-1.0, 0.0), (1.0, 0.0)))
+    record = sim.run(duration=0.003, record_every=0.001)
+    assert sum(len(c) for c in record.contacts) > 0
+    back = read_hdf5(write_hdf5(record, tmp_path / "run.h5"))
+    for name in ("time", "position", "angle", "velocity", "omega", "size", "wall_force"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(record, name), err_msg=name)
+    for got, want in zip(back.contacts, record.contacts, strict=True):
+        np.testing.assert_array_equal(got.pairs, want.pairs)
+        np.testing.assert_array_equal(got.normal_force, want.normal_force)
+    np.testing.assert_array_equal(back.energy_balance(), record.energy_balance())
+    assert back.config == json.loads(json.dumps(record.config, default=str))
+    write_vtk(back, tmp_path / "vtk")
+    mesh = _frame_mesh(tmp_path / "vtk", "contacts", len(back.time) - 1)
+    assert len(mesh.cells[0].data) == len(back.contacts[-1])

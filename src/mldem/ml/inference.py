@@ -49,13 +49,16 @@ class NetworkModel:
     ``dtype`` is the float type of the forward passes (float32 by default).
     """
 
-    def __init__(self, loaded: export.LoadedModel, dtype=np.float32):
+    def __init__(self, loaded: export.LoadedModel, dtype=np.float32, backend: str = "numpy"):
+        if backend not in ("numba", "numpy"):
+            raise InputError(f"backend must be numba or numpy, got {backend!r}")
         self.loaded = loaded
         self.manifest = loaded.manifest
         self.shape: Shape = loaded.shape
         self.symmetry = int(self.manifest["symmetry_order"])
         self.ranges = self.manifest["ranges"]
         self.dtype = np.dtype(dtype)
+        self.backend = backend
         self._nets = {
             kind: [
                 (n, [(W.astype(self.dtype), b.astype(self.dtype)) for W, b in n.layers])
@@ -63,10 +66,18 @@ class NetworkModel:
             ]
             for kind, nets in loaded.nets.items()
         }
+        self._packed = {}
+        if backend == "numba":
+            from ._mlp_kernels import PackedNets
+
+            for kind, nets in loaded.nets.items():
+                cls = [n.layers for n in nets if n.name == "status"]
+                reg = [n.layers for n in nets if n.name != "status"]
+                self._packed[kind] = (PackedNets(cls, dtype), PackedNets(reg, dtype))
 
     @classmethod
-    def load(cls, path: str | Path, dtype=np.float32) -> NetworkModel:
-        return cls(export.load_model(path), dtype)
+    def load(cls, path: str | Path, dtype=np.float32, backend: str = "numpy") -> NetworkModel:
+        return cls(export.load_model(path), dtype, backend)
 
     def predict(self, kind: str, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Status (n,) bool and features (n, m) (NaN where apart) for raw inputs (n, n_in).
@@ -75,20 +86,29 @@ class NetworkModel:
         """
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
         n_out = len(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS)
-        status = np.zeros(len(x), dtype=bool)
         feats = np.full((len(x), n_out), np.nan)
-        nets = self._nets[kind]
-        for net, layers in nets:
-            if net.name == "status":
-                status = _mlp(layers, x, True)[:, 1] > 0.5
+        regressors = [(n, layers) for n, layers in self._nets[kind] if n.name != "status"]
+        if self.backend == "numba":
+            z = self._packed[kind][0](x)
+            status = z[:, 1] > z[:, 0]  # softmax p_1 > 0.5
+        else:
+            status_layers = next(la for n, la in self._nets[kind] if n.name == "status")
+            status = _mlp(status_layers, x, True)[:, 1] > 0.5
         idx = np.flatnonzero(status)
-        if len(idx):
-            xt = x[idx]
-            for net, layers in nets:
-                if net.name == "status":
-                    continue
+        if not len(idx):
+            return status, feats
+        xt = x[idx]
+        if self.backend == "numba":
+            y_all = self._packed[kind][1](xt).astype(float)
+        col = 0
+        for net, layers in regressors:
+            m = len(net.columns)
+            if self.backend == "numba":
+                y = y_all[:, col : col + m]
+            else:
                 y = _mlp(layers, xt, False).astype(float)
-                feats[idx[:, None], np.asarray(net.columns)[None, :]] = net.output_scaler.inverse(y)
+            col += m
+            feats[idx[:, None], np.asarray(net.columns)[None, :]] = net.output_scaler.inverse(y)
         return status, feats
 
     def predict_pp_raw(self, raw: np.ndarray):

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from scipy.optimize import minimize_scalar
 
 from mldem import Contact, ContactBatch, Ellipse, GeometricResolver
 from mldem.errors import InputError
-from mldem.geometry.sampling_region import support_table, touch_distance
 from tests.reference.cases import sample_pairs, sample_walls
 from tests.reference.shapely_reference import reference_pair, reference_wall
 
@@ -24,14 +24,14 @@ def compare_pairs(aspects, n, n_vertices, seed):
         ref = reference_pair(e1, s1[i], p1[i], e2, s2[i], p2[i], n_vertices)
         small = min(s1[i], s2[i])
         ref_overlap = 0.0 if ref is None else ref["overlap"]
+        if ref is None and not batch.touching[i]:
+            continue
         if max(ref_overlap, batch.overlap[i]) < NEAR_TANGENT * small:
             err["near_tangent"] += 1
             err["near_tangent_status_differs"] += int((ref is not None) != batch.touching[i])
             continue
         if (ref is not None) != batch.touching[i]:
             err["status"] += 1
-            continue
-        if ref is None:
             continue
         err["touching"] += 1
         err["overlap"] = max(err["overlap"], abs(ref["overlap"] - batch.overlap[i]) / small)
@@ -49,14 +49,14 @@ def compare_walls(aspect, n, n_vertices, seed):
     for i in range(n):
         ref = reference_wall(shape, size[i], pose[i], alpha[i], d_o[i], n_vertices)
         ref_overlap = 0.0 if ref is None else ref["overlap"]
+        if ref is None and not batch.touching[i]:
+            continue
         if max(ref_overlap, batch.overlap[i]) < NEAR_TANGENT * size[i]:
             err["near_tangent"] += 1
             err["near_tangent_status_differs"] += int((ref is not None) != batch.touching[i])
             continue
         if (ref is not None) != batch.touching[i]:
             err["status"] += 1
-            continue
-        if ref is None:
             continue
         err["touching"] += 1
         err["overlap"] = max(err["overlap"], abs(ref["overlap"] - batch.overlap[i]) / size[i])
@@ -116,12 +116,28 @@ def test_four_intersections_and_containment_match_reference():
         assert np.all(np.isfinite(c.point))
 
 
+def exact_touch_distance(e1, s1, a1, e2, s2, a2, phi):
+    """Centroid distance along phi at which two convex ellipses touch: radial function of
+    the Minkowski sum, min over v of (h1(v) + h2(-v)) / (v.u), with exact support functions."""
+
+    def h(e, angle):
+        return np.hypot(e.a * np.cos(angle), e.b * np.sin(angle))
+
+    def objective(psi):
+        return (s1 * h(e1, psi - a1) + s2 * h(e2, psi + np.pi - a2)) / np.cos(psi - phi)
+
+    grid = phi + np.linspace(-1.5, 1.5, 3001)
+    k = int(np.argmin(objective(grid)))
+    res = minimize_scalar(objective, bounds=(grid[k - 1], grid[k + 1]), method="bounded",
+                          options=dict(xatol=1e-12))  # fmt: skip
+    return res.fun
+
+
 def test_tangency_scan_is_continuous():
     """Fig. 27 scan: at the contact threshold the overlap is ~0, then grows smoothly."""
     e1, e2 = Ellipse(0.5), Ellipse(0.5)
     geo = GeometricResolver((e1, e2))
     s1, s2, a1, a2 = 1.0, 1.4, 0.4, 1.3
-    table = support_table(e1)
     for phi in np.linspace(0.0, 2.0 * np.pi, 48, endpoint=False):
         u = np.array([np.cos(phi), np.sin(phi)])
         lo, hi = 0.5 * (e1.b * s1 + e2.b * s2), 1.01 * (e1.a * s1 + e2.a * s2)
@@ -134,11 +150,7 @@ def test_tangency_scan_is_continuous():
                 lo = mid
         at = geo.particle_particle(s1, [0, 0, a1], s2, [*(lo * u), a2])
         assert at.overlap <= 1e-9 * s1
-        expected = touch_distance(
-            table, np.array([s1]), np.array([a1]), table, np.array([s2]), np.array([a2]),
-            np.array([phi]),
-        )[0]  # fmt: skip
-        assert lo == pytest.approx(expected, rel=1e-4)
+        assert lo == pytest.approx(exact_touch_distance(e1, s1, a1, e2, s2, a2, phi), rel=1e-9)
         steps = lo - 1e-7 * np.arange(1, 30) * s1
         batch = geo.particle_particle(
             s1, [0, 0, a1], s2, np.column_stack([steps[:, None] * u, np.full(len(steps), a2)])

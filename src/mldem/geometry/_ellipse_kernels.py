@@ -42,9 +42,9 @@ def _poly(c, off, deg, x):
 
 
 @numba.njit(cache=True, fastmath=False)
-def _bracket_root(c, off, deg, lo, hi, flo):
+def _bracket_root(c, off, deg, lo, hi, flo, tol):
     """Root of the polynomial in [lo, hi] where it changes sign (f(lo) = flo): Newton
-    steps, bisection whenever Newton leaves the bracket."""
+    steps, bisection whenever Newton leaves the bracket; stops at relative step ``tol``."""
     x = 0.5 * (lo + hi)
     for _ in range(200):
         f, df = _poly(c, off, deg, x)
@@ -59,14 +59,14 @@ def _bracket_root(c, off, deg, lo, hi, flo):
             xt = x - f / df
             if lo < xt < hi:
                 xn = xt
-        if abs(xn - x) <= 4e-16 * (1.0 + abs(x)) or hi - lo <= 4e-16 * (1.0 + abs(x)):
+        if abs(xn - x) <= tol * (1.0 + abs(x)) or hi - lo <= 4e-16 * (1.0 + abs(x)):
             return xn
         x = xn
     return x
 
 
 @numba.njit(cache=True, fastmath=False)
-def _roots_in(c, off, deg, ends, n_ends, roots, roots_off):
+def _roots_in(c, off, deg, ends, n_ends, roots, roots_off, tol):
     """Roots of the polynomial between consecutive sorted ``ends[0:n_ends]`` where it
     changes sign; written to roots[roots_off:]; returns how many."""
     count = 0
@@ -74,7 +74,7 @@ def _roots_in(c, off, deg, ends, n_ends, roots, roots_off):
     for i in range(n_ends - 1):
         f_next, _ = _poly(c, off, deg, ends[i + 1])
         if (f_prev < 0.0 and f_next > 0.0) or (f_prev > 0.0 and f_next < 0.0):
-            roots[roots_off + count] = _bracket_root(c, off, deg, ends[i], ends[i + 1], f_prev)
+            roots[roots_off + count] = _bracket_root(c, off, deg, ends[i], ends[i + 1], f_prev, tol)
             count += 1
         f_prev = f_next
     return count
@@ -111,13 +111,13 @@ def _quartic_real_roots(p4, p3, p2, p1, p0, w):
             n_ends += 1
     w[10 + n_ends] = bound
     n_ends += 1
-    n_crit = _roots_in(w, 5, 3, w[10:], n_ends, w, 16)
+    n_crit = _roots_in(w, 5, 3, w[10:], n_ends, w, 16, 1e-10)
     # interval ends for the quartic: -bound, cubic roots, bound
     w[10] = -bound
     for k in range(n_crit):
         w[11 + k] = w[16 + k]
     w[11 + n_crit] = bound
-    return _roots_in(w, 0, 4, w[10:], n_crit + 2, w, 20)
+    return _roots_in(w, 0, 4, w[10:], n_crit + 2, w, 20, 1e-13)
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -224,15 +224,19 @@ def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
         return
     # intersection points, Newton-polished on Q(t), in world coordinates (w[24:32])
     for k in range(n_roots):
-        t = base + 2.0 * np.arctan(w[20 + k])
-        for _ in range(1):
-            ct, st = np.cos(t), np.sin(t)
-            c2t, s2t = ct * ct - st * st, 2.0 * st * ct
-            f = k0 + k1 * ct + k2 * st + k3 * c2t + k4 * s2t
-            df = -k1 * st + k2 * ct - 2.0 * k3 * s2t + 2.0 * k4 * c2t
-            if df != 0.0 and abs(f) < 0.01 * abs(df):
-                t -= f / df
-        ex, ey = a1 * np.cos(t), b1 * np.sin(t)
+        # point on the circle at tau = 2 atan(u) from the base angle, without trigonometry
+        u = w[20 + k]
+        den = 1.0 / (1.0 + u * u)
+        cu, su = (1.0 - u * u) * den, 2.0 * u * den
+        ct, st = cb * cu - sb * su, sb * cu + cb * su
+        c2t, s2t = ct * ct - st * st, 2.0 * st * ct
+        f = k0 + k1 * ct + k2 * st + k3 * c2t + k4 * s2t
+        df = -k1 * st + k2 * ct - 2.0 * k3 * s2t + 2.0 * k4 * c2t
+        if df != 0.0 and abs(f) < 0.01 * abs(df):  # one Newton step on Q(t), rotate by -f/df
+            dt = -f / df
+            cd, sd = 1.0 - 0.5 * dt * dt, dt - dt * dt * dt / 6.0
+            ct, st = ct * cd - st * sd, st * cd + ct * sd
+        ex, ey = a1 * ct, b1 * st
         w[24 + 2 * k] = x1 + c1 * ex - s1 * ey
         w[25 + 2 * k] = y1 + s1 * ex + c1 * ey
     best, ia, ib = -1.0, 0, 1

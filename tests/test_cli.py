@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
 import typer
 from typer.testing import CliRunner
@@ -162,6 +163,52 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path, monkeypatch):
     restored = Simulation.load_checkpoint(out / cli.CHECKPOINT_NAME, resolver)
     assert restored.step_count == interrupt_at
     assert restored.state.n == 6
+
+
+def test_interrupted_then_resumed_run_matches_the_uninterrupted_one(tmp_path, monkeypatch):
+    import mldem.deck
+    from mldem.engine.recorders import read_hdf5
+
+    # a lid that starts pushing down at 0.005 s (step 50): a wall event after the interrupt
+    deck_text = SMALL_DECK + (
+        '\n[[walls]]\ntype = "segment"\np0 = [0.0, 0.07]\np1 = [0.3, 0.07]\n'
+        "motion = [{ at = 0.005, velocity = [0.0, -1.0] }]\n"
+    )
+    deck = tmp_path / "lid.toml"
+    deck.write_text(deck_text)
+    full = tmp_path / "full"
+    result = runner.invoke(cli.get_app(), ["run", str(deck), "-o", str(full), "--no-progress"])
+    assert result.exit_code == 0, result.output
+
+    build = mldem.deck.build_simulation
+
+    def build_then_interrupt(spec):
+        sim, kwargs = build(spec)
+        sim.add_callback(lambda s: os.kill(os.getpid(), signal.SIGINT), every_steps=30)
+        return sim, kwargs
+
+    part = tmp_path / "part"
+    with monkeypatch.context() as m:
+        m.setattr(mldem.deck, "build_simulation", build_then_interrupt)
+        result = runner.invoke(cli.get_app(), ["run", str(deck), "-o", str(part), "--no-progress"])
+    assert result.exit_code == cli.EXIT_INTERRUPTED, result.output
+    args = ["run", str(deck), "-o", str(part), "--no-progress"]
+    result = runner.invoke(cli.get_app(), [*args, "--resume", str(part / cli.CHECKPOINT_NAME)])
+    assert result.exit_code == 0, result.output
+    a, b = read_hdf5(full / "record.h5"), read_hdf5(part / "record.h5")
+    assert b.time[0] == pytest.approx(0.003) and b.time[-1] == pytest.approx(a.time[-1])
+    assert np.nanmax(np.abs(a.walls[-1][1] - a.walls[0][1])) > 0.004  # the lid moved
+    np.testing.assert_array_equal(b.position[-1], a.position[-1])
+    np.testing.assert_array_equal(b.walls[-1], a.walls[-1])
+    assert json.loads((part / "summary.json").read_text())["steps"] == 70
+
+
+def test_resume_rejects_a_finished_checkpoint(tmp_path):
+    result, out = _run_small(tmp_path)
+    assert result.exit_code == 0
+    args = ["run", str(tmp_path / "small.toml"), "-o", str(out), "--no-progress"]
+    result = runner.invoke(cli.get_app(), [*args, "--resume", str(out / cli.CHECKPOINT_NAME)])
+    assert result.exit_code == 2 and "nothing left to run" in result.output
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)

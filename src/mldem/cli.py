@@ -92,9 +92,12 @@ def run(
     out: Annotated[Path, typer.Option("--out", "-o", help="output folder (created)")],
     duration: Annotated[float | None, typer.Option(help="override run.duration (s)")] = None,
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
+    resume: Annotated[
+        Path | None, typer.Option(help="continue from this checkpoint of the same deck")
+    ] = None,
 ) -> None:
     """Run a deck; write record.h5, vtk/, summary.json, deck.toml and config.json under OUT."""
-    from .deck import build_simulation, load_deck
+    from .deck import build_simulation, load_deck, resume_simulation
     from .engine.recorders import write_hdf5, write_vtk
     from .errors import InputError
 
@@ -104,13 +107,17 @@ def run(
     out.mkdir(parents=True, exist_ok=True)
     if deck.resolve() != (out / "deck.toml").resolve():
         shutil.copyfile(deck, out / "deck.toml")
-    sim, run_kwargs = build_simulation(spec)
+    if resume is not None:
+        sim, run_kwargs = resume_simulation(spec, resume)
+    else:
+        sim, run_kwargs = build_simulation(spec)
     if duration is not None:
         run_kwargs["duration"] = duration
     _write_json(out / "config.json", sim.config())
 
     checkpoint = out / CHECKPOINT_NAME
-    checkpoint.unlink(missing_ok=True)  # a stale one must not pass for this run's
+    if resume is None or resume.resolve() != checkpoint.resolve():
+        checkpoint.unlink(missing_ok=True)  # a stale one must not pass for this run's
     steps_before = sim.step_count
     start = time.perf_counter()
     try:
@@ -138,7 +145,9 @@ def run(
         outputs.append(CHECKPOINT_NAME)
     outputs.append("summary.json")
     steps = sim.step_count - steps_before
-    _write_json(out / "summary.json", _summary(record, deck, wall_s, steps, outputs))
+    summary = _summary(record, deck, wall_s, steps, outputs)
+    summary["resumed_from"] = None if resume is None else str(resume)
+    _write_json(out / "summary.json", summary)
     typer.echo(f"wrote {', '.join(outputs)} under {out}")
 
 

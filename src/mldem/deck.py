@@ -610,10 +610,8 @@ def build_simulation(deck: Deck):
     Returns ``(sim, run_kwargs)``; ``sim.run(**run_kwargs)`` runs the deck.
     """
     from . import engine
-    from .geometry import GeometricResolver
 
     shapes = {name: spec.build() for name, spec in deck.shapes.items()}
-    first = shapes[deck.blocks[0].shape]
     damping = (
         engine.LocalDamping(deck.damping.alpha)
         if isinstance(deck.damping, LocalDampingSpec)
@@ -621,7 +619,7 @@ def build_simulation(deck: Deck):
     )
     c = deck.contact
     sim = engine.Simulation(
-        resolver=GeometricResolver(first),
+        resolver=make_resolver(deck),
         dt=deck.run.dt,
         gravity=deck.run.gravity,
         contact=engine.LinearSpring(
@@ -645,11 +643,42 @@ def build_simulation(deck: Deck):
             if isinstance(spec, SegmentWallSpec)
             else engine.Wall.line(spec.alpha, spec.d_o)
         )
-        handle = sim.add_wall(wall)
-        _schedule(sim, handle, spec.motion)
+        sim.add_wall(wall)
+    schedule_wall_events(sim, deck)
     for t in deck.tethers:
         sim.add_tether(t.particle, anchor=t.anchor, length=t.length, stiffness=t.stiffness)
     return sim, {"duration": deck.run.duration, "record_every": deck.run.record_every}
+
+
+def make_resolver(deck: Deck):
+    """GeometricResolver on the first particle block's shape (others via ``for_pair``)."""
+    from .geometry import GeometricResolver
+
+    return GeometricResolver(deck.shapes[deck.blocks[0].shape].build())
+
+
+def resume_simulation(deck: Deck, checkpoint: str | Path):
+    """Continue a run of ``deck`` from a checkpoint: ``(sim, run_kwargs)`` for the rest of it.
+
+    Wall events still ahead of the checkpoint's step are scheduled again (callbacks
+    are not part of a checkpoint); run_kwargs cover the remaining duration.
+    """
+    from .engine import Simulation
+
+    sim = Simulation.load_checkpoint(checkpoint, make_resolver(deck))
+    if len(sim.walls) != len(deck.walls):
+        raise InputError(
+            f"checkpoint {str(checkpoint)!r} has {len(sim.walls)} walls, the deck has "
+            f"{len(deck.walls)}: it belongs to another deck"
+        )
+    remaining = round(deck.run.duration / sim.dt) - sim.step_count
+    if remaining <= 0:
+        raise InputError(
+            f"checkpoint {str(checkpoint)!r} is at t = {sim.time:.6g} s, at or after "
+            f"run.duration = {deck.run.duration!r} s: nothing left to run"
+        )
+    schedule_wall_events(sim, deck)
+    return sim, {"duration": remaining * sim.dt, "record_every": deck.run.record_every}
 
 
 def _apply(sim, wall, event: WallEvent) -> None:
@@ -664,16 +693,24 @@ def _apply(sim, wall, event: WallEvent) -> None:
         )
 
 
-def _schedule(sim, wall, events: list[WallEvent]) -> None:
-    """Apply events at step 0 now, the others from one-shot callbacks at step round(at / dt)."""
-    for event in events:
-        step = round(event.at / sim.dt)
-        if step == 0:
-            _apply(sim, wall, event)
-            continue
+def schedule_wall_events(sim, deck: Deck) -> None:
+    """Schedule every wall's motion events still ahead of ``sim.step_count``.
 
-        def fire(sim_, event=event, step=step) -> None:
-            if sim_.step_count == step:
-                _apply(sim_, wall, event)
+    An event at time ``at`` acts after step round(at / dt) (from a one-shot callback);
+    events at step 0 of a fresh simulation are applied at once. Wall w of the deck is
+    wall index w of ``sim``.
+    """
+    for wall, spec in enumerate(deck.walls):
+        for event in spec.motion:
+            step = round(event.at / sim.dt)
+            if step < sim.step_count or (step == sim.step_count and step > 0):
+                continue  # already applied before the checkpoint
+            if step == 0:
+                _apply(sim, wall, event)
+                continue
 
-        sim.add_callback(fire, every_steps=step)
+            def fire(sim_, wall=wall, event=event, step=step) -> None:
+                if sim_.step_count == step:
+                    _apply(sim_, wall, event)
+
+            sim.add_callback(fire, every_steps=step)

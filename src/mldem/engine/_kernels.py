@@ -161,7 +161,7 @@ def gather_pairs(p, pb):
     return k
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _wall_distance(walls, w, x, y):
     """Distance (m) from (x, y) to wall w (segment or infinite line)."""
     x0 = walls[w, W_X0]
@@ -205,7 +205,7 @@ def gather_walls(p, shape_id, n_shapes, wb):
     return k
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _law(law, overlap, vn, vt, m_eff, fs_old, dt, inc):
     """Linear spring with dashpot and Coulomb-capped incremental tangential spring.
 
@@ -237,74 +237,77 @@ def _law(law, overlap, vn, vt, m_eff, fs_old, dt, inc):
 
 
 @numba.njit(cache=True)
-def _pair_contact(k, p, law, pb, dt, inc):
-    """Contact law of active pair row k; writes hist, out and fbuf rows; returns energies."""
-    c = pb.act[k]
-    i = pb.pairs[c, 0]
-    j = pb.pairs[c, 1]
-    overlap = pb.geo[k, 1]
-    if pb.geo[k, 0] < 0.5 or not overlap > 0.0:
-        pb.hist[c] = 0.0
-        for q in range(3):
-            pb.out[k, q] = 0.0
-        for q in range(4):
-            pb.fbuf[k, q] = 0.0
-        return 0.0, 0.0, 0.0
-    mx = pb.geo[k, 2]
-    my = pb.geo[k, 3]
-    nx = pb.geo[k, 4]
-    ny = pb.geo[k, 5]
-    tx = -ny
-    ty = nx
-    rix = mx - p.pos[i, 0]  # r = M - O = -branch
-    riy = my - p.pos[i, 1]
-    rjx = mx - p.pos[j, 0]
-    rjy = my - p.pos[j, 1]
-    # exact relative velocity of 1 w.r.t. 2 at M: v + omega x r (omega x r = omega (-ry, rx));
-    # its tangential part equals the paper's (v_p - v_q).t - (w_p l_p + w_q l_q) when the
-    # branch vectors are parallel to n (disks), and is the correct one otherwise.
-    vrx = (p.vel[i, 0] - p.omega[i] * riy) - (p.vel[j, 0] - p.omega[j] * rjy)
-    vry = (p.vel[i, 1] + p.omega[i] * rix) - (p.vel[j, 1] + p.omega[j] * rjx)
-    vn = vrx * nx + vry * ny
-    vt = vrx * tx + vry * ty
-    m_eff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j])
-    # the history is a scalar along t, so it turns with the contact frame
-    fn, fs, fric, damp, strain = _law(law, overlap, vn, vt, m_eff, pb.hist[c], dt, inc)
-    pb.hist[c] = fs
-    fx = fn * nx + fs * tx
-    fy = fn * ny + fs * ty
-    pb.out[k, OUT_TOUCH] = 1.0
-    pb.out[k, OUT_FN] = fn
-    pb.out[k, OUT_FS] = fs
-    pb.fbuf[k, 0] = fx
-    pb.fbuf[k, 1] = fy
-    pb.fbuf[k, 2] = rix * fy - riy * fx
-    pb.fbuf[k, 3] = -(rjx * fy - rjy * fx)
-    return fric, damp, strain
+def _pair_rows(p, law, pb, lo, hi, dt, inc):
+    """Contact law of active pair rows lo..hi-1; writes hist, out and fbuf rows of those
+    rows only; returns (friction, damping, strain) energies of this step."""
+    e_fric = 0.0
+    e_damp = 0.0
+    e_strain = 0.0
+    for k in range(lo, hi):
+        c = pb.act[k]
+        i = pb.pairs[c, 0]
+        j = pb.pairs[c, 1]
+        overlap = pb.geo[k, 1]
+        if pb.geo[k, 0] < 0.5 or not overlap > 0.0:
+            pb.hist[c] = 0.0
+            for q in range(3):
+                pb.out[k, q] = 0.0
+            for q in range(4):
+                pb.fbuf[k, q] = 0.0
+            continue
+        mx = pb.geo[k, 2]
+        my = pb.geo[k, 3]
+        nx = pb.geo[k, 4]
+        ny = pb.geo[k, 5]
+        tx = -ny
+        ty = nx
+        rix = mx - p.pos[i, 0]  # r = M - O = -branch
+        riy = my - p.pos[i, 1]
+        rjx = mx - p.pos[j, 0]
+        rjy = my - p.pos[j, 1]
+        # exact relative velocity of 1 w.r.t. 2 at M: v + omega x r (omega x r = omega (-ry, rx));
+        # its tangential part equals the paper's (v_p - v_q).t - (w_p l_p + w_q l_q) when the
+        # branch vectors are parallel to n (disks), and is the correct one otherwise.
+        vrx = (p.vel[i, 0] - p.omega[i] * riy) - (p.vel[j, 0] - p.omega[j] * rjy)
+        vry = (p.vel[i, 1] + p.omega[i] * rix) - (p.vel[j, 1] + p.omega[j] * rjx)
+        vn = vrx * nx + vry * ny
+        vt = vrx * tx + vry * ty
+        m_eff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j])
+        # the history is a scalar along t, so it turns with the contact frame
+        fn, fs, fric, damp, strain = _law(law, overlap, vn, vt, m_eff, pb.hist[c], dt, inc)
+        pb.hist[c] = fs
+        fx = fn * nx + fs * tx
+        fy = fn * ny + fs * ty
+        pb.out[k, OUT_TOUCH] = 1.0
+        pb.out[k, OUT_FN] = fn
+        pb.out[k, OUT_FS] = fs
+        pb.fbuf[k, 0] = fx
+        pb.fbuf[k, 1] = fy
+        pb.fbuf[k, 2] = rix * fy - riy * fx
+        pb.fbuf[k, 3] = -(rjx * fy - rjy * fx)
+        e_fric += fric
+        e_damp += damp
+        e_strain += strain
+    return e_fric, e_damp, e_strain
 
 
 @numba.njit(cache=True)
 def pair_law_serial(p, law, pb, n_act, dt, inc):
     """Contact law on all active pairs; returns (friction, damping, strain) energies."""
-    e0 = 0.0
-    e1 = 0.0
-    e2 = 0.0
-    for k in range(n_act):
-        a, b, c = _pair_contact(k, p, law, pb, dt, inc)
-        e0 += a
-        e1 += b
-        e2 += c
-    return e0, e1, e2
+    return _pair_rows(p, law, pb, 0, n_act, dt, inc)
 
 
 @numba.njit(cache=True, parallel=True)
 def pair_law_parallel(p, law, pb, n_act, dt, inc):
-    """Same as pair_law_serial, rows split over threads (each row writes only its own outputs)."""
+    """Same as pair_law_serial, rows split in chunks over threads (each row writes only
+    its own outputs, so there are no races); energies summed by reduction."""
+    n_chunks = 8 * numba.get_num_threads()
+    size = (n_act + n_chunks - 1) // n_chunks
     e0 = 0.0
     e1 = 0.0
     e2 = 0.0
-    for k in numba.prange(n_act):
-        a, b, c = _pair_contact(k, p, law, pb, dt, inc)
+    for ch in numba.prange(n_chunks):
+        a, b, c = _pair_rows(p, law, pb, ch * size, min((ch + 1) * size, n_act), dt, inc)
         e0 += a
         e1 += b
         e2 += c

@@ -298,10 +298,9 @@ def pair_law_serial(p, law, pb, n_act, dt, inc):
 
 
 @numba.njit(cache=True, parallel=True)
-def pair_law_parallel(p, law, pb, n_act, dt, inc):
-    """Same as pair_law_serial, rows split in chunks over threads (each row writes only
-    its own outputs, so there are no races); energies summed by reduction."""
-    n_chunks = 8 * numba.get_num_threads()
+def pair_law_parallel(p, law, pb, n_act, dt, inc, n_chunks):
+    """Same as pair_law_serial, rows split in n_chunks chunks over threads (each row
+    writes only its own outputs, so there are no races); energies summed by reduction."""
     size = (n_act + n_chunks - 1) // n_chunks
     e0 = 0.0
     e1 = 0.0

@@ -65,8 +65,10 @@ from .walls import (
 DT_SAFETY = 0.5
 #: default Verlet skin as a fraction of the mean bounding radius
 SKIN_FRACTION = 0.3
-#: active pairs from which the pair loop runs on all threads (auto mode)
-PARALLEL_MIN_PAIRS = 4096
+#: active pairs from which the pair loop runs on all threads (auto mode). On the shared
+#: 2-core development machine (load ~5) the threaded loop was 4x slower than the serial one
+#: at 37,000 pairs (2.2 ms vs 0.51 ms), so auto mode stays serial there; parallel=True forces it.
+PARALLEL_MIN_PAIRS = 1_000_000
 DEFAULT_CHECKPOINT = "mldem-interrupted.ckpt.npz"
 
 
@@ -414,8 +416,11 @@ class Simulation:
         par = self.parallel
         if par is None:
             par = self._n_act >= PARALLEL_MIN_PAIRS and numba.get_num_threads() > 1
-        law_fn = _kernels.pair_law_parallel if par else _kernels.pair_law_serial
-        e = law_fn(self.state, self._law, self._pb, self._n_act, self.dt, prm[PRM_INC])
+        args = (self.state, self._law, self._pb, self._n_act, self.dt, prm[PRM_INC])
+        if par:
+            e = _kernels.pair_law_parallel(*args, 8 * numba.get_num_threads())
+        else:
+            e = _kernels.pair_law_serial(*args)
         _kernels.assemble(
             self.state,
             self._law,

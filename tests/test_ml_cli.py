@@ -1,0 +1,58 @@
+"""mldem dataset / train / evaluate commands on tiny sizes."""
+
+import json
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from mldem import Ellipse, FourierShape
+from mldem.errors import InputError
+from mldem.ml.cli import parse_shape, register
+
+
+@pytest.fixture(scope="module")
+def app():
+    a = typer.Typer()
+    register(a)
+    return a
+
+
+def test_parse_shape():
+    assert parse_shape("ellipse:0.5") == Ellipse(0.5)
+    assert parse_shape("grain-1") == FourierShape.template("grain-1")
+    with pytest.raises(InputError):
+        parse_shape("ellipse:wide")
+
+
+def test_dataset_command_writes_data_and_metadata(app, tmp_path):
+    res = CliRunner().invoke(
+        app, ["dataset", "--shape", "ellipse:0.5", "--pp", "200", "--pw", "100",
+              "--out", str(tmp_path / "d"), "--seed", "3"],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    meta = json.loads((tmp_path / "d" / "dataset.json").read_text())
+    assert meta["n_pp"] == 200 and meta["n_pw"] == 100 and meta["seed"] == 3
+    assert (tmp_path / "d" / "dataset.npz").is_file()
+
+
+def test_train_and_evaluate_end_to_end(app, tmp_path):
+    pytest.importorskip("torch")
+    model = tmp_path / "models" / "tiny"
+    res = CliRunner().invoke(
+        app, ["train", "--shape", "ellipse:0.5", "--out", str(model), "--pp", "800", "--pw", "400",
+              "--max-epochs", "3", "--hidden", "6,6", "--results", str(tmp_path / "r"),
+              "--threads", "1"],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "total wall time" in res.output
+    manifest = json.loads((model / "manifest.json").read_text())
+    assert manifest["metrics"]["pp"]["test"]["n"] == 400
+    assert (tmp_path / "r" / "metrics.json").is_file()
+    assert (tmp_path / "r" / "parity_pp.png").is_file()
+    log = (tmp_path / "r" / "training_log.jsonl").read_text().splitlines()
+    assert {json.loads(line)["net"] for line in log} >= {"pp/status", "pw/overlap"}
+    res = CliRunner().invoke(app, ["evaluate", str(model), "--out", str(tmp_path / "e"),
+                                   "--no-figures"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert json.loads((tmp_path / "e" / "metrics.json").read_text())["pw"]["test"]["n"] == 200

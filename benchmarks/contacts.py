@@ -3,11 +3,12 @@
 Run: ``.venv/bin/python benchmarks/contacts.py [--quick] [--n N]``. Writes
 benchmarks/results/contacts.json: machine info, numba version, and for every
 pair type and thread count the number of pairs, touching fraction and pairs/s
-(best of ``repeats`` kernel calls, compile excluded). Generic (Fourier,
-polygon, mixed) kernels are timed when mldem.geometry._generic_kernels exists.
-``time_resolver`` times any object with the Resolver methods (e.g. a
-NetworkResolver) on the same cases; add such timings with ``--resolver``-style
-code in ``extra_resolvers``. Needs no shapely.
+(best of ``repeats`` kernel calls, compile excluded; wall-clock and process
+CPU time). Generic (Fourier, polygon, mixed) kernels are timed when
+mldem.geometry._generic_kernels exists. ``time_resolver(resolver, kind, cases)``
+times any object with the Resolver methods on the same cases through the public
+API; its rows go to "resolvers" (GeometricResolver now, NetworkResolver later).
+Needs no shapely.
 """
 
 from __future__ import annotations
@@ -23,20 +24,26 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from mldem import Ellipse, FourierShape, Polygon
+from mldem import Ellipse, FourierShape, GeometricResolver, Polygon
 from mldem.geometry.records import OUT_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases, sample_wall_cases
 
 RESULTS = Path(__file__).resolve().parent / "results" / "contacts.json"
 
 
-def _best_time(fn, repeats: int) -> float:
-    best = np.inf
+def _best_time(fn, repeats: int) -> tuple[float, float]:
+    """Best wall-clock and best process CPU time (s) of ``repeats`` calls.
+
+    CPU time is reported too because the machine may be shared: with one thread
+    it is the compute time undisturbed by other processes' load.
+    """
+    wall, cpu = np.inf, np.inf
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+        wall = min(wall, time.perf_counter() - t)
+        cpu = min(cpu, time.process_time() - c)
+    return wall, cpu
 
 
 def _warm(fn_small) -> None:
@@ -80,7 +87,7 @@ def time_kernel(kind: str, shapes, cases, threads: int, repeats: int) -> dict:
     numba.set_num_threads(threads)
     warm()
     fn, out = kernel_call(kind, shapes, cases)
-    dt = _best_time(fn, repeats)
+    dt, cpu = _best_time(fn, repeats)
     n = len(cases[0])
     return dict(
         threads=threads,
@@ -88,6 +95,8 @@ def time_kernel(kind: str, shapes, cases, threads: int, repeats: int) -> dict:
         touching_fraction=float(np.mean(out[:, 0] > 0.5)),
         seconds=dt,
         pairs_per_s=n / dt,
+        cpu_seconds=cpu,
+        pairs_per_cpu_s=n / cpu,
     )
 
 
@@ -107,10 +116,11 @@ def time_resolver(resolver, kind: str, cases, repeats: int = 3) -> dict:
             return resolver.particle_wall(size, pose, wall[:, 0], wall[:, 1])
 
     batch = fn()
-    dt = _best_time(fn, repeats)
+    dt, cpu = _best_time(fn, repeats)
     n = len(cases[0])
     return dict(
         resolver=repr(resolver),
+        cpu_seconds=cpu,
         threads=numba.get_num_threads(),
         n_pairs=n,
         touching_fraction=float(np.mean(batch.touching)),
@@ -164,10 +174,14 @@ def main() -> None:
             rows.append(row)
             print(
                 f"{name:16s} threads={threads} n={row['n_pairs']:8d} "
-                f"touching={row['touching_fraction']:.3f} pairs/s={row['pairs_per_s']:.3g}",
+                f"touching={row['touching_fraction']:.3f} pairs/s={row['pairs_per_s']:.3g} "
+                f"pairs/cpu-s={row['pairs_per_cpu_s']:.3g}",
                 flush=True,
             )
     numba.set_num_threads(all_threads)
+    geo = GeometricResolver(Ellipse(0.5))
+    small = pair_cases(Ellipse(0.5), Ellipse(0.5), min(n_ell, 200_000), 99)
+    resolvers = [dict(pair_type="ellipse-ellipse", **time_resolver(geo, "pair", small, repeats))]
     result = dict(
         machine=dict(
             platform=platform.platform(),
@@ -181,7 +195,7 @@ def main() -> None:
         quick=args.quick,
         repeats=repeats,
         results=rows,
-        resolvers=[],  # time_resolver(...) rows (e.g. NetworkResolver) go here
+        resolvers=resolvers,  # public-API timings; add NetworkResolver rows the same way
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))

@@ -138,29 +138,35 @@ def test_tangency_scan_is_continuous():
     e1, e2 = Ellipse(0.5), Ellipse(0.5)
     geo = GeometricResolver((e1, e2))
     s1, s2, a1, a2 = 1.0, 1.4, 0.4, 1.3
-    for phi in np.linspace(0.0, 2.0 * np.pi, 48, endpoint=False):
-        u = np.array([np.cos(phi), np.sin(phi)])
-        lo, hi = 0.5 * (e1.b * s1 + e2.b * s2), 1.01 * (e1.a * s1 + e2.a * s2)
-        assert geo.particle_particle(s1, [0, 0, a1], s2, [*(lo * u), a2]) is not None
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if geo.particle_particle(s1, [0, 0, a1], s2, [*(mid * u), a2]) is None:
-                hi = mid
-            else:
-                lo = mid
-        at = geo.particle_particle(s1, [0, 0, a1], s2, [*(lo * u), a2])
-        assert at.overlap <= 1e-9 * s1
-        assert lo == pytest.approx(exact_touch_distance(e1, s1, a1, e2, s2, a2, phi), rel=1e-9)
-        steps = lo - 1e-7 * np.arange(1, 30) * s1
-        batch = geo.particle_particle(
-            s1, [0, 0, a1], s2, np.column_stack([steps[:, None] * u, np.full(len(steps), a2)])
-        )
-        assert np.all(batch.touching)
-        ov = np.concatenate([[at.overlap], batch.overlap])
-        assert np.all(np.diff(ov) > 0.0)
-        # smooth: approach speed (overlap per unit push) changes little between steps
-        rate = np.diff(ov) / 1e-7
-        assert np.ptp(rate[2:]) < 0.05 * rate.mean()
+    phi = np.linspace(0.0, 2.0 * np.pi, 120, endpoint=False)
+    u = np.column_stack([np.cos(phi), np.sin(phi)])
+    n = len(phi)
+
+    def contact(dist):
+        pose2 = np.column_stack([dist[:, None] * u, np.full(n, a2)])
+        return geo.particle_particle(s1, [0.0, 0.0, a1], s2, pose2)
+
+    lo = np.full(n, 0.5 * (e1.b * s1 + e2.b * s2))
+    hi = np.full(n, 1.01 * (e1.a * s1 + e2.a * s2))
+    assert np.all(contact(lo).touching) and not np.any(contact(hi).touching)
+    for _ in range(60):  # bisection on the centroid distance, all directions at once
+        mid = 0.5 * (lo + hi)
+        touching = contact(mid).touching
+        lo, hi = np.where(touching, mid, lo), np.where(touching, hi, mid)
+    at = contact(lo)
+    assert np.all(at.touching) and np.all(at.overlap <= 1e-9 * s1)
+    exact = [exact_touch_distance(e1, s1, a1, e2, s2, a2, p) for p in phi[::10]]
+    assert np.allclose(lo[::10], exact, rtol=1e-9)
+    overlaps = [at.overlap]
+    for k in range(1, 30):  # push together by small steps
+        step = contact(lo - 1e-7 * k * s1)
+        assert np.all(step.touching)
+        overlaps.append(step.overlap)
+    ov = np.array(overlaps)  # (steps, directions)
+    assert np.all(np.diff(ov, axis=0) > 0.0)
+    # smooth: approach rate (overlap per unit push) nearly constant after the first steps
+    rate = np.diff(ov, axis=0) / 1e-7
+    assert np.all(np.ptp(rate[2:], axis=0) < 0.05 * rate.mean(axis=0))
 
 
 def random_config(rng, n):

@@ -1,0 +1,234 @@
+"""Shared helpers of the paper's experiments: decks, resolver choice, timed runs,
+contact events, output folders, summary.json and the figure style.
+
+Every experiment builds its runs from a committed deck under ``examples/``
+(the single source of its parameters) and takes ``resolver = "geo" | "net" |
+"both"``: GeoDEM (exact geometry), NetDEM (a shipped trained model) or both,
+NetDEM overlaid on GeoDEM in every figure. When no trained model is shipped
+yet, "both" runs GeoDEM alone and says so; "net" raises InputError.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from ..deck import Deck, build_simulation, load_deck
+from ..errors import InputError
+from ..geometry import GeometricResolver
+from ..shapes import Shape
+
+Resolver = Literal["geo", "net", "both"]
+RESOLVER_CHOICES: tuple[str, ...] = ("geo", "net", "both")
+#: shipped model used for NetDEM when none is named (ellipses of aspect 0.5)
+DEFAULT_MODEL = "ellipse-0.5"
+#: committed decks of the experiments (source checkout)
+EXAMPLES_DIR = Path(__file__).resolve().parents[3] / "examples"
+RESULTS_DIR = Path("results")
+LABELS = {"geo": "GeoDEM", "net": "NetDEM", "analytical": "analytical"}
+#: line styles: NetDEM dashed over solid GeoDEM, analytical dotted black
+STYLE: dict[str, dict[str, Any]] = {
+    "geo": {"color": "tab:blue", "linestyle": "-", "linewidth": 1.6},
+    "net": {"color": "tab:red", "linestyle": "--", "linewidth": 1.2},
+    "analytical": {"color": "k", "linestyle": ":", "linewidth": 1.4},
+}
+
+
+# -- decks ------------------------------------------------------------------------------------
+
+
+def deck_path(name: str) -> Path:
+    """The committed deck ``examples/<name>.toml``; InputError if it is missing."""
+    path = EXAMPLES_DIR / f"{name}.toml"
+    if not path.is_file():
+        raise InputError(f"deck {name!r}: {path} does not exist (expected a committed deck)")
+    return path
+
+
+def load_experiment_deck(name: str) -> Deck:
+    """Load and validate the committed deck ``examples/<name>.toml``."""
+    return load_deck(deck_path(name))
+
+
+def build(deck: Deck, resolver=None):
+    """``(Simulation, run_kwargs)`` for ``deck`` on ``resolver`` (default: GeoDEM).
+
+    ``deck.build_simulation`` always builds on a GeometricResolver; the
+    resolver is swapped before the first step, when the engine first asks it
+    for per-shape resolvers (``Simulation.resolver`` is public).
+    """
+    sim, run_kwargs = build_simulation(deck)
+    if resolver is not None:
+        sim.resolver = resolver
+    return sim, run_kwargs
+
+
+# -- resolvers --------------------------------------------------------------------------------
+
+
+def load_network(shape: Shape, model: str = DEFAULT_MODEL):
+    """``(NetworkResolver, None)``, or ``(None, reason)`` when the model is not available."""
+    try:
+        from ..ml.inference import NetworkResolver
+    except ImportError as exc:  # the ml package is optional at this point of the project
+        return None, f"mldem.ml.inference cannot be imported ({exc})"
+    try:
+        return NetworkResolver.load(model, shape=shape), None
+    except (InputError, OSError, ValueError, KeyError) as exc:
+        return None, f"NetDEM model {model!r} not available: {exc}"
+
+
+def select_resolvers(
+    choice: str, shape: Shape, model: str = DEFAULT_MODEL
+) -> tuple[dict[str, Any], list[str]]:
+    """Resolvers to run, keyed "geo" / "net", and notes on what was skipped and why.
+
+    choice "geo": GeoDEM only; "net": NetDEM only (InputError if the model is not
+    available); "both": GeoDEM, plus NetDEM when the model is available.
+    """
+    if choice not in RESOLVER_CHOICES:
+        raise InputError(f"resolver: expected one of {list(RESOLVER_CHOICES)}, got {choice!r}")
+    out: dict[str, Any] = {}
+    notes: list[str] = []
+    if choice in ("geo", "both"):
+        out["geo"] = GeometricResolver(shape)
+    if choice in ("net", "both"):
+        net, reason = load_network(shape, model)
+        if net is None:
+            if choice == "net":
+                raise InputError(
+                    f"resolver 'net': {reason}; train and ship it first (mldem train) "
+                    "or use --resolver geo"
+                )
+            notes.append(f"NetDEM skipped, GeoDEM only: {reason}")
+        else:
+            out["net"] = net
+    return out, notes
+
+
+# -- runs -------------------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def single_thread() -> Iterator[None]:
+    """Run numba kernels on one thread inside the block (restored after).
+
+    The experiments of Section 5.1-5.2 have one or two particles; waking a
+    thread pool for kernels of one row costs more than the work itself.
+    """
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
+@dataclass
+class RunResult:
+    """One timed run: record (mldem Record), wall_s (s), steps, steps_per_s,
+    fallbacks (NetDEM pairs resolved exactly because outside the trained ranges)."""
+
+    record: Any
+    wall_s: float
+    steps: int
+    steps_per_s: float
+    fallbacks: int | None = None
+
+
+def timed_run(sim, duration: float, record_every: float, progress: bool = False) -> RunResult:
+    """Run ``sim`` for ``duration`` s on one thread and time it."""
+    resolver = sim.resolver
+    if hasattr(resolver, "reset_counts"):
+        resolver.reset_counts()
+    steps0 = sim.step_count
+    with single_thread():
+        start = time.perf_counter()
+        record = sim.run(duration=duration, record_every=record_every, progress=progress)
+        wall = time.perf_counter() - start
+    steps = sim.step_count - steps0
+    return RunResult(
+        record=record,
+        wall_s=wall,
+        steps=steps,
+        steps_per_s=steps / wall if wall > 0 else float("nan"),
+        fallbacks=getattr(resolver, "fallback_count", None),
+    )
+
+
+def run_info(result: RunResult) -> dict[str, Any]:
+    """The timing part of a summary for one run."""
+    info = {
+        "wall_s": round(result.wall_s, 3),
+        "steps": result.steps,
+        "steps_per_s": round(result.steps_per_s, 1),
+    }
+    if result.fallbacks is not None:
+        info["netdem_fallbacks"] = int(result.fallbacks)
+    return info
+
+
+# -- contact events ---------------------------------------------------------------------------
+
+
+def contact_flags(record, particle: int, other: str | int = "wall") -> np.ndarray:
+    """Per record (T,), whether ``particle`` touches ``other``: "wall" (any wall) or a
+    particle index."""
+    flags = np.zeros(len(record.time), dtype=bool)
+    for k, snap in enumerate(record.contacts):
+        if not len(snap):
+            continue
+        i, j = snap.pairs[:, 0], snap.pairs[:, 1]
+        if other == "wall":
+            hit = (i == particle) & (j < 0)
+        else:
+            hit = ((i == particle) & (j == other)) | ((i == other) & (j == particle))
+        flags[k] = bool(np.any(hit))
+    return flags
+
+
+def onsets(flags: np.ndarray) -> np.ndarray:
+    """Record indices where ``flags`` turns from False to True (a new contact)."""
+    f = np.asarray(flags, dtype=bool)
+    return np.flatnonzero(f[1:] & ~f[:-1]) + 1
+
+
+# -- outputs ----------------------------------------------------------------------------------
+
+
+def output_dir(experiment: str, out: str | Path | None = None) -> Path:
+    """``out`` or ``results/<experiment>``, created."""
+    folder = Path(out) if out is not None else RESULTS_DIR / experiment
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def _json_default(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serializable: {obj!r}")
+
+
+def write_summary(folder: Path, data: dict[str, Any]) -> Path:
+    """Write ``data`` to ``folder/summary.json`` (sorted keys, numpy values as numbers)."""
+    path = Path(folder) / "summary.json"
+    path.write_text(json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n")
+    return path
+
+
+def style(kind: str) -> dict[str, Any]:
+    """Line style for "geo", "net" or "analytical" (a fresh dict, safe to update)."""
+    return dict(STYLE[kind])

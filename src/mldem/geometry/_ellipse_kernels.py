@@ -23,6 +23,7 @@ import numba
 import numpy as np
 
 from ..errors import InputError
+from ._threads import use_threads
 from .records import OUT_WIDTH
 
 _CHUNK = 512  # pairs per parallel task (one scratch array each)
@@ -265,23 +266,29 @@ def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
     out[i, 4], out[i, 5] = nx, ny
 
 
+@numba.njit(cache=True, fastmath=False)
+def _ellipse_ellipse_rows(semi1, semi2, size1, pose1, size2, pose2, out, start, stop):
+    w = np.empty(32)
+    for i in range(start, stop):
+        _pair(
+            semi1[0] * size1[i], semi1[1] * size1[i], pose1[i, 0], pose1[i, 1], pose1[i, 2],
+            semi2[0] * size2[i], semi2[1] * size2[i], pose2[i, 0], pose2[i, 1], pose2[i, 2],
+            w, out, i,
+        )  # fmt: skip
+
+
 @numba.njit(parallel=True, cache=True, fastmath=False)
-def _ellipse_ellipse_kernel(semi1, semi2, size1, pose1, size2, pose2, out):
+def _ellipse_ellipse_parallel(semi1, semi2, size1, pose1, size2, pose2, out):
     n = out.shape[0]
     n_chunks = (n + _CHUNK - 1) // _CHUNK
     for ch in numba.prange(n_chunks):
-        w = np.empty(32)
-        for i in range(ch * _CHUNK, min(n, (ch + 1) * _CHUNK)):
-            _pair(
-                semi1[0] * size1[i], semi1[1] * size1[i], pose1[i, 0], pose1[i, 1], pose1[i, 2],
-                semi2[0] * size2[i], semi2[1] * size2[i], pose2[i, 0], pose2[i, 1], pose2[i, 2],
-                w, out, i,
-            )  # fmt: skip
+        stop = min(n, (ch + 1) * _CHUNK)
+        _ellipse_ellipse_rows(semi1, semi2, size1, pose1, size2, pose2, out, ch * _CHUNK, stop)
 
 
-@numba.njit(parallel=True, cache=True, fastmath=False)
-def _ellipse_wall_kernel(semi, size, pose, wall, out):
-    for i in numba.prange(out.shape[0]):
+@numba.njit(cache=True, fastmath=False)
+def _ellipse_wall_rows(semi, size, pose, wall, out, start, stop):
+    for i in range(start, stop):
         a, b = semi[0] * size[i], semi[1] * size[i]
         x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
         wx, wy = np.sin(wall[i, 0]), -np.cos(wall[i, 0])
@@ -305,6 +312,14 @@ def _ellipse_wall_kernel(semi, size, pose, wall, out):
         out[i, 4], out[i, 5] = side * wx, side * wy
 
 
+@numba.njit(parallel=True, cache=True, fastmath=False)
+def _ellipse_wall_parallel(semi, size, pose, wall, out):
+    n = out.shape[0]
+    n_chunks = (n + _CHUNK - 1) // _CHUNK
+    for ch in numba.prange(n_chunks):
+        _ellipse_wall_rows(semi, size, pose, wall, out, ch * _CHUNK, min(n, (ch + 1) * _CHUNK))
+
+
 def _check(name: str, arr: np.ndarray, shape: tuple) -> None:
     if arr.dtype != np.float64 or not arr.flags.c_contiguous:
         raise InputError(f"{name} must be a C-contiguous float64 array, got {arr.dtype}")
@@ -325,7 +340,10 @@ def ellipse_ellipse(semi1, semi2, size1, pose1, size2, pose2, out) -> None:
         ("out", out, (n, OUT_WIDTH)),
     ):  # fmt: skip
         _check(name, arr, shape)
-    _ellipse_ellipse_kernel(semi1, semi2, size1, pose1, size2, pose2, out)
+    if use_threads(n):
+        _ellipse_ellipse_parallel(semi1, semi2, size1, pose1, size2, pose2, out)
+    else:
+        _ellipse_ellipse_rows(semi1, semi2, size1, pose1, size2, pose2, out, 0, n)
 
 
 def ellipse_wall(semi, size, pose, wall, out) -> None:
@@ -336,4 +354,7 @@ def ellipse_wall(semi, size, pose, wall, out) -> None:
         ("wall", wall, (n, 2)), ("out", out, (n, OUT_WIDTH)),
     ):  # fmt: skip
         _check(name, arr, shape)
-    _ellipse_wall_kernel(semi, size, pose, wall, out)
+    if use_threads(n):
+        _ellipse_wall_parallel(semi, size, pose, wall, out)
+    else:
+        _ellipse_wall_rows(semi, size, pose, wall, out, 0, n)

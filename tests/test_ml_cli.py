@@ -42,12 +42,13 @@ def test_train_and_evaluate_end_to_end(app, tmp_path):
     res = CliRunner().invoke(
         app, ["train", "--shape", "ellipse:0.5", "--out", str(model), "--pp", "800", "--pw", "400",
               "--max-epochs", "3", "--hidden", "6,6", "--results", str(tmp_path / "r"),
-              "--threads", "1"],
+              "--threads", "1", "--classifier-optimizer", "lbfgs", "--classifier-loss", "ce"],
     )  # fmt: skip
     assert res.exit_code == 0, res.output
     assert "total wall time" in res.output
     manifest = json.loads((model / "manifest.json").read_text())
     assert manifest["metrics"]["pp"]["test"]["n"] == 400
+    assert manifest["training"]["config"]["classifier_optimizer"] == "lbfgs"
     assert (tmp_path / "r" / "metrics.json").is_file()
     assert (tmp_path / "r" / "parity_pp.png").is_file()
     log = (tmp_path / "r" / "training_log.jsonl").read_text().splitlines()

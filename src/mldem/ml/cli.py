@@ -84,6 +84,15 @@ def register(app: typer.Typer) -> None:
             float | None, typer.Option(help="seconds per net (stop early)")
         ] = None,
         max_train: Annotated[int | None, typer.Option(help="cap on training rows per net")] = None,
+        classifier_optimizer: Annotated[
+            str | None, typer.Option(help="optimizer of the status nets (default: --optimizer)")
+        ] = None,
+        classifier_loss: Annotated[
+            str, typer.Option(help="mse (softmax MSE, as patternnet+trainlm) or ce (cross-entropy)")
+        ] = "mse",
+        max_train_classifier: Annotated[
+            int | None, typer.Option(help="cap on training rows of the status nets")
+        ] = None,
         threads: Annotated[int | None, typer.Option(help="torch threads")] = None,
         results: Annotated[Path | None, typer.Option(help="default results/models/<name>")] = None,
         evaluate: Annotated[bool, typer.Option(help="evaluate and draw figures afterwards")] = True,
@@ -113,6 +122,9 @@ def register(app: typer.Typer) -> None:
             max_fail=max_fail,
             time_limit_s=time_limit,
             max_train=max_train,
+            classifier_optimizer=classifier_optimizer,
+            classifier_loss=classifier_loss,
+            max_train_classifier=max_train_classifier,
             seed=seed,
             threads=threads,
         )

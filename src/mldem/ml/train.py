@@ -21,7 +21,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +54,8 @@ class TrainConfig:
     lr: float = 1e-3  # Adam
     batch_size: int = 256  # Adam
     classifier_loss: str = "mse"  # "mse" (softmax MSE) or "ce" (cross-entropy; not with LM)
+    classifier_optimizer: str | None = None  # None: same as ``optimizer``
+    max_train_classifier: int | None = None  # None: same as ``max_train``
     seed: int = 0
     threads: int | None = None
 
@@ -62,7 +64,11 @@ class TrainConfig:
             raise InputError(f"optimizer must be lm, adam or lbfgs, got {self.optimizer!r}")
         if self.classifier_loss not in ("mse", "ce"):
             raise InputError(f"classifier_loss must be mse or ce, got {self.classifier_loss!r}")
-        if self.optimizer == "lm" and self.classifier_loss == "ce":
+        if self.classifier_optimizer not in (None, "lm", "adam", "lbfgs"):
+            raise InputError(
+                f"classifier_optimizer must be lm, adam or lbfgs, got {self.classifier_optimizer!r}"
+            )
+        if self.classifier_loss == "ce" and (self.classifier_optimizer or self.optimizer) == "lm":
             raise InputError(
                 "classifier_loss 'ce' needs optimizer adam or lbfgs (LM is least squares)"
             )
@@ -221,6 +227,15 @@ def _fit_torch_opt(spec, theta, xt, yt, xv, yv, cfg: TrainConfig, log, t0, gen) 
     )
 
 
+def classifier_config(cfg: TrainConfig) -> TrainConfig:
+    """The settings the status classifier trains with (its own optimizer and row cap)."""
+    return replace(
+        cfg,
+        optimizer=cfg.classifier_optimizer or cfg.optimizer,
+        max_train=cfg.max_train_classifier if cfg.max_train_classifier else cfg.max_train,
+    )
+
+
 def fit_net(
     spec: NetSpec,
     x: np.ndarray,
@@ -323,9 +338,9 @@ def train_model(
                     ys = features.MinMaxScaler.fit(yj)
                     y_scaled = ys.forward(yj)
                 log = _make_log(net_name, log_file, progress)
-                res = fit_net(
-                    spec, xj, y_scaled, cfg, seed=cfg.seed * 1000 + 17 * j + (kind == "pw"), log=log
-                )
+                net_cfg = classifier_config(cfg) if cols is None else cfg
+                seed = cfg.seed * 1000 + 17 * j + (kind == "pw")
+                res = fit_net(spec, xj, y_scaled, net_cfg, seed=seed, log=log)
                 if progress:
                     print(
                         f"{net_name}: {res.epochs} epochs, stop={res.stop}, "

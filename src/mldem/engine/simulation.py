@@ -46,6 +46,7 @@ from .buffers import (
 )
 from .contact_law import LinearSpring, LocalDamping
 from .record import ContactSnapshot, Record
+from .resolve import resolve_pairs_into, resolve_walls_into
 from .state import ParticleState
 from .walls import (
     W_ACTIVE,
@@ -382,14 +383,10 @@ class Simulation:
             for g, cnt in enumerate(pb.group_cnt):
                 if cnt:
                     s = slice(off, off + cnt)
-                    b = self._group_resolvers[g].particle_particle(
-                        pb.size1[s], pb.pose1[s], pb.size2[s], pb.pose2[s]
+                    res = self._group_resolvers[g]
+                    resolve_pairs_into(
+                        res, pb.size1[s], pb.pose1[s], pb.size2[s], pb.pose2[s], pb.geo[s]
                     )
-                    geo = pb.geo
-                    geo[s, 0] = b.touching
-                    geo[s, 1] = b.overlap
-                    geo[s, 2:4] = b.point
-                    geo[s, 4:6] = b.normal
                     off += cnt
         self._n_w = n_w = (
             _kernels.gather_walls(st, st.shape_id, len(self.shapes), wb) if len(self.walls) else 0
@@ -399,14 +396,9 @@ class Simulation:
             for sid, cnt in enumerate(wb.group_cnt):
                 if cnt:
                     s = slice(off, off + cnt)
-                    b = self._wall_resolvers[sid].particle_wall(
-                        wb.size[s], wb.pose[s], wb.line[s, 0], wb.line[s, 1]
+                    resolve_walls_into(
+                        self._wall_resolvers[sid], wb.size[s], wb.pose[s], wb.line[s], wb.geo[s]
                     )
-                    geo = wb.geo
-                    geo[s, 0] = b.touching
-                    geo[s, 1] = b.overlap
-                    geo[s, 2:4] = b.point
-                    geo[s, 4:6] = b.normal
                     off += cnt
 
     def _forces(self, increment: bool, correct: bool) -> None:

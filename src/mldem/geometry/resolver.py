@@ -87,17 +87,7 @@ class GeometricResolver:
         n = max(len(s1), len(s2), len(p1), len(p2))
         s1, p1, s2, p2 = _broadcast(n, s1, p1, s2, p2)
         out = np.zeros((n, OUT_WIDTH))
-        if self._both_ellipses:
-            from . import _ellipse_kernels
-
-            a, b = self.shapes
-            _ellipse_kernels.ellipse_ellipse(
-                np.array([a.a, a.b]), np.array([b.a, b.b]), s1, p1, s2, p2, out
-            )
-        else:
-            from . import _generic_kernels
-
-            _generic_kernels.pair(self._packed[0], self._packed[1], s1, p1, s2, p2, out)
+        self.particle_particle_into(s1, p1, s2, p2, out)
         batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
         return batch[0] if (scalar1 and scalar2) else batch
 
@@ -112,14 +102,41 @@ class GeometricResolver:
         s, p, al, do = _broadcast(n, s, p, al, do)
         wall = np.ascontiguousarray(np.column_stack([al, do]))
         out = np.zeros((n, OUT_WIDTH))
-        shape = self.shapes[0]
-        if isinstance(shape, Ellipse):
+        self.particle_wall_into(s, p, wall, out)
+        batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
+        return batch[0] if (scalar and np.ndim(alpha) == 0 and np.ndim(d_o) == 0) else batch
+
+    # ------------------------------------------------ fast path (trusted input)
+    def particle_particle_into(self, size1, pose1, size2, pose2, out) -> None:
+        """Fill ``out`` (n, 6) = [touching, overlap, px, py, nx, ny] without validation.
+
+        For callers that already hold validated, C-contiguous float64 arrays of
+        equal length (the engine); see records.py for the column layout.
+        """
+        if self._both_ellipses:
             from . import _ellipse_kernels
 
-            _ellipse_kernels.ellipse_wall(np.array([shape.a, shape.b]), s, p, wall, out)
+            _ellipse_kernels.ellipse_ellipse(
+                self._semi[0], self._semi[1], size1, pose1, size2, pose2, out
+            )
         else:
             from . import _generic_kernels
 
-            _generic_kernels.wall(self._packed[0], s, p, wall, out)
-        batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
-        return batch[0] if (scalar and np.ndim(alpha) == 0 and np.ndim(d_o) == 0) else batch
+            _generic_kernels.pair(self._packed[0], self._packed[1], size1, pose1, size2, pose2, out)
+
+    def particle_wall_into(self, size, pose, wall, out) -> None:
+        """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""
+        if isinstance(self.shapes[0], Ellipse):
+            from . import _ellipse_kernels
+
+            _ellipse_kernels.ellipse_wall(self._semi[0], size, pose, wall, out)
+        else:
+            from . import _generic_kernels
+
+            _generic_kernels.wall(self._packed[0], size, pose, wall, out)
+
+    @cached_property
+    def _semi(self) -> tuple[np.ndarray, np.ndarray]:
+        return tuple(
+            np.array([s.a, s.b]) if isinstance(s, Ellipse) else np.zeros(2) for s in self.shapes
+        )

@@ -70,6 +70,10 @@ def _fourier_table(shape: FourierShape) -> tuple[np.ndarray, np.ndarray]:
 
 def pack_shape(shape: Shape) -> tuple[int, np.ndarray, np.ndarray]:
     """Numba-friendly data of a template: (kind, prm (8,), tab (m, 5))."""
+    if not isinstance(shape, Shape):
+        raise InputError(
+            f"shape must be an Ellipse, FourierShape or Polygon (generic kernel), got {shape!r}"
+        )
     prm = np.zeros(_PRM_WIDTH)
     prm[_RB] = shape.bounding_radius
     if isinstance(shape, Ellipse):
@@ -289,11 +293,7 @@ def _dip(mode, sa, sb, xf, piece, a, b, fa, fb, sgn, lip):
             return c
         if fd <= 0.0:
             return d
-        if (
-            fa + fc >= lip * (c - a)
-            and fc + fd >= lip * (d - c)
-            and fd + fb >= lip * (b - d)
-        ):
+        if fa + fc >= lip * (c - a) and fc + fd >= lip * (d - c) and fd + fb >= lip * (b - d):
             return np.nan
         if b - a < _DIP_TOL:
             return np.nan

@@ -1,0 +1,342 @@
+"""Generic exact contacts (Fourier grains, polygons, mixed pairs) against independent references.
+
+References: the shapely polygon-clipping implementation of Appendix A
+(tests/reference/shapely_reference.py) at two resolutions, closed-form
+intersections, and symmetry/invariance laws. The kernel must be at least as
+close to the fine reference as the coarse reference is (the reference's own
+error converges like h^2, so this checks the kernel to well inside it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from reference.cases import sample_pairs, sample_walls
+from reference.shapely_reference import reference_pair, reference_wall
+
+from mldem import GeometricResolver
+from mldem.errors import InputError
+from mldem.geometry import _generic_kernels
+from mldem.shapes import Ellipse, FourierShape, Polygon
+
+GRAIN = FourierShape.template("grain-1")
+CONVEX = Polygon.regular(5)
+NOTCHED = Polygon([(0, 0), (2, 0), (2, 2), (1, 0.7), (0, 2)])  # non-convex, not star-shaped
+ELLIPSE = Ellipse(0.5)
+
+PAIR_TYPES = {
+    "fourier-fourier": (GRAIN, GRAIN),
+    "convex-nonconvex-polygon": (CONVEX, NOTCHED),
+    "ellipse-polygon": (ELLIPSE, CONVEX),
+    "ellipse-fourier": (ELLIPSE, GRAIN),
+}
+WALL_TYPES = {"fourier-wall": GRAIN, "polygon-wall": NOTCHED}
+
+N_REF = 4096  # reference polygon resolution
+TANGENT = 1e-4  # cases with overlap below TANGENT * min size (either method) count as tangent
+FLOOR = 1e-9  # absolute tolerance floor (fraction of the size; exact polygon features)
+
+
+def _sagitta(shape, size, n=N_REF):
+    """Largest gap between the reference polygon (n vertices) and the true curve, world units.
+
+    chord^2 * curvature / 8, with the longest chord of boundary(n) and the
+    maximal curvature of the template (0 for polygons: their reference is exact).
+    """
+    if shape.family == "polygon":
+        return 0.0
+    pts = shape.boundary(n)
+    chord = np.max(np.hypot(*(np.roll(pts, -1, axis=0) - pts).T))
+    fine = shape.boundary(1 << 16)
+    d1 = np.roll(fine, -1, axis=0) - fine
+    turn = np.abs(np.angle(np.exp(1j * np.diff(np.arctan2(d1[:, 1], d1[:, 0]), append=0.0))))
+    kappa = np.max(turn[:-1] / np.hypot(*d1[:-1].T))
+    return float(chord**2 * kappa / 8.0) * size
+
+
+def _tolerances(sag, overlap, chord):
+    """Reference error bounds: overlap ~ 2 sag; I1, I2 slide along the boundary by
+    sag / crossing angle, the angle being ~ overlap / chord for a lens."""
+    amplify = 1.0 + chord / max(overlap, 1e-300)
+    return {
+        "overlap": 2.0 * sag,
+        "point": 2.0 * sag * amplify,
+        "normal": 4.0 * sag * amplify / chord,
+    }
+
+
+def _compare(mine, ref, tol, scale, stats):
+    """Check mine vs the reference; stats collect errors relative to the size."""
+    for key in ("overlap", "point", "normal"):
+        err = float(np.max(np.abs(np.atleast_1d(getattr(mine, key)) - ref[key])))
+        unit = 1.0 if key == "normal" else scale
+        stats.setdefault(key, []).append(err / unit)
+        assert err <= tol[key] + FLOOR * unit, (key, err, tol[key])
+
+
+def _pair_check(shape1, shape2, n, seed):
+    rng = np.random.default_rng(seed)
+    s1, p1, s2, p2 = sample_pairs(shape1, shape2, n, rng)
+    batch = GeometricResolver((shape1, shape2)).particle_particle(s1, p1, s2, p2)
+    sag1, sag2 = _sagitta(shape1, 1.0), _sagitta(shape2, 1.0)
+    stats, excluded = {}, 0
+    for i in range(n):
+        scale = min(s1[i], s2[i])
+        ref = reference_pair(shape1, s1[i], p1[i], shape2, s2[i], p2[i], N_REF)
+        mine = batch[i]
+        ov_ref = 0.0 if ref is None else ref["overlap"] / scale
+        ov_me = 0.0 if mine is None else mine.overlap / scale
+        if max(ov_ref, ov_me) < TANGENT:
+            excluded += (ref is None) != (mine is None)
+            continue
+        assert (ref is None) == (mine is None), (i, ov_ref, ov_me)
+        if ref is None:
+            continue
+        chord = np.hypot(*(ref["i2"] - ref["i1"])) if ref["i1"] is not None else scale
+        tol = _tolerances(sag1 * s1[i] + sag2 * s2[i], ref["overlap"], chord)
+        _compare(mine, ref, tol, scale, stats)
+    return stats, excluded, int(batch.touching.sum())
+
+
+def _wall_check(shape, n, seed):
+    rng = np.random.default_rng(seed)
+    s, p, al, do = sample_walls(shape, n, rng)
+    batch = GeometricResolver(shape).particle_wall(s, p, al, do)
+    sag = _sagitta(shape, 1.0)
+    stats, excluded = {}, 0
+    for i in range(n):
+        ref = reference_wall(shape, s[i], p[i], al[i], do[i], N_REF)
+        mine = batch[i]
+        ov_ref = 0.0 if ref is None else ref["overlap"] / s[i]
+        ov_me = 0.0 if mine is None else mine.overlap / s[i]
+        if max(ov_ref, ov_me) < TANGENT:
+            excluded += (ref is None) != (mine is None)
+            continue
+        assert (ref is None) == (mine is None), (i, ov_ref, ov_me)
+        if ref is None:
+            continue
+        # the deepest point of a smooth curve is located to ~ sqrt(depth error / curvature):
+        # the reference's O(h^3) refinement leaves M uncertain by ~ chord^2 of its polygon
+        chord = 2.0 * np.pi * shape.bounding_radius * s[i] / N_REF
+        tol = {"overlap": 2.0 * sag * s[i], "point": 4.0 * chord + 2.0 * sag * s[i], "normal": 0.0}
+        _compare(mine, ref, tol, s[i], stats)
+    return stats, excluded, int(batch.touching.sum())
+
+
+def _report(name, stats, excluded, touching, n):
+    parts = [f"{name}: n={n} touching={touching} tangent-excluded mismatches={excluded}"]
+    for key, e in stats.items():
+        parts.append(f"{key} max {np.max(e):.2e} p99 {np.percentile(e, 99):.2e}")
+    print("; ".join(parts))
+
+
+@pytest.mark.parametrize("name", list(PAIR_TYPES))
+def test_pairs_match_shapely_reference(name):
+    stats, excluded, touching = _pair_check(*PAIR_TYPES[name], n=200, seed=11)
+    assert touching > 40  # the sample really exercises contacts
+    _report(name, stats, excluded, touching, 200)
+
+
+@pytest.mark.parametrize("name", list(WALL_TYPES))
+def test_walls_match_shapely_reference(name):
+    stats, excluded, touching = _wall_check(WALL_TYPES[name], n=200, seed=12)
+    assert touching > 40
+    _report(name, stats, excluded, touching, 200)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(PAIR_TYPES))
+def test_pairs_match_shapely_reference_full(name):
+    stats, excluded, touching = _pair_check(*PAIR_TYPES[name], n=2000, seed=21)
+    _report(name, stats, excluded, touching, 2000)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(WALL_TYPES))
+def test_walls_match_shapely_reference_full(name):
+    stats, excluded, touching = _wall_check(WALL_TYPES[name], n=2000, seed=22)
+    _report(name, stats, excluded, touching, 2000)
+
+
+# --------------------------------------------------------------------------- tangency (Fig. 27)
+def _touch_distance(geo, size1, size2, polar, angle2, lo, hi):
+    """Centroid distance at which particle 2 (along ``polar``) stops touching, by bisection."""
+    u = np.array([np.cos(polar), np.sin(polar)])
+
+    def touching(d):
+        return geo.particle_particle(size1, (0.0, 0.0, 0.3), size2, (*(d * u), angle2)) is not None
+
+    assert touching(lo) and not touching(hi)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if touching(mid) else (lo, mid)
+    return lo, hi
+
+
+@pytest.mark.parametrize("name", ["fourier-fourier", "ellipse-fourier", "ellipse-polygon"])
+def test_tangential_scan_zero_overlap_and_smooth_growth(name):
+    shape1, shape2 = PAIR_TYPES[name]
+    geo = GeometricResolver((shape1, shape2))
+    size1, size2 = 1.0, 1.3
+    r_hi = size1 * shape1.bounding_radius + size2 * shape2.bounding_radius
+    worst = 0.0
+    for polar in np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False):
+        angle2 = 1.1 + 0.7 * polar  # the cue also turns while sliding around
+        lo, hi = _touch_distance(geo, size1, size2, polar, angle2, 0.2 * r_hi, 1.0001 * r_hi)
+        u = np.array([np.cos(polar), np.sin(polar)])
+        c = geo.particle_particle(size1, (0.0, 0.0, 0.3), size2, (*(lo * u), angle2))
+        worst = max(worst, c.overlap / size1)
+        # pushed together along the centre line: overlap grows from zero, monotone, finite slope
+        push = np.geomspace(1e-8, 1e-3, 11)
+        ov = []
+        for dd in push:
+            ci = geo.particle_particle(size1, (0.0, 0.0, 0.3), size2, (*((lo - dd) * u), angle2))
+            ov.append(ci.overlap)
+        ov = np.array(ov)
+        assert np.all(np.diff(ov) > 0.0)
+        slope = ov / push
+        assert np.all(slope <= 1.0 + 1e-4)  # overlap never grows faster than the approach
+        assert slope[0] > 1e-3
+        # smooth: the slope converges as the push goes to zero
+        assert abs(slope[1] - slope[0]) <= 1e-2 * slope[0]
+    assert worst <= 1e-9, worst
+
+
+# --------------------------------------------------------------------------- invariance, symmetry
+def _some_contacts(shape1, shape2, n=60, seed=5):
+    s1, p1, s2, p2 = sample_pairs(shape1, shape2, n, np.random.default_rng(seed))
+    return s1, p1, s2, p2
+
+
+@pytest.mark.parametrize("name", list(PAIR_TYPES))
+def test_invariance_translate_rotate_scale(name):
+    shape1, shape2 = PAIR_TYPES[name]
+    geo = GeometricResolver((shape1, shape2))
+    s1, p1, s2, p2 = _some_contacts(shape1, shape2)
+    base = geo.particle_particle(s1, p1, s2, p2)
+    assert base.touching.sum() > 10
+    phi, k, shift = 0.83, 2.7, np.array([13.0, -7.5])
+    rot = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
+
+    def move(p):
+        out = p.copy()
+        out[:, :2] = k * p[:, :2] @ rot.T + shift
+        out[:, 2] = p[:, 2] + phi
+        return out
+
+    moved = geo.particle_particle(k * s1, move(p1), k * s2, move(p2))
+    np.testing.assert_array_equal(moved.touching, base.touching)
+    t = base.touching
+    tol = 1e-9 * k * max(s1.max(), s2.max())
+    np.testing.assert_allclose(moved.overlap[t], k * base.overlap[t], atol=tol)
+    np.testing.assert_allclose(moved.point[t], k * base.point[t] @ rot.T + shift, atol=tol)
+    np.testing.assert_allclose(moved.normal[t], base.normal[t] @ rot.T, atol=1e-7)
+
+
+@pytest.mark.parametrize("name", list(PAIR_TYPES))
+def test_swap_symmetry(name):
+    shape1, shape2 = PAIR_TYPES[name]
+    s1, p1, s2, p2 = _some_contacts(shape1, shape2, seed=6)
+    a = GeometricResolver((shape1, shape2)).particle_particle(s1, p1, s2, p2)
+    b = GeometricResolver((shape2, shape1)).particle_particle(s2, p2, s1, p1)
+    np.testing.assert_array_equal(a.touching, b.touching)
+    t = a.touching
+    np.testing.assert_allclose(b.overlap[t], a.overlap[t], atol=1e-10)
+    np.testing.assert_allclose(b.point[t], a.point[t], atol=1e-10)
+    np.testing.assert_allclose(b.normal[t], -a.normal[t], atol=1e-8)
+    np.testing.assert_allclose(b.tangent[t], -a.tangent[t], atol=1e-8)
+
+
+# --------------------------------------------------------------------------- special cases
+def _ellipse_segment_hits(centre, angle, a, b, p, q):
+    """Closed-form intersections of a rotated ellipse with segment p-q (world)."""
+    c, s = np.cos(angle), np.sin(angle)
+    rot_t = np.array([[c, s], [-s, c]])
+    p0, d = rot_t @ (p - centre), rot_t @ (q - p)
+    qa = (d[0] / a) ** 2 + (d[1] / b) ** 2
+    qb = 2.0 * (p0[0] * d[0] / a**2 + p0[1] * d[1] / b**2)
+    qc = (p0[0] / a) ** 2 + (p0[1] / b) ** 2 - 1.0
+    disc = qb * qb - 4 * qa * qc
+    if disc < 0:
+        return []
+    ts = [(-qb - np.sqrt(disc)) / (2 * qa), (-qb + np.sqrt(disc)) / (2 * qa)]
+    return [p + t * (q - p) for t in ts if 0.0 <= t <= 1.0]
+
+
+def test_more_than_two_intersections_farthest_pair():
+    # a U-shaped polygon crossed by a long, thin, slightly tilted ellipse through both prongs
+    u_shape = Polygon([(0, 0), (3, 0), (3, 2), (2, 2), (2, 1), (1, 1), (1, 2), (0, 2)])
+    bar = Ellipse(0.06)
+    size_u, pose_u = 1.0, np.array([0.4, -0.2, 0.0])
+    verts = u_shape.vertices * size_u + pose_u[:2]
+    y_band = 0.5 * (verts[:, 1].max() + verts[4, 1])  # mid-height of the prongs
+    pose_bar = np.array([verts[:, 0].mean() + 0.05, y_band, 0.04])
+    size_bar = 1.2
+    c = GeometricResolver((bar, u_shape)).particle_particle(size_bar, pose_bar, size_u, pose_u)
+    a, b = bar.a * size_bar, bar.b * size_bar
+    hits = []
+    for i in range(len(verts)):
+        hits += _ellipse_segment_hits(pose_bar[:2], pose_bar[2], a, b, verts[i], verts[(i + 1) % 8])
+    hits = np.array(hits)
+    assert len(hits) == 8  # both sides of both prongs, twice each
+    d = np.hypot(*(hits[:, None, :] - hits[None, :, :]).transpose(2, 0, 1))
+    i, j = np.unravel_index(np.argmax(d), d.shape)
+    mid = 0.5 * (hits[i] + hits[j])
+    t = (hits[j] - hits[i]) / d[i, j]
+    normal = np.array([t[1], -t[0]])
+    normal *= np.sign(normal @ (pose_bar[:2] - mid))
+    assert c is not None
+    np.testing.assert_allclose(c.point, mid, atol=1e-10)
+    np.testing.assert_allclose(c.normal, normal, atol=1e-10)
+    ref = reference_pair(bar, size_bar, pose_bar, u_shape, size_u, pose_u, N_REF)
+    assert ref["n_intersections"] == len(hits)
+    assert abs(c.overlap - ref["overlap"]) < 1e-5
+
+
+@pytest.mark.parametrize(
+    "shape_in, shape_out", [(GRAIN, ELLIPSE), (CONVEX, GRAIN), (ELLIPSE, NOTCHED)]
+)
+def test_containment_matches_reference(shape_in, shape_out):
+    # a small particle well inside a large one, both orders (object inside / cue inside)
+    small, big = 0.15, 3.0
+    pose_small, pose_big = np.array([0.12, -0.05, 0.4]), np.array([0.0, 0.0, 1.3])
+    for first_small in (True, False):
+        if first_small:
+            args = (shape_in, small, pose_small, shape_out, big, pose_big)
+        else:
+            args = (shape_out, big, pose_big, shape_in, small, pose_small)
+        c = GeometricResolver((args[0], args[3])).particle_particle(*args[1:3], *args[4:6])
+        ref = reference_pair(*args, n_vertices=N_REF)
+        assert ref is not None and ref["n_intersections"] == 0
+        assert c is not None
+        o1, o2 = args[2][:2], args[5][:2]
+        np.testing.assert_allclose(c.normal, (o1 - o2) / np.hypot(*(o1 - o2)), atol=1e-14)
+        assert abs(c.overlap - ref["overlap"]) < 1e-6 * big
+        np.testing.assert_allclose(c.point, ref["point"], atol=1e-4 * big)
+
+
+def test_polygon_features_are_exact():
+    # two axis-aligned squares: the lens is a rectangle, I1 and I2 are opposite corners
+    square = Polygon([(0, 0), (1, 0), (1, 1), (0, 1)])
+    h = 0.5 * np.sqrt(np.pi / 4.0)  # half side at unit equivalent diameter
+    off = np.array([2 * h - 0.1, 0.3])
+    c = GeometricResolver(square).particle_particle(1.0, (0.0, 0.0, 0.0), 1.0, (*off, 0.0))
+    i1, i2 = (
+        np.array([h - 0.1, h]),
+        np.array([h, off[1] - h]),
+    )  # sq2 left/sq1 top, sq1 right/sq2 bottom
+    mid = 0.5 * (i1 + i2)
+    t = (i2 - i1) / np.hypot(*(i2 - i1))
+    n = np.array([t[1], -t[0]])
+    n *= np.sign(n @ (0.0 - mid))
+    # line mid + s n meets sq1's boundary inside sq2 (right side x = h) and sq2's (left x = h - 0.1)
+    s_right, s_left = (h - mid[0]) / n[0], (h - 0.1 - mid[0]) / n[0]
+    assert c is not None
+    np.testing.assert_allclose(c.point, mid, atol=1e-14)
+    np.testing.assert_allclose(c.normal, n, atol=1e-14)
+    assert abs(c.overlap - abs(s_right - s_left)) < 1e-14
+
+
+def test_pack_shape_rejects_unknown_shapes():
+    with pytest.raises(InputError, match="Ellipse, FourierShape or Polygon"):
+        _generic_kernels.pack_shape(object())

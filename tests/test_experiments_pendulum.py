@@ -165,3 +165,16 @@ def test_full_period_of_the_free_swing(tmp_path):
     assert a["period_measured_free_swing_s"] == pytest.approx(a["period_analytical_s"], rel=1e-5)
     assert a["runs"]["GeoDEM"]["max_angle_error_deg"] < 0.05
     assert summary["case_b"]["runs"]["GeoDEM"]["max_angle_error_deg"] < 0.2
+
+
+def test_both_overlays_a_second_resolver(tmp_path, monkeypatch):
+    """The NetDEM overlay path with a stand-in (exact) resolver: identical numbers."""
+    from mldem import GeometricResolver
+
+    monkeypatch.setattr(
+        common, "load_network", lambda shape, model: (GeometricResolver(shape), None)
+    )
+    summary = pendulum.run("both", tmp_path, quick=True)
+    runs = summary["case_b"]["runs"]
+    assert runs["NetDEM"]["max_angle_error_deg"] == runs["GeoDEM"]["max_angle_error_deg"]
+    assert (tmp_path / "pendulum_b.png").is_file()

@@ -118,3 +118,18 @@ def test_full_run_case1_energy_and_bounces(tmp_path):
     assert geo["mechanical_energy_drift_percent"] < 0.5
     assert geo["bounces"] >= 6
     assert geo["final_position_m"][0] < 8.5  # still on the slope at 2 s
+
+
+def test_both_overlays_a_second_resolver(tmp_path, monkeypatch):
+    """The NetDEM overlay path (figures, summary) with a stand-in resolver: an exact one,
+    so the two runs must agree to the last bit."""
+    from mldem import GeometricResolver
+
+    monkeypatch.setattr(
+        common, "load_network", lambda shape, model: (GeometricResolver(shape), None)
+    )
+    summary = rockfall.run("both", tmp_path, quick=True)
+    runs = summary["case1"]["runs"]
+    assert np.array_equal(runs["NetDEM"]["collision_times_s"], runs["GeoDEM"]["collision_times_s"])
+    assert np.array_equal(runs["NetDEM"]["final_position_m"], runs["GeoDEM"]["final_position_m"])
+    assert (tmp_path / "rockfall_case2.png").is_file()

@@ -93,6 +93,10 @@ def register(app: typer.Typer) -> None:
         max_train_classifier: Annotated[
             int | None, typer.Option(help="cap on training rows of the status nets")
         ] = None,
+        only: Annotated[
+            str,
+            typer.Option(help="retrain only these nets (e.g. pp/status,pw/status), keep the rest"),
+        ] = "",
         threads: Annotated[int | None, typer.Option(help="torch threads")] = None,
         results: Annotated[Path | None, typer.Option(help="default results/models/<name>")] = None,
         evaluate: Annotated[bool, typer.Option(help="evaluate and draw figures afterwards")] = True,
@@ -128,7 +132,10 @@ def register(app: typer.Typer) -> None:
             seed=seed,
             threads=threads,
         )
-        train_model(ds, cfg, out, log_path=res_dir / "training_log.jsonl", name=out.name)
+        only_nets = {v.strip() for v in only.split(",") if v.strip()} or None
+        train_model(
+            ds, cfg, out, log_path=res_dir / "training_log.jsonl", name=out.name, only=only_nets
+        )
         t_train = time.perf_counter() - t0 - t_data
         if evaluate:
             m = evaluate_model(out, res_dir, data=res_dir / "dataset" if data is None else data)

@@ -301,15 +301,19 @@ def train_model(
     log_path: str | Path | None = None,
     progress: bool = True,
     name: str | None = None,
+    only: set[str] | None = None,
 ) -> Path:
     """Train the classifier and regressors for pp and pw, write a model directory ``out``.
 
-    Regressors see only the touching training samples. Returns ``out``.
+    Regressors see only the touching training samples. With ``only`` (e.g.
+    {"pp/status"}) the other nets are kept from the model already in ``out``,
+    which must have been trained on the same dataset. Returns ``out``.
     """
     cfg.validate()
     out = Path(out)
     shape = dataset.shape
     k = features.symmetry_order(shape)
+    old = _previous_model(out, dataset) if only else None
     log_file = open(log_path, "a") if log_path else None  # noqa: SIM115
     nets: dict[str, dict] = {}
     summary: dict[str, dict] = {}
@@ -330,6 +334,9 @@ def train_model(
                 jobs.append((fname, cols, x[touch], targets[touch][:, cols]))
             for j, (fname, cols, xj, yj) in enumerate(jobs):
                 net_name = f"{kind}/{fname}"
+                if old is not None and net_name not in only:
+                    nets[net_name], summary[net_name] = _kept_net(old, kind, fname)
+                    continue
                 if cols is None:
                     spec = NetSpec(x.shape[1], 2, tuple(cfg.hidden), "softmax")
                     ys, y_scaled = None, yj
@@ -371,8 +378,37 @@ def train_model(
         "wall_seconds": time.perf_counter() - t_all,
         "dataset": dataset.metadata(),
     }
+    if old is not None:
+        training["retrained_only"] = sorted(only)
+        training["previous_wall_seconds"] = old.manifest["training"].get("wall_seconds")
     export.save_model(out, shape, k, nets, ranges, training, name=name or out.name)
     return out
+
+
+def _previous_model(out: Path, dataset: Dataset):
+    """The model in ``out`` whose nets are kept, checked to come from the same dataset."""
+    loaded = export.load_model(out)
+    prev = loaded.manifest["training"]["dataset"]
+    now = dataset.metadata()
+    keys = ("shape_hash", "seed", "n_pp", "n_pw", "r_max")
+    if any(prev.get(key) != now.get(key) for key in keys):
+        raise InputError(f"model in {str(out)!r} was trained on another dataset; retrain all nets")
+    return loaded
+
+
+def _kept_net(old, kind: str, fname: str) -> tuple[dict, dict]:
+    net = next(n for n in old.nets[kind] if n.name == fname)
+    widths = [net.layers[0][0].shape[1]] + [W.shape[0] for W, _ in net.layers]
+    spec = NetSpec(widths[0], widths[-1], tuple(widths[1:-1]), net.output)
+    entry = {
+        "spec": spec,
+        "layers": net.layers,
+        "columns": net.columns,
+        "output_scaler": net.output_scaler.to_dict() if net.output_scaler else None,
+    }
+    summary = dict(old.manifest["training"]["nets"][f"{kind}/{fname}"])
+    summary["kept_from_previous_training"] = True
+    return entry, summary
 
 
 def _make_log(net_name: str, log_file, progress: bool):

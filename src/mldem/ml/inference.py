@@ -9,6 +9,9 @@ and normal, and the results are moved back. Inputs outside the trained ranges
 closer than d_lower) go to the GeometricResolver and are counted in
 ``fallback_count``, or raise InputError in strict mode. Pairs farther apart
 than the sum of bounding radii are reported apart without evaluating nets.
+The classifier alone decides the status; a predicted overlap below zero on a
+pair it calls touching is clipped to 0, and the predicted normal is
+normalized to unit length.
 """
 
 from __future__ import annotations

@@ -129,6 +129,13 @@ def packing_raw(quick: bool, name: str = DECK, quick_spec: dict | None = None) -
     return raw
 
 
+def width_scale(quick: bool, name: str = DECK, quick_spec: dict | None = None) -> float:
+    """Width of the (quick) packing box / width of the full one: x scale of later decks."""
+    full = load_raw(name)["particles"][0]["box"]
+    box = packing_raw(quick, name, quick_spec)["particles"][0]["box"]
+    return (box[2] - box[0]) / (full[2] - full[0])
+
+
 def from_state_raw(name: str, state_file: Path, quick: bool) -> dict[str, Any]:
     """Raw deck ``name`` whose particles are the saved packing state ``state_file``."""
     raw = load_raw(name)

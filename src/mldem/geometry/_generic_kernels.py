@@ -95,7 +95,9 @@ def pack_shape(shape: Shape) -> tuple[int, np.ndarray, np.ndarray]:
         prm[_SPEED] = 1.02 * np.max(np.sqrt(r**2 + dr_dpsi**2) * dpsi_du)
         prm[_NTAB] = _N_TABLE
         prm[_STEP] = 4.0 / _N_STEPS
-        return FOURIER, prm, np.ascontiguousarray(tab)
+        tab = np.ascontiguousarray(tab)
+        _fill_support_column(FOURIER, prm, tab)
+        return FOURIER, prm, tab
     if isinstance(shape, Polygon):
         v = shape.vertices
         e = np.roll(v, -1, axis=0) - v
@@ -473,6 +475,37 @@ def _support(sp, dx, dy):
     return hv, px, py
 
 
+@numba.njit(cache=True)
+def _fill_support_column(kind, prm, tab):
+    """tab[:, 4] = support of the (tabulated) curve in each node direction, rounded up."""
+    for j in range(tab.shape[0]):
+        r = np.sqrt(tab[j, 2] ** 2 + tab[j, 3] ** 2)
+        h, _, _ = _support((kind, prm, tab), tab[j, 2] / r, tab[j, 3] / r)
+        tab[j, 4] = h * (1.0 + 1e-9) + 1e-12
+
+
+@numba.njit(cache=True)
+def _support_bound(sp, dx, dy):
+    """Upper bound of the support of sp in unit direction (dx, dy) (exact but for Fourier).
+
+    Fourier: h is sublinear, so with d = a d_j + b d_k (a, b >= 0) between two
+    node directions, h(d) <= a h(d_j) + b h(d_k).
+    """
+    kind, prm, tab = sp
+    if kind != FOURIER:
+        return _support(sp, dx, dy)[0]
+    n = int(prm[_NTAB])
+    x = _pseudo_angle(dx, dy) * (n * 0.25)
+    j = int(np.floor(x)) & (n - 1)
+    k = (j + 1) & (n - 1)
+    jx, jy, kx, ky = tab[j, 2], tab[j, 3], tab[k, 2], tab[k, 3]
+    den = jx * ky - jy * kx
+    a = (dx * ky - dy * kx) / den
+    b = (jx * dy - jy * dx) / den
+    # node vectors are R dir, so d = (a R_j) dir_j + (b R_k) dir_k
+    return a * tab[j, 0] * tab[j, 4] + b * tab[k, 0] * tab[k, 4]
+
+
 # --------------------------------------------------------------------------- pair driver
 @numba.njit(cache=True, inline="always")
 def _to_unit(x, y, cx, cy, cs, sn, size):
@@ -647,10 +680,17 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known):
         row[k] = 0.0
     ox, oy = pose1[0], pose1[1]  # local origin: centroid of particle 1 (precision)
     x2, y2 = pose2[0] - ox, pose2[1] - oy
-    if np.sqrt(x2 * x2 + y2 * y2) >= size1 * s1[1][_RB] + size2 * s2[1][_RB]:
+    dist = np.sqrt(x2 * x2 + y2 * y2)
+    if dist >= size1 * s1[1][_RB] + size2 * s2[1][_RB]:
         return
     c1, n1 = np.cos(pose1[2]), np.sin(pose1[2])
     c2, n2 = np.cos(pose2[2]), np.sin(pose2[2])
+    if dist > 0.0:  # separating axis along the centre line (convex hulls apart)
+        ux, uy = x2 / dist, y2 / dist
+        h1 = _support_bound(s1, c1 * ux + n1 * uy, -n1 * ux + c1 * uy)
+        h2 = _support_bound(s2, -(c2 * ux + n2 * uy), -(-n2 * ux + c2 * uy))
+        if size1 * h1 + size2 * h2 < dist:
+            return
     f1 = np.array([0.0, 0.0, c1, n1, size1])
     f2 = np.array([x2, y2, c2, n2, size2])
     # transform unit1 -> unit2: q = Rot(-th2)(D1 Rot(th1) p + (O1 - O2)) / D2

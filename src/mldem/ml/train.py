@@ -366,6 +366,7 @@ def train_model(
                     "epochs": res.epochs, "stop": res.stop, "best_epoch": res.best_epoch,
                     "train_mse_scaled": res.train_mse, "val_mse_scaled": res.val_mse,
                     "seconds": res.seconds, "rows": int(len(xj)),
+                    "rows_used": int(min(len(xj), net_cfg.max_train or len(xj))),
                 }  # fmt: skip
             nets[f"{kind}/input_scaler"] = xs.to_dict()
     finally:

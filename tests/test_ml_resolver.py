@@ -198,3 +198,24 @@ def test_numba_kernel_matches_numpy_forward(tiny):
             assert np.mean(s == s_ref) > 0.999  # float32 may flip cases at p = 0.5
             both = s & s_ref
             np.testing.assert_allclose(f[both], f_ref[both], atol=tol)
+
+
+def test_inference_needs_no_torch(tiny):
+    """Loading and using a model works with torch made unimportable."""
+    import subprocess
+    import sys
+
+    out, _, _ = tiny
+    code = (
+        "import sys; sys.modules['torch'] = None\n"
+        "import numpy as np\n"
+        "from mldem.ml import NetworkResolver\n"
+        f"r = NetworkResolver.load({str(out)!r})\n"
+        "cue = np.column_stack([np.linspace(0.6, 1.2, 5), np.zeros(5), np.zeros(5)])\n"
+        "b = r.particle_particle(np.ones(5), np.zeros((5, 3)), np.ones(5), cue)\n"
+        "r.particle_wall(1.0, (0.0, 0.0, 0.0), 0.0, -0.4)\n"
+        "assert 'torch' not in [m for m in sys.modules if sys.modules[m] is not None]\n"
+        "print(int(b.touching.sum()))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr

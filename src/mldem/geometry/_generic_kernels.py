@@ -32,6 +32,7 @@ from numba import prange
 
 from ..errors import InputError
 from ..shapes import Ellipse, FourierShape, Polygon, Shape
+from ._threads import use_threads
 
 ELLIPSE, FOURIER, POLYGON = 0, 1, 2
 # prm layout
@@ -766,14 +767,19 @@ def _chunks(n: int) -> np.ndarray:
     return np.linspace(0, n, k + 1).astype(np.int64)
 
 
+@numba.njit(cache=True)
+def _pair_rows(s1, s2, size1, pose1, size2, pose2, out, start, stop):
+    roots = np.empty(2 * _MAX_CROSS)
+    cross = np.empty((2 * _MAX_CROSS, 2))
+    known = np.empty((_MAX_CROSS, 2))
+    for i in range(start, stop):
+        _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots, cross, known)
+
+
 @numba.njit(cache=True, parallel=True)
-def _pair_kernel(s1, s2, size1, pose1, size2, pose2, out, bounds):
+def _pair_parallel(s1, s2, size1, pose1, size2, pose2, out, bounds):
     for c in prange(len(bounds) - 1):
-        roots = np.empty(2 * _MAX_CROSS)
-        cross = np.empty((2 * _MAX_CROSS, 2))
-        known = np.empty((_MAX_CROSS, 2))
-        for i in range(bounds[c], bounds[c + 1]):
-            _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots, cross, known)
+        _pair_rows(s1, s2, size1, pose1, size2, pose2, out, bounds[c], bounds[c + 1])
 
 
 def pair(data1, data2, size1, pose1, size2, pose2, out) -> None:
@@ -784,7 +790,10 @@ def pair(data1, data2, size1, pose1, size2, pose2, out) -> None:
     n = len(size1)
     if n == 0:
         return
-    _pair_kernel(data1, data2, size1, pose1, size2, pose2, out, _chunks(n))
+    if use_threads(n):
+        _pair_parallel(data1, data2, size1, pose1, size2, pose2, out, _chunks(n))
+    else:
+        _pair_rows(data1, data2, size1, pose1, size2, pose2, out, 0, n)
 
 
 # --------------------------------------------------------------------------- walls
@@ -817,14 +826,24 @@ def _wall_one(sp, size, pose, alpha, d_o, row):
     row[4], row[5] = nx, ny
 
 
-@numba.njit(cache=True, parallel=True)
-def _wall_kernel(sp, size, pose, wall, out):
-    for i in prange(len(size)):
+@numba.njit(cache=True)
+def _wall_rows(sp, size, pose, wall, out, start, stop):
+    for i in range(start, stop):
         _wall_one(sp, size[i], pose[i], wall[i, 0], wall[i, 1], out[i])
+
+
+@numba.njit(cache=True, parallel=True)
+def _wall_parallel(sp, size, pose, wall, out, bounds):
+    for c in prange(len(bounds) - 1):
+        _wall_rows(sp, size, pose, wall, out, bounds[c], bounds[c + 1])
 
 
 def wall(data, size, pose, wall, out) -> None:
     """Particle-wall features of n cases into out (n, 6); wall (n, 2) = [alpha, d_o]."""
-    if len(size) == 0:
+    n = len(size)
+    if n == 0:
         return
-    _wall_kernel(data, size, pose, wall, out)
+    if use_threads(n):
+        _wall_parallel(data, size, pose, wall, out, _chunks(n))
+    else:
+        _wall_rows(data, size, pose, wall, out, 0, n)

@@ -66,4 +66,7 @@ def register(app: typer.Typer) -> None:
         folder = common.output_dir("rockfall", out)
         _report(exp.run(resolver.value, folder, quick, model=model), folder)
 
+    from .report import register_commands  # experiments 3-6 and `mldem paper`
+
+    register_commands(group, app)
     app.add_typer(group, name="experiment")

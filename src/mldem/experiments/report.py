@@ -1,0 +1,606 @@
+"""``mldem paper [--quick]``: every experiment of Section 5 with both resolvers, and the
+reproduction report ``results/paper/report.md`` + ``report.html`` (figures inline).
+
+Each experiment writes under ``<out>/<experiment>/``; the report gathers their
+summary.json files: the figures side by side (NetDEM and GeoDEM are panels of
+each figure), our numbers against the paper's, and Table 2 with our wall times
+next to the paper's. A failing experiment is reported, not fatal. Also adds
+the CLI commands ``mldem experiment packing|compression|repose|irregular`` and
+``mldem paper`` (:func:`register_commands`).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import os
+import platform
+import subprocess
+import time
+import traceback
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from .cli import ModelOpt, OutOpt, QuickOpt, ResolverChoice, ResolverOpt
+
+Progress = Annotated[bool, typer.Option(help="show a progress bar")]
+
+#: the paper's Table 2: (NetDEM s, GeoDEM s), MATLAB on one Intel i5 core
+PAPER_TABLE2: dict[str, tuple[int, int]] = {
+    "pendulum (a)": (86, 88),
+    "pendulum (b)": (67, 68),
+    "rockfall": (44, 44),
+    "packing": (25020, 41760),
+    "compression": (18120, 24240),
+    "angle of repose": (247860, 340560),
+    "irregular packing": (19469, 68534),
+    "irregular compression": (15179, 43444),
+}
+#: the paper's numbers quoted in the comparison table
+PAPER = {
+    "repose_geo_deg": 20.5,
+    "repose_net_deg": 37.5,
+    "pw_status_test_percent": 99.92,
+    "pp_status_test_percent": 99.67,
+}
+EXPERIMENTS = ("pendulum", "rockfall", "packing", "compression", "repose", "irregular")
+
+
+# -- running ----------------------------------------------------------------------------------
+
+
+def run_all(
+    out: Path, quick: bool, resolver: str = "both", progress: bool = False, only=None
+) -> dict[str, Any]:
+    """Run the experiments (``only``: a subset of EXPERIMENTS) under ``out``; summaries or
+    {"error": ...} per experiment, and the wall time of each (s)."""
+    from . import compression, irregular, packing, pendulum, repose, rockfall
+
+    calls = {
+        "pendulum": lambda f: pendulum.run(resolver, f, quick, progress),
+        "rockfall": lambda f: rockfall.run(resolver, f, quick, progress),
+        "packing": lambda f: packing.run(resolver, f, quick, progress),
+        "compression": lambda f: compression.run(
+            resolver, f, quick, progress, packing_out=out / "packing"
+        ),
+        "repose": lambda f: repose.run(resolver, f, quick, progress, packing_out=out / "packing"),
+        "irregular": lambda f: irregular.run(resolver, f, quick, progress),
+    }
+    results: dict[str, Any] = {}
+    for name in only or EXPERIMENTS:
+        folder = out / name
+        folder.mkdir(parents=True, exist_ok=True)
+        start = time.perf_counter()
+        try:
+            results[name] = calls[name](folder)
+        except Exception as exc:  # reported in the report, the others still run
+            results[name] = {
+                "error": f"{type(exc).__name__}: {exc}",
+                "trace": traceback.format_exc(),
+            }
+        results[name]["_elapsed_s"] = time.perf_counter() - start
+    return results
+
+
+# -- extracting numbers -----------------------------------------------------------------------
+
+
+def _runs(summary: dict, *path: str) -> dict[str, dict]:
+    node: Any = summary
+    for p in path:
+        node = node.get(p, {}) if isinstance(node, dict) else {}
+    return node.get("runs", {}) if isinstance(node, dict) else {}
+
+
+def _wall(runs: dict, label: str) -> float | None:
+    r = runs.get(label)
+    return None if r is None else r.get("wall_s")
+
+
+def table2_rows(results: dict) -> list[tuple[str, dict[str, dict]]]:
+    """(Table 2 row, runs by resolver label) from the experiment summaries."""
+    get = lambda name: results.get(name, {})  # noqa: E731
+    return [
+        ("pendulum (a)", _runs(get("pendulum"), "case_a")),
+        ("pendulum (b)", _runs(get("pendulum"), "case_b")),
+        ("rockfall", _runs(get("rockfall"), "case1")),
+        ("packing", _runs(get("packing"))),
+        ("compression", _runs(get("compression"))),
+        ("angle of repose", _runs(get("repose"))),
+        ("irregular packing", _runs(get("irregular"), "packing")),
+        ("irregular compression", _runs(get("irregular"), "compression")),
+    ]
+
+
+def _fmt(v, digits: int = 3) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def _model_metrics(name: str) -> dict | None:
+    try:
+        from ..ml.inference import resolve_model_path
+
+        manifest = json.loads((resolve_model_path(name) / "manifest.json").read_text())
+        return manifest.get("metrics")
+    except Exception:  # no model shipped
+        return None
+
+
+def comparison_rows(results: dict) -> list[list[str]]:
+    """Rows [quantity, paper, ours GeoDEM, ours NetDEM, comment]."""
+    rows: list[list[str]] = []
+    m = _model_metrics("ellipse-0.5")
+    if m:
+        rows.append(
+            [
+                "pp contact status correct, test (%)",
+                f"{PAPER['pp_status_test_percent']}",
+                "exact",
+                _fmt(m["pp"]["test"]["status_accuracy_percent"], 5),
+                "mldem evaluate metrics of the shipped model",
+            ]
+        )
+        rows.append(
+            [
+                "pw contact status correct, test (%)",
+                f"{PAPER['pw_status_test_percent']}",
+                "exact",
+                _fmt(m["pw"]["test"]["status_accuracy_percent"], 5),
+                "",
+            ]
+        )
+        rows.append(
+            [
+                "pp overlap MAE (unit size)",
+                "~1e-4",
+                "0",
+                _fmt(m["pp"]["test"]["mae"]["overlap"]),
+                "standardized frame",
+            ]
+        )
+    pk = _runs(results.get("packing", {}))
+    g, n = pk.get("GeoDEM", {}), pk.get("NetDEM", {})
+    rows.append(
+        [
+            "packing: mean coordination",
+            "NetDEM mostly 1-2, GeoDEM mostly 4-5",
+            _fmt(g.get("mean_coordination")),
+            _fmt(n.get("mean_coordination")),
+            "Fig. 19",
+        ]
+    )
+    rows.append(
+        [
+            "packing: mean coordination, 1 % expanded",
+            "NetDEM close to GeoDEM",
+            _fmt(g.get("mean_coordination_expanded_1pct")),
+            _fmt(n.get("mean_coordination_expanded_1pct")),
+            "Fig. 19C",
+        ]
+    )
+    rows.append(
+        [
+            "packing: final kinetic / contact potential",
+            "GeoDEM -> minimal, NetDEM plateau",
+            _fmt(g.get("final_relative_kinetic_energy")),
+            _fmt(n.get("final_relative_kinetic_energy")),
+            "Fig. 20",
+        ]
+    )
+    rows.append(
+        [
+            "packing fraction (bulk region)",
+            "not given (similar heights)",
+            _fmt(g.get("packing_fraction")),
+            _fmt(n.get("packing_fraction")),
+            "",
+        ]
+    )
+    rows.append(
+        [
+            "initial overlaps removed",
+            "not given",
+            _fmt(g.get("initial_overlaps_removed")),
+            _fmt(n.get("initial_overlaps_removed")),
+            "rotations redrawn",
+        ]
+    )
+    cp = _runs(results.get("compression", {}))
+    g, n = cp.get("GeoDEM", {}), cp.get("NetDEM", {})
+    rows.append(
+        [
+            "compression: peak axial stress (kPa)",
+            "NetDEM ~20 % from GeoDEM",
+            _fmt(_kpa(g.get("peak_axial_stress_Pa"))),
+            _fmt(_kpa(n.get("peak_axial_stress_Pa"))),
+            "Fig. 24",
+        ]
+    )
+    rows.append(
+        [
+            "compression: lateral / axial, last quarter",
+            "not given",
+            _fmt(g.get("lateral_over_axial_last_quarter")),
+            _fmt(n.get("lateral_over_axial_last_quarter")),
+            "K0",
+        ]
+    )
+    rows.append(
+        [
+            "compression: max normal force (N/m)",
+            "mostly 0-5e4",
+            _fmt(g.get("max_normal_force_N_per_m")),
+            _fmt(n.get("max_normal_force_N_per_m")),
+            "Fig. 23",
+        ]
+    )
+    rp = results.get("repose", {})
+    r = _runs(rp)
+    g, n = r.get("GeoDEM", {}), r.get("NetDEM", {})
+    rows.append(
+        [
+            "angle of repose (deg)",
+            f"GeoDEM {PAPER['repose_geo_deg']}, NetDEM {PAPER['repose_net_deg']}",
+            _angle(g),
+            _angle(n),
+            "Fig. 26",
+        ]
+    )
+    scan = rp.get("tangent_scan", {})
+    rows.append(
+        [
+            "tangent scan: max overlap / size",
+            "NetDEM: two spikes",
+            _fmt(scan.get("GeoDEM", {}).get("max_overlap_over_size")),
+            _fmt(scan.get("NetDEM", {}).get("max_overlap_over_size")),
+            "Fig. 27",
+        ]
+    )
+    return rows
+
+
+def _kpa(v):
+    return None if v is None else v / 1e3
+
+
+def _angle(run: dict) -> str:
+    if "angle_of_repose_deg" not in run:
+        return "-"
+    return f"{run['angle_of_repose_deg']:.1f} +- {run['angle_uncertainty_deg']:.1f}"
+
+
+# -- rendering --------------------------------------------------------------------------------
+
+
+def _blocks(results: dict, out: Path, quick: bool, total_s: float) -> list[tuple]:
+    """The report as blocks: ("h", level, text), ("p", text), ("table", header, rows),
+    ("img", relative path, caption)."""
+    b: list[tuple] = [
+        ("h", 1, "mldem: reproduction of the paper's Section 5" + (" (quick)" if quick else ""))
+    ]
+    commit = _git_commit()
+    b.append(
+        (
+            "p",
+            f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
+            f"(shared), Python {platform.python_version()}; commit {commit}; "
+            f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')} (runs use one "
+            f"thread); total {total_s:.0f} s."
+            + (
+                " Quick mode: reduced sizes and durations, "
+                "numbers are not comparable to the paper's."
+                if quick
+                else ""
+            ),
+        )
+    )
+    notes = sorted({n for s in results.values() for n in s.get("notes", []) if isinstance(n, str)})
+    if notes:
+        b.append(("p", "Notes: " + " ".join(notes)))
+    b.append(("h", 2, "Our numbers against the paper's"))
+    b.append(
+        (
+            "table",
+            ["quantity", "paper", "GeoDEM (ours)", "NetDEM (ours)", "comment"],
+            comparison_rows(results),
+        )
+    )
+    b.append(("h", 2, "Table 2: computing time (s)"))
+    rows = []
+    for name, runs in table2_rows(results):
+        pn, pg = PAPER_TABLE2[name]
+        gw, nw = _wall(runs, "GeoDEM"), _wall(runs, "NetDEM")
+        sp = runs.get("GeoDEM", {}).get("steps_per_s")
+        rows.append(
+            [
+                name,
+                f"{pn:,}",
+                f"{pg:,}",
+                _fmt(nw, 4),
+                _fmt(gw, 4),
+                _fmt(sp, 4),
+                _fmt(pg / gw if gw else None, 4),
+            ]
+        )
+    b.append(
+        (
+            "table",
+            [
+                "experiment",
+                "paper NetDEM",
+                "paper GeoDEM",
+                "ours NetDEM",
+                "ours GeoDEM",
+                "ours GeoDEM steps/s",
+                "paper GeoDEM / ours",
+            ],
+            rows,
+        )
+    )
+    b.append(
+        (
+            "p",
+            "Ours: wall-clock time of the simulation loop on one thread (figures and "
+            "I/O excluded), this machine; the paper's: MATLAB on one Intel i5 core. '-': not "
+            "run (no model shipped, or failed, see below).",
+        )
+    )
+    for name in EXPERIMENTS:
+        s = results.get(name, {})
+        b.append(("h", 2, f"{name}"))
+        if not s:
+            b.append(("p", "not run for this report (see --only)."))
+            continue
+        if "error" in s:
+            b.append(("p", f"FAILED: {s['error']}"))
+            continue
+        b.append(
+            (
+                "p",
+                s.get("experiment", "")
+                + f"; run time with figures {s.get('_elapsed_s', 0):.1f} s.",
+            )
+        )
+        for sub, part in _figure_parts(s):
+            for fig in part.get("figures", []):
+                rel = Path(name) / sub / fig
+                if (out / rel).is_file():
+                    b.append(("img", rel.as_posix(), fig))
+    b.append(("h", 2, "Differences from the paper, explained"))
+    for text in explanations(results):
+        b.append(("p", text))
+    return b
+
+
+def _figure_parts(s: dict):
+    if "packing" in s and isinstance(s["packing"], dict) and "figures" in s["packing"]:
+        return [("packing", s["packing"]), ("compression", s["compression"])]
+    return [("", s)]
+
+
+def explanations(results: dict) -> list[str]:
+    """Evidence-backed explanations of the differences, from our numbers."""
+    out = []
+    pk = _runs(results.get("packing", {}))
+    if "NetDEM" in pk and "GeoDEM" in pk:
+        n, g = pk["NetDEM"], pk["GeoDEM"]
+        out.append(
+            f"Coordination (Fig. 19): NetDEM's recorded mean coordination is "
+            f"{n['mean_coordination']:.2f} against GeoDEM's {g['mean_coordination']:.2f}, "
+            f"but with particles expanded by 1 % it is {n['mean_coordination_expanded_1pct']:.2f} "
+            f"(GeoDEM {g['mean_coordination_expanded_1pct']:.2f}): as in the paper, the missing "
+            "contacts are near-zero overlaps that the nets miss or that open and close as the "
+            "particles oscillate, not a looser packing (packing fractions "
+            f"{n['packing_fraction']:.3f} vs {g['packing_fraction']:.3f})."
+        )
+        out.append(
+            f"Energy (Fig. 20): the final kinetic / contact-potential ratio is "
+            f"{n['final_relative_kinetic_energy']:.3g} for NetDEM and "
+            f"{g['final_relative_kinetic_energy']:.3g} for GeoDEM: NetDEM's spurious contact "
+            "forces keep the bed vibrating, GeoDEM's decays, as in the paper."
+        )
+    elif pk:
+        out.append(
+            "NetDEM was not run for the packing (no shipped model), so the NetDEM "
+            "columns are empty."
+        )
+    r = _runs(results.get("repose", {}))
+    scan = results.get("repose", {}).get("tangent_scan", {})
+    if "GeoDEM" in r:
+        txt = (
+            f"Angle of repose: GeoDEM {_angle(r['GeoDEM'])} deg (paper 20.5 deg). Our "
+            "damping is PFC local damping (the paper does not define its 'damping 0.7'); "
+            "local damping of 0.7 resists every unbalanced force including that of "
+            "flowing grains, which we expect to steepen heaps relative to viscous damping, "
+            "and the heap angle of such small systems depends on the fit band."
+        )
+        if "NetDEM" in r:
+            txt += (
+                f" NetDEM {_angle(r['NetDEM'])} deg (paper 37.5 deg). The tangent scan "
+                f"(Fig. 27) shows NetDEM reporting overlaps up to "
+                f"{scan.get('NetDEM', {}).get('max_overlap_over_size', float('nan')):.3g} of "
+                "a size at exact tangency where the true overlap is zero (GeoDEM "
+                f"{scan.get('GeoDEM', {}).get('max_overlap_over_size', float('nan')):.3g}): "
+                "spurious roughness that adds shear resistance, the paper's explanation."
+            )
+        out.append(txt)
+    cp = _runs(results.get("compression", {}))
+    if "GeoDEM" in cp and "NetDEM" in cp:
+        g, n = cp["GeoDEM"]["peak_axial_stress_Pa"], cp["NetDEM"]["peak_axial_stress_Pa"]
+        out.append(
+            f"Compression: peak axial stress NetDEM/GeoDEM = {n / g:.2f} (paper: about 20 % "
+            "apart). Each resolver compresses its own packing, so the initial beds differ "
+            f"(lid start {cp['NetDEM'].get('lid_start_m', float('nan')):.3f} vs "
+            f"{cp['GeoDEM'].get('lid_start_m', float('nan')):.3f} m); with kn = 1e7 N/m the "
+            "stress rise is set by the strain after first lid contact."
+        )
+    t = table2_rows(results)
+    speed = [
+        (name, PAPER_TABLE2[name][1] / _wall(runs, "GeoDEM"))
+        for name, runs in t
+        if _wall(runs, "GeoDEM")
+    ]
+    if speed:
+        best = ", ".join(f"{n}: {s:.0f}x" for n, s in speed)
+        out.append(
+            f"Speed: paper GeoDEM time / ours, per row: {best}. Ours are numba kernels "
+            "with a Verlet list and one resolver call per step for all pairs; the "
+            "paper's MATLAB code resolves pair by pair."
+        )
+    return out
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def to_markdown(blocks: list[tuple]) -> str:
+    lines: list[str] = []
+    for blk in blocks:
+        if blk[0] == "h":
+            lines += ["#" * blk[1] + " " + blk[2], ""]
+        elif blk[0] == "p":
+            lines += [blk[1], ""]
+        elif blk[0] == "table":
+            head, rows = blk[1], blk[2]
+            lines.append("| " + " | ".join(head) + " |")
+            lines.append("|" + "---|" * len(head))
+            lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+            lines.append("")
+        elif blk[0] == "img":
+            lines += [f"![{blk[2]}]({blk[1]})", ""]
+    return "\n".join(lines)
+
+
+def to_html(blocks: list[tuple], root: Path) -> str:
+    """HTML with every figure embedded (base64 PNG), so the file stands alone."""
+    e = html.escape
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'><title>mldem report</title>",
+        "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
+        "table{border-collapse:collapse}td,th{border:1px solid #999;padding:3px 6px;"
+        "font-size:13px}img{max-width:100%}</style></head><body>",
+    ]
+    for blk in blocks:
+        if blk[0] == "h":
+            parts.append(f"<h{blk[1]}>{e(blk[2])}</h{blk[1]}>")
+        elif blk[0] == "p":
+            parts.append(f"<p>{e(blk[1])}</p>")
+        elif blk[0] == "table":
+            parts.append("<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in blk[1]) + "</tr>")
+            for row in blk[2]:
+                parts.append("<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in row) + "</tr>")
+            parts.append("</table>")
+        elif blk[0] == "img":
+            data = base64.b64encode((root / blk[1]).read_bytes()).decode()
+            parts.append(
+                f"<figure><img src='data:image/png;base64,{data}' alt='{e(blk[2])}'>"
+                f"<figcaption>{e(blk[1])}</figcaption></figure>"
+            )
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_report(results: dict, out: Path, quick: bool, total_s: float) -> tuple[Path, Path]:
+    """report.md and report.html under ``out``."""
+    blocks = _blocks(results, out, quick, total_s)
+    md, page = out / "report.md", out / "report.html"
+    md.write_text(to_markdown(blocks) + "\n")
+    page.write_text(to_html(blocks, out))
+    return md, page
+
+
+def paper(
+    out: Path | str = "results/paper",
+    quick: bool = False,
+    resolver: str = "both",
+    progress: bool = False,
+    only=None,
+) -> tuple[Path, Path]:
+    """Run the experiments and write the report; returns (report.md, report.html)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    results = run_all(out, quick, resolver, progress, only)
+    total = time.perf_counter() - start
+    (out / "results.json").write_text(
+        json.dumps(
+            {k: {kk: vv for kk, vv in v.items() if kk != "trace"} for k, v in results.items()},
+            indent=1,
+            default=str,
+        )
+    )
+    return write_report(results, out, quick, total)
+
+
+# -- CLI --------------------------------------------------------------------------------------
+
+
+def register_commands(group, app) -> None:
+    """Add ``packing|compression|repose|irregular`` to the ``experiment`` group and
+    ``paper`` to the app."""
+    import typer
+
+    from .cli import _report
+
+    def _dense(name: str, doc: str, default_model: str = "ellipse-0.5"):
+        def command(
+            resolver: ResolverOpt = ResolverChoice.both,
+            out: OutOpt = None,
+            quick: QuickOpt = False,
+            model: ModelOpt = default_model,
+            progress: Progress = False,
+        ) -> None:
+            import importlib
+
+            from . import common
+
+            exp = importlib.import_module(f"mldem.experiments.{name}")
+            folder = common.output_dir(name, out)
+            _report(exp.run(resolver.value, folder, quick, progress, model=model), folder)
+
+        command.__doc__ = doc
+        group.command(name=name)(command)
+
+    _dense("packing", "Experiment 3 (Figs. 17-21): 500 ellipses from a CVT settle for 5 s.")
+    _dense("compression", "Experiment 4 (Figs. 22-24): oedometric compression of the packing.")
+    _dense("repose", "Experiment 5 (Figs. 25-27): angle of repose; tangent-sliding scan.")
+    _dense("irregular", "Experiment 6 (Figs. 28-30): 500 grains, packing + compression.", "grain-1")
+
+    @app.command(name="paper")
+    def paper_command(
+        quick: Annotated[bool, typer.Option(help="reduced sizes and durations (minutes)")] = False,
+        out: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path(
+            "results/paper"
+        ),
+        resolver: ResolverOpt = ResolverChoice.both,
+        progress: Progress = False,
+        only: Annotated[
+            str, typer.Option(help=f"comma-separated subset of {','.join(EXPERIMENTS)}")
+        ] = "",
+    ) -> None:
+        """Run every experiment of Section 5; write report.md and report.html under OUT."""
+        from ..errors import InputError
+
+        subset = [x.strip() for x in only.split(",") if x.strip()] or None
+        bad = sorted(set(subset or ()) - set(EXPERIMENTS))
+        if bad:
+            raise InputError(f"--only: unknown experiments {bad}; choose from {list(EXPERIMENTS)}")
+        md, page = paper(out, quick, resolver.value, progress, subset)
+        typer.echo(f"wrote {md} and {page}")

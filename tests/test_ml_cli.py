@@ -53,6 +53,20 @@ def test_train_and_evaluate_end_to_end(app, tmp_path):
     assert (tmp_path / "r" / "parity_pp.png").is_file()
     log = (tmp_path / "r" / "training_log.jsonl").read_text().splitlines()
     assert {json.loads(line)["net"] for line in log} >= {"pp/status", "pw/overlap"}
+    # resume one net from its weights: its first new epoch starts where training ended
+    first = [json.loads(line) for line in log if json.loads(line)["net"] == "pw/overlap"]
+    res = CliRunner().invoke(
+        app, ["train", "--shape", "ellipse:0.5", "--out", str(model), "--data",
+              str(tmp_path / "r" / "dataset"), "--only", "pw/overlap", "--resume",
+              "--max-epochs", "2", "--hidden", "6,6", "--results", str(tmp_path / "r2"),
+              "--no-evaluate", "--threads", "1"],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    again = (tmp_path / "r2" / "training_log.jsonl").read_text().splitlines()
+    assert json.loads(again[0])["val_mse"] < 0.5 * first[0]["val_mse"]
+    manifest = json.loads((model / "manifest.json").read_text())
+    assert manifest["training"]["retrained_only"] == ["pw/overlap"]
+    assert manifest["training"]["nets"]["pp/status"]["kept_from_previous_training"]
     res = CliRunner().invoke(app, ["evaluate", str(model), "--out", str(tmp_path / "e"),
                                    "--no-figures"])  # fmt: skip
     assert res.exit_code == 0, res.output

@@ -97,6 +97,9 @@ def register(app: typer.Typer) -> None:
             str,
             typer.Option(help="retrain only these nets (e.g. pp/status,pw/status), keep the rest"),
         ] = "",
+        resume: Annotated[
+            bool, typer.Option(help="with --only: continue from the nets' current weights")
+        ] = False,
         threads: Annotated[int | None, typer.Option(help="torch threads")] = None,
         results: Annotated[Path | None, typer.Option(help="default results/models/<name>")] = None,
         evaluate: Annotated[bool, typer.Option(help="evaluate and draw figures afterwards")] = True,
@@ -134,7 +137,13 @@ def register(app: typer.Typer) -> None:
         )
         only_nets = {v.strip() for v in only.split(",") if v.strip()} or None
         train_model(
-            ds, cfg, out, log_path=res_dir / "training_log.jsonl", name=out.name, only=only_nets
+            ds,
+            cfg,
+            out,
+            log_path=res_dir / "training_log.jsonl",
+            name=out.name,
+            only=only_nets,
+            resume=resume,
         )
         t_train = time.perf_counter() - t0 - t_data
         if evaluate:

@@ -243,6 +243,7 @@ def fit_net(
     cfg: TrainConfig,
     seed: int = 0,
     log: Callable[[dict], None] | None = None,
+    theta0: torch.Tensor | None = None,
 ) -> FitResult:
     """Train one net on scaled inputs x (n, n_in) and targets y (n, n_out), deterministic in seed.
 
@@ -261,6 +262,12 @@ def fit_net(
     vi, ti = torch.as_tensor(order[:n_val]), torch.as_tensor(order[n_val:])
     gen = torch.Generator().manual_seed(int(seed))
     theta = init_params(spec, gen)
+    if theta0 is not None:  # warm start (resume training)
+        if theta0.shape != theta.shape:
+            raise InputError(
+                f"warm-start weights have {theta0.numel()} values, net needs {len(theta)}"
+            )
+        theta = theta0.to(torch.float64).clone()
     t0 = time.perf_counter()
     if cfg.optimizer == "lm":
         return _fit_lm(
@@ -302,12 +309,15 @@ def train_model(
     progress: bool = True,
     name: str | None = None,
     only: set[str] | None = None,
+    resume: bool = False,
 ) -> Path:
     """Train the classifier and regressors for pp and pw, write a model directory ``out``.
 
     Regressors see only the touching training samples. With ``only`` (e.g.
     {"pp/status"}) the other nets are kept from the model already in ``out``,
-    which must have been trained on the same dataset. Returns ``out``.
+    which must have been trained on the same dataset; ``resume`` starts the
+    retrained nets from their weights there instead of a fresh initialization
+    (same architecture needed). Returns ``out``.
     """
     cfg.validate()
     out = Path(out)
@@ -347,7 +357,8 @@ def train_model(
                 log = _make_log(net_name, log_file, progress)
                 net_cfg = classifier_config(cfg) if cols is None else cfg
                 seed = cfg.seed * 1000 + 17 * j + (kind == "pw")
-                res = fit_net(spec, xj, y_scaled, net_cfg, seed=seed, log=log)
+                theta0 = _previous_theta(old, kind, fname) if (old and resume) else None
+                res = fit_net(spec, xj, y_scaled, net_cfg, seed=seed, log=log, theta0=theta0)
                 if progress:
                     print(
                         f"{net_name}: {res.epochs} epochs, stop={res.stop}, "
@@ -381,7 +392,8 @@ def train_model(
     }
     if old is not None:
         training["retrained_only"] = sorted(only)
-        training["previous_wall_seconds"] = old.manifest["training"].get("wall_seconds")
+        training["resumed"] = bool(resume)
+        training["previous_training"] = old.manifest["training"]
     export.save_model(out, shape, k, nets, ranges, training, name=name or out.name)
     return out
 
@@ -395,6 +407,11 @@ def _previous_model(out: Path, dataset: Dataset):
     if any(prev.get(key) != now.get(key) for key in keys):
         raise InputError(f"model in {str(out)!r} was trained on another dataset; retrain all nets")
     return loaded
+
+
+def _previous_theta(old, kind: str, fname: str) -> torch.Tensor:
+    net = next(n for n in old.nets[kind] if n.name == fname)
+    return torch.cat([torch.as_tensor(a).reshape(-1) for W, b in net.layers for a in (W, b)])
 
 
 def _kept_net(old, kind: str, fname: str) -> tuple[dict, dict]:

@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 demo: $(STAMP)
 	$(BIN)/mldem demo --out results/demo
+	NUMBA_CACHE_DIR=$(CURDIR)/.numba_cache $(BIN)/mldem paper --quick
 
 test: $(STAMP)
 	NUMBA_CACHE_DIR=$(CURDIR)/.numba_cache $(BIN)/python -m pytest

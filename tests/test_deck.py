@@ -274,3 +274,53 @@ def test_wall_motion_schedule_moves_then_removes_the_wall():
     np.testing.assert_allclose(y[moving], np.repeat(expected[moving, None], 2, axis=1), atol=1e-12)
     assert np.all(np.isnan(y[record.time >= 0.003 - 1e-12]))
     np.testing.assert_array_equal(record.walls[-1][0], record.walls[0][0])  # the floor stays
+
+
+def test_build_simulation_uses_a_passed_resolver():
+    """A resolver passed to build_simulation is the one the engine calls, and an
+    exact stand-in gives the same run as the default GeometricResolver."""
+    from mldem.deck import build_simulation
+    from mldem.geometry import GeometricResolver
+
+    class Counting:
+        """Delegates to a GeometricResolver through the public batch methods only."""
+
+        def __init__(self, shape):
+            self.inner = GeometricResolver(shape)
+            self.calls = 0
+
+        def for_pair(self, s1, s2):
+            inner = self.inner.for_pair(s1, s2)
+            outer = self
+
+            class Pair:
+                def particle_particle(self, *a):
+                    outer.calls += 1
+                    return inner.particle_particle(*a)
+
+                def particle_wall(self, *a):
+                    outer.calls += 1
+                    return inner.particle_wall(*a)
+
+            return Pair()
+
+    raw = _deck(
+        particles=[
+            {
+                "shape": "ell",
+                "generator": "explicit",
+                "sizes": 0.05,
+                "angles": 0.0,
+                "positions": [[0.5, 0.0175], [0.569, 0.0175]],  # on the floor, touching
+            }
+        ]
+    )
+    deck = parse_deck(raw)
+    mine = Counting(Ellipse(0.5))
+    sim, kwargs = build_simulation(deck, resolver=mine)
+    assert sim.resolver is mine
+    rec = sim.run(duration=0.005)
+    assert mine.calls > 0
+    ref, _ = build_simulation(deck)
+    assert isinstance(ref.resolver, GeometricResolver)
+    np.testing.assert_allclose(rec.position, ref.run(duration=0.005).position, rtol=0, atol=1e-12)

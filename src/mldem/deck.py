@@ -604,10 +604,13 @@ def place_particles(deck: Deck) -> list[tuple[str, Placement]]:
     return out
 
 
-def build_simulation(deck: Deck):
-    """Build the Simulation a deck describes, on a GeometricResolver.
+def build_simulation(deck: Deck, resolver=None):
+    """Build the Simulation a deck describes.
 
-    Returns ``(sim, run_kwargs)``; ``sim.run(**run_kwargs)`` runs the deck.
+    resolver: any contact resolver with ``for_pair`` (a GeometricResolver or a
+    NetworkResolver); None builds a GeometricResolver on the deck's shapes
+    (``make_resolver``). Returns ``(sim, run_kwargs)``; ``sim.run(**run_kwargs)``
+    runs the deck.
     """
     from . import engine
 
@@ -619,7 +622,7 @@ def build_simulation(deck: Deck):
     )
     c = deck.contact
     sim = engine.Simulation(
-        resolver=make_resolver(deck),
+        resolver=make_resolver(deck) if resolver is None else resolver,
         dt=deck.run.dt,
         gravity=deck.run.gravity,
         contact=engine.LinearSpring(

@@ -416,7 +416,10 @@ class Generator:
 GENERATORS: dict[str, Generator] = {}
 
 #: modules imported on first use of a generator they provide (each calls register_generator)
-_GENERATOR_MODULES: dict[str, str] = {"cvt": "mldem.experiments.cvt"}
+_GENERATOR_MODULES: dict[str, str] = {
+    "cvt": "mldem.experiments.cvt",
+    "packing_state": "mldem.experiments.packing",
+}
 
 
 def register_generator(name: str, model: type[GeneratorBase], place: Callable) -> None:

@@ -46,6 +46,19 @@ PAPER = {
     "pw_status_test_percent": 99.92,
     "pp_status_test_percent": 99.67,
 }
+#: simulated seconds of each Table 2 row in the paper
+PAPER_PHYSICAL_S = {
+    "pendulum (a)": 2.0,
+    "pendulum (b)": 2.0,
+    "rockfall": 2.0,
+    "packing": 5.0,
+    "compression": 2.0,
+    "angle of repose": 30.0,
+    "irregular packing": 5.0,
+    "irregular compression": 2.0,
+}
+#: time step of every experiment (s), to turn steps into simulated seconds
+DT = 1e-4
 EXPERIMENTS = ("pendulum", "rockfall", "packing", "compression", "repose", "irregular")
 
 
@@ -317,33 +330,36 @@ def _blocks(results: dict, out: Path, quick: bool, total_s: float) -> list[tuple
     for name, runs in table2_rows(results):
         pn, pg = PAPER_TABLE2[name]
         gw, nw = _wall(runs, "GeoDEM"), _wall(runs, "NetDEM")
-        sp = runs.get("GeoDEM", {}).get("steps_per_s")
+        g = runs.get("GeoDEM", {})
+        sim_s = g.get("steps", 0) * DT if g else None
+        ratio = None
+        if gw and sim_s:  # (paper s per simulated s) / (ours s per simulated s)
+            ratio = (pg / PAPER_PHYSICAL_S[name]) / (gw / sim_s)
         rows.append(
             [
                 name,
+                f"{PAPER_PHYSICAL_S[name]:g}",
                 f"{pn:,}",
                 f"{pg:,}",
+                _fmt(sim_s, 3),
                 _fmt(nw, 4),
                 _fmt(gw, 4),
-                _fmt(sp, 4),
-                _fmt(pg / gw if gw else None, 4),
+                _fmt(g.get("steps_per_s"), 4),
+                _fmt(ratio, 3),
             ]
         )
-    b.append(
-        (
-            "table",
-            [
-                "experiment",
-                "paper NetDEM",
-                "paper GeoDEM",
-                "ours NetDEM",
-                "ours GeoDEM",
-                "ours GeoDEM steps/s",
-                "paper GeoDEM / ours",
-            ],
-            rows,
-        )
-    )
+    head = [
+        "experiment",
+        "paper simulated s",
+        "paper NetDEM",
+        "paper GeoDEM",
+        "ours simulated s",
+        "ours NetDEM",
+        "ours GeoDEM",
+        "ours GeoDEM steps/s",
+        "GeoDEM speed-up vs paper (per simulated s)",
+    ]
+    b.append(("table", head, rows))
     b.append(
         (
             "p",
@@ -441,16 +457,16 @@ def explanations(results: dict) -> list[str]:
             f"{cp['GeoDEM'].get('lid_start_m', float('nan')):.3f} m); with kn = 1e7 N/m the "
             "stress rise is set by the strain after first lid contact."
         )
-    t = table2_rows(results)
-    speed = [
-        (name, PAPER_TABLE2[name][1] / _wall(runs, "GeoDEM"))
-        for name, runs in t
-        if _wall(runs, "GeoDEM")
-    ]
+    speed = []
+    for name, runs in table2_rows(results):
+        g = runs.get("GeoDEM", {})
+        if g.get("wall_s") and g.get("steps"):
+            per = g["wall_s"] / (g["steps"] * DT)
+            speed.append((name, PAPER_TABLE2[name][1] / PAPER_PHYSICAL_S[name] / per))
     if speed:
-        best = ", ".join(f"{n}: {s:.0f}x" for n, s in speed)
+        best = ", ".join(f"{n}: {x:.0f}x" for n, x in speed)
         out.append(
-            f"Speed: paper GeoDEM time / ours, per row: {best}. Ours are numba kernels "
+            f"Speed per simulated second, paper GeoDEM / ours: {best}. Ours are numba kernels "
             "with a Verlet list and one resolver call per step for all pairs; the "
             "paper's MATLAB code resolves pair by pair."
         )

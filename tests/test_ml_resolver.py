@@ -186,20 +186,6 @@ def test_wrong_shape_and_corrupt_models_are_refused(tiny, tmp_path):
         NetworkResolver.load(tmp_path / "does-not-exist")
 
 
-def test_numba_kernel_matches_numpy_forward(tiny):
-    out, ds, _ = tiny
-    ref = NetworkModel.load(out, dtype=np.float64, backend="numpy")
-    for dtype, tol in ((np.float64, 1e-12), (np.float32, 1e-5)):
-        fast = NetworkModel.load(out, dtype=dtype, backend="numba")
-        for kind, raw in (("pp", ds.pp_raw), ("pw", ds.pw_raw)):
-            predict = "predict_pp_raw" if kind == "pp" else "predict_pw_raw"
-            s_ref, f_ref = getattr(ref, predict)(raw)
-            s, f = getattr(fast, predict)(raw)
-            assert np.mean(s == s_ref) > 0.999  # float32 may flip cases at p = 0.5
-            both = s & s_ref
-            np.testing.assert_allclose(f[both], f_ref[both], atol=tol)
-
-
 def test_inference_needs_no_torch(tiny):
     """Loading and using a model works with torch made unimportable."""
     import subprocess

@@ -52,16 +52,13 @@ class NetworkModel:
     ``dtype`` is the float type of the forward passes (float32 by default).
     """
 
-    def __init__(self, loaded: export.LoadedModel, dtype=np.float32, backend: str = "numpy"):
-        if backend not in ("numba", "numpy"):
-            raise InputError(f"backend must be numba or numpy, got {backend!r}")
+    def __init__(self, loaded: export.LoadedModel, dtype=np.float32):
         self.loaded = loaded
         self.manifest = loaded.manifest
         self.shape: Shape = loaded.shape
         self.symmetry = int(self.manifest["symmetry_order"])
         self.ranges = self.manifest["ranges"]
         self.dtype = np.dtype(dtype)
-        self.backend = backend
         self._nets = {
             kind: [
                 (n, [(W.astype(self.dtype), b.astype(self.dtype)) for W, b in n.layers])
@@ -69,48 +66,30 @@ class NetworkModel:
             ]
             for kind, nets in loaded.nets.items()
         }
-        self._packed = {}
-        if backend == "numba":
-            from ._mlp_kernels import PackedNets
-
-            for kind, nets in loaded.nets.items():
-                cls = [n.layers for n in nets if n.name == "status"]
-                reg = [n.layers for n in nets if n.name != "status"]
-                self._packed[kind] = (PackedNets(cls, dtype), PackedNets(reg, dtype))
 
     @classmethod
-    def load(cls, path: str | Path, dtype=np.float32, backend: str = "numpy") -> NetworkModel:
-        return cls(export.load_model(path), dtype, backend)
+    def load(cls, path: str | Path, dtype=np.float32) -> NetworkModel:
+        return cls(export.load_model(path), dtype)
 
     def predict(self, kind: str, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Status (n,) bool and features (n, m) (NaN where apart) for raw inputs (n, n_in).
 
-        ``inputs`` as built by features.pp_inputs / pw_inputs.
+        ``inputs`` as built by features.pp_inputs / pw_inputs. Regressors run
+        only on the rows the classifier calls touching.
         """
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
         n_out = len(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS)
         feats = np.full((len(x), n_out), np.nan)
-        regressors = [(n, layers) for n, layers in self._nets[kind] if n.name != "status"]
-        if self.backend == "numba":
-            z = self._packed[kind][0](x)
-            status = z[:, 1] > z[:, 0]  # softmax p_1 > 0.5
-        else:
-            status_layers = next(la for n, la in self._nets[kind] if n.name == "status")
-            status = _mlp(status_layers, x, True)[:, 1] > 0.5
+        status_layers = next(la for n, la in self._nets[kind] if n.name == "status")
+        status = _mlp(status_layers, x, True)[:, 1] > 0.5
         idx = np.flatnonzero(status)
         if not len(idx):
             return status, feats
         xt = x[idx]
-        if self.backend == "numba":
-            y_all = self._packed[kind][1](xt).astype(float)
-        col = 0
-        for net, layers in regressors:
-            m = len(net.columns)
-            if self.backend == "numba":
-                y = y_all[:, col : col + m]
-            else:
-                y = _mlp(layers, xt, False).astype(float)
-            col += m
+        for net, layers in self._nets[kind]:
+            if net.name == "status":
+                continue
+            y = _mlp(layers, xt, False).astype(float)
             feats[idx[:, None], np.asarray(net.columns)[None, :]] = net.output_scaler.inverse(y)
         return status, feats
 

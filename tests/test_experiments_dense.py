@@ -197,3 +197,26 @@ def test_irregular_quick_packing_and_compression(tmp_path):
     assert pack["particles_outside_box"] == 0
     assert 0.0 < comp["lateral_over_axial_last_quarter"] < 1.0
     assert comp["max_shear_over_friction_normal"] <= 1.0 + 1e-9
+
+
+def test_collect_merges_a_separate_netdem_run_and_skips_the_other_mode(tmp_path):
+    from mldem.experiments import report
+
+    def write(folder, runs, quick, figures=()):
+        (tmp_path / folder).mkdir()
+        for f in figures:
+            (tmp_path / folder / f).write_bytes(b"\x89PNG fake")
+        summary = {"quick": quick, "runs": runs, "figures": list(figures), "notes": []}
+        (tmp_path / folder / "summary.json").write_text(json.dumps(summary))
+
+    write("repose", {"GeoDEM": {"wall_s": 2.0, "steps": 10}}, False, ["a.png"])
+    write("repose_net", {"NetDEM": {"wall_s": 5.0, "steps": 10}}, False, ["b.png"])
+    write("repose_quick", {"NetDEM": {"wall_s": 9.0, "steps": 1}}, True)
+    write("packing", {"GeoDEM": {"wall_s": 1.0, "steps": 10}}, True)
+    got = report.collect(tmp_path, quick=False)
+    assert set(got) == {"repose"}  # the quick packing is not mixed into a full report
+    assert got["repose"]["runs"]["NetDEM"]["wall_s"] == 5.0
+    assert got["repose"]["_folders"] == ["repose", "repose_net"]
+    md, _ = report.write_report(got, tmp_path, quick=False, total_s=0.0)
+    text = md.read_text()
+    assert "repose/a.png" in text and "repose_net/b.png" in text

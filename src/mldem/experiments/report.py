@@ -381,14 +381,19 @@ def _blocks(results: dict, out: Path, quick: bool, total_s: float) -> list[tuple
             (
                 "p",
                 s.get("experiment", "")
-                + f"; run time with figures {s.get('_elapsed_s', 0):.1f} s.",
+                + (
+                    f"; run time with figures {s['_elapsed_s']:.1f} s."
+                    if "_elapsed_s" in s
+                    else "."
+                ),
             )
         )
-        for sub, part in _figure_parts(s):
-            for fig in part.get("figures", []):
-                rel = Path(name) / sub / fig
-                if (out / rel).is_file():
-                    b.append(("img", rel.as_posix(), fig))
+        for folder in s.get("_folders", [name]):
+            for sub, part in _figure_parts(s if folder == name else s["_extra"][folder]):
+                for fig in part.get("figures", []):
+                    rel = Path(folder) / sub / fig
+                    if (out / rel).is_file():
+                        b.append(("img", rel.as_posix(), fig))
     b.append(("h", 2, "Differences from the paper, explained"))
     for text in explanations(results):
         b.append(("p", text))
@@ -542,19 +547,67 @@ def write_report(results: dict, out: Path, quick: bool, total_s: float) -> tuple
     return md, page
 
 
+def _merge_runs(base: dict, extra: dict) -> None:
+    """Add the resolver runs of ``extra`` that ``base`` lacks (nested parts too)."""
+    for part in ("", "packing", "compression"):
+        b = base.get(part) if part else base
+        e = extra.get(part) if part else extra
+        if isinstance(b, dict) and isinstance(e, dict) and "runs" in e:
+            b["runs"] = {**e["runs"], **b.get("runs", {})}
+    if "tangent_scan" in extra:
+        base["tangent_scan"] = {**extra["tangent_scan"], **base.get("tangent_scan", {})}
+    base["notes"] = [
+        n
+        for n in base.get("notes", [])
+        if "NetDEM skipped" not in n or not any("NetDEM" in k for k in base.get("runs", {}))
+    ]
+
+
+def collect(out: Path, quick: bool) -> dict[str, Any]:
+    """Summaries found on disk: ``<out>/<experiment>/summary.json``, merged with those of
+    ``<out>/<experiment>_*/`` (e.g. a separate NetDEM run), whose figures are listed too;
+    summaries of the other mode (quick / full) are left out."""
+    results: dict[str, Any] = {}
+    for name in EXPERIMENTS:
+        main = out / name / "summary.json"
+        if not main.is_file():
+            continue
+        s = json.loads(main.read_text())
+        if bool(s.get("quick")) != quick:
+            continue
+        s["_folders"], s["_extra"] = [name], {}
+        for extra in sorted(out.glob(f"{name}_*/summary.json")):
+            e = json.loads(extra.read_text())
+            if bool(e.get("quick")) != quick:
+                continue
+            _merge_runs(s, e)
+            s["_folders"].append(extra.parent.name)
+            s["_extra"][extra.parent.name] = e
+        results[name] = s
+    return results
+
+
 def paper(
     out: Path | str = "results/paper",
     quick: bool = False,
     resolver: str = "both",
     progress: bool = False,
     only=None,
+    report_only: bool = False,
 ) -> tuple[Path, Path]:
-    """Run the experiments and write the report; returns (report.md, report.html)."""
+    """Run the experiments (unless ``report_only``) and write the report from the summaries
+    under ``out``; returns (report.md, report.html)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    results = run_all(out, quick, resolver, progress, only)
+    ran = {} if report_only else run_all(out, quick, resolver, progress, only)
     total = time.perf_counter() - start
+    results = collect(out, quick)
+    for name, r in ran.items():
+        if "error" in r:
+            results[name] = r
+        elif name in results:
+            results[name]["_elapsed_s"] = r["_elapsed_s"]
     (out / "results.json").write_text(
         json.dumps(
             {k: {kk: vv for kk, vv in v.items() if kk != "trace"} for k, v in results.items()},
@@ -610,6 +663,9 @@ def register_commands(group, app) -> None:
         only: Annotated[
             str, typer.Option(help=f"comma-separated subset of {','.join(EXPERIMENTS)}")
         ] = "",
+        report_only: Annotated[
+            bool, typer.Option(help="only rewrite the report from the summaries under OUT")
+        ] = False,
     ) -> None:
         """Run every experiment of Section 5; write report.md and report.html under OUT."""
         from ..errors import InputError
@@ -618,5 +674,5 @@ def register_commands(group, app) -> None:
         bad = sorted(set(subset or ()) - set(EXPERIMENTS))
         if bad:
             raise InputError(f"--only: unknown experiments {bad}; choose from {list(EXPERIMENTS)}")
-        md, page = paper(out, quick, resolver.value, progress, subset)
+        md, page = paper(out, quick, resolver.value, progress, subset, report_only)
         typer.echo(f"wrote {md} and {page}")

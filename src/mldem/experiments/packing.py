@@ -351,6 +351,7 @@ def fig_coordination(
                 f"{common.LABELS[key]}, {what}: mean {coordination.mean_coordination(z):.2f}",
                 fontsize=8,
             )
+            ax.set_xticks(range(10))
             ax.set_xlabel("coordination number")
             ax.set_ylabel("particles")
     fig.tight_layout()

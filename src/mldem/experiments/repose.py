@@ -143,6 +143,7 @@ def fig_tangent_scan(scan: dict, shape, resolvers: dict, folder: Path) -> Path:
     )  # fmt: skip
     ax1.plot(scan["pose2"][:, 0], scan["pose2"][:, 1], "k:", lw=0.8)
     ax1.set_aspect("equal")
+    ax1.tick_params(labelsize=6)
     ax1.autoscale_view()
     ax1.set_title("(A) cue tangent to the object, centre path dotted", fontsize=8)
     deg = np.degrees(scan["theta"])

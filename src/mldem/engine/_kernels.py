@@ -5,6 +5,20 @@ velocities): v(n+1/2) = v(n) + dt/2 F(n)/m; x(n+1) = x(n) + dt v(n+1/2);
 F(n+1) from x(n+1) and v(n+1/2); v(n+1) = v(n+1/2) + dt/2 F(n+1)/m.
 Velocity-dependent forces (tangential increment, dashpot, local damping) use
 v(n+1/2), the velocity that actually carried x(n) to x(n+1).
+
+Energy bookkeeping. A force F(n) enters two half kicks, v(n-1/2) -> v(n) and
+v(n) -> v(n+1/2); a half kick from v_a to v_b changes the kinetic energy by
+exactly (dt/2) F . (v_a + v_b) / 2. The non-conservative forces are kept per
+particle in ``p.nc`` (columns 0-2: local damping + contact dashpots; 3-5: the
+tangential contact forces; force x, y and torque) and their work is booked
+with that formula in both half kicks. Damping dissipation is minus that work;
+friction dissipation is minus the work of the tangential forces minus the
+change of the tangential spring energy 0.5 Fs^2 / kt. Booking -F v(n+1/2) dt
+per step instead (a first version did) is off by (dt^2/2) F . a per step,
+which does not cancel over a contact: 0.3 % of the energy in the rockfall
+case 2. What remains is the O(dt^2) error of the integrator on the springs
+(and of the paper's contact point, see docs/engine.md), which also sits in
+the friction term while a contact sticks.
 """
 
 from __future__ import annotations
@@ -18,6 +32,7 @@ from .buffers import (
     ACC_DAMPING,
     ACC_FRICTION,
     ACC_STRAIN,
+    ACC_TSTRAIN,
     ACC_WALL_WORK,
     OUT_FN,
     OUT_FS,
@@ -48,18 +63,26 @@ from .walls import (
 
 
 @numba.njit(cache=True)
-def predict(p, dt):
-    """Half kick and drift of all particles; returns the largest displacement since ref_pos."""
+def predict(p, dt, acc):
+    """Half kick and drift of all particles, booking the work of p.nc in the kick into
+    acc (damping, friction); returns the largest displacement since ref_pos (m)."""
     d2max = 0.0
+    w_damp = 0.0
+    w_tang = 0.0
     for i in range(p.mass.shape[0]):
         im = 1.0 / p.mass[i]
         vx = p.vel[i, 0] + 0.5 * dt * p.force[i, 0] * im
         vy = p.vel[i, 1] + 0.5 * dt * p.force[i, 1] * im
+        w = p.omega[i] + 0.5 * dt * p.torque[i] / p.inertia[i]
+        sx = p.vel[i, 0] + vx
+        sy = p.vel[i, 1] + vy
+        sw = p.omega[i] + w
+        w_damp += p.nc[i, 0] * sx + p.nc[i, 1] * sy + p.nc[i, 2] * sw
+        w_tang += p.nc[i, 3] * sx + p.nc[i, 4] * sy + p.nc[i, 5] * sw
         p.vel[i, 0] = vx
         p.vel[i, 1] = vy
         p.pos[i, 0] += dt * vx
         p.pos[i, 1] += dt * vy
-        w = p.omega[i] + 0.5 * dt * p.torque[i] / p.inertia[i]
         p.omega[i] = w
         p.angle[i] += dt * w
         dx = p.pos[i, 0] - p.ref_pos[i, 0]
@@ -67,7 +90,31 @@ def predict(p, dt):
         d2 = dx * dx + dy * dy
         if d2 > d2max:
             d2max = d2
+    acc[ACC_DAMPING] -= 0.25 * dt * w_damp
+    acc[ACC_FRICTION] -= 0.25 * dt * w_tang
     return math.sqrt(d2max)
+
+
+@numba.njit(cache=True)
+def half_kick(p, dt):
+    """v += dt/2 F/m and omega += dt/2 T/I for all particles (in place); returns the
+    work (J/m) of p.nc in this half kick, (dt/2) F.(v_a+v_b)/2: (damping, tangential)."""
+    w_damp = 0.0
+    w_tang = 0.0
+    for i in range(p.mass.shape[0]):
+        im = 0.5 * dt / p.mass[i]
+        vx = p.vel[i, 0] + im * p.force[i, 0]
+        vy = p.vel[i, 1] + im * p.force[i, 1]
+        w = p.omega[i] + 0.5 * dt * p.torque[i] / p.inertia[i]
+        sx = p.vel[i, 0] + vx
+        sy = p.vel[i, 1] + vy
+        sw = p.omega[i] + w
+        w_damp += p.nc[i, 0] * sx + p.nc[i, 1] * sy + p.nc[i, 2] * sw
+        w_tang += p.nc[i, 3] * sx + p.nc[i, 4] * sy + p.nc[i, 5] * sw
+        p.vel[i, 0] = vx
+        p.vel[i, 1] = vy
+        p.omega[i] = w
+    return 0.25 * dt * w_damp, 0.25 * dt * w_tang
 
 
 @numba.njit(cache=True)
@@ -211,8 +258,9 @@ def _law(law, overlap, vn, vt, m_eff, fs_old, dt, inc):
 
     vn, vt: relative velocity of particle 1 w.r.t. 2 at the contact point along
     the normal (toward 1) and tangent; the overlap rate is -vn. Returns
-    (Fn, Fs, friction dissipated, damping dissipated, strain energy) for this
-    step; Fn along n and Fs along t act on particle 1.
+    (Fn, Fs, normal strain energy, tangential strain energy); Fn along n and Fs
+    along t act on particle 1. The dashpot part of Fn is Fn - kn overlap. The
+    work of both is booked from the half kicks (module docstring).
     """
     kn = law[LAW_KN]
     kt = law[LAW_KT]
@@ -220,29 +268,22 @@ def _law(law, overlap, vn, vt, m_eff, fs_old, dt, inc):
     fn = kn * overlap - c * vn
     if fn < 0.0 and law[LAW_TENSION] < 0.5:
         fn = 0.0
-    damp = -(fn - kn * overlap) * vn * dt * inc
     fs = 0.0
-    fric = 0.0
-    strain = 0.5 * kn * overlap * overlap
+    strain_t = 0.0
     if kt > 0.0:
         trial = fs_old - kt * vt * dt * inc
         cap = law[LAW_MU] * abs(fn)
-        if abs(trial) > cap:
-            fs = math.copysign(cap, trial)
-            fric = cap * (abs(trial) - cap) / kt
-        else:
-            fs = trial
-        strain += 0.5 * fs * fs / kt
-    return fn, fs, fric, damp, strain
+        fs = math.copysign(cap, trial) if abs(trial) > cap else trial
+        strain_t = 0.5 * fs * fs / kt
+    return fn, fs, 0.5 * kn * overlap * overlap, strain_t
 
 
 @numba.njit(cache=True)
 def _pair_rows(p, law, pb, lo, hi, dt, inc):
     """Contact law of active pair rows lo..hi-1; writes hist, out and fbuf rows of those
-    rows only; returns (friction, damping, strain) energies of this step."""
-    e_fric = 0.0
-    e_damp = 0.0
-    e_strain = 0.0
+    rows only; returns (normal, tangential) strain energies (J/m)."""
+    e_n = 0.0
+    e_t = 0.0
     for k in range(lo, hi):
         c = pb.act[k]
         i = pb.pairs[c, 0]
@@ -274,7 +315,7 @@ def _pair_rows(p, law, pb, lo, hi, dt, inc):
         vt = vrx * tx + vry * ty
         m_eff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j])
         # the history is a scalar along t, so it turns with the contact frame
-        fn, fs, fric, damp, strain = _law(law, overlap, vn, vt, m_eff, pb.hist[c], dt, inc)
+        fn, fs, sn, st = _law(law, overlap, vn, vt, m_eff, pb.hist[c], dt, inc)
         pb.hist[c] = fs
         fx = fn * nx + fs * tx
         fy = fn * ny + fs * ty
@@ -285,15 +326,14 @@ def _pair_rows(p, law, pb, lo, hi, dt, inc):
         pb.fbuf[k, 1] = fy
         pb.fbuf[k, 2] = rix * fy - riy * fx
         pb.fbuf[k, 3] = -(rjx * fy - rjy * fx)
-        e_fric += fric
-        e_damp += damp
-        e_strain += strain
-    return e_fric, e_damp, e_strain
+        e_n += sn
+        e_t += st
+    return e_n, e_t
 
 
 @numba.njit(cache=True)
 def pair_law_serial(p, law, pb, n_act, dt, inc):
-    """Contact law on all active pairs; returns (friction, damping, strain) energies."""
+    """Contact law on all active pairs; returns (normal, tangential) strain energies (J/m)."""
     return _pair_rows(p, law, pb, 0, n_act, dt, inc)
 
 
@@ -304,13 +344,19 @@ def pair_law_parallel(p, law, pb, n_act, dt, inc, n_chunks):
     size = (n_act + n_chunks - 1) // n_chunks
     e0 = 0.0
     e1 = 0.0
-    e2 = 0.0
     for ch in numba.prange(n_chunks):
-        a, b, c = _pair_rows(p, law, pb, ch * size, min((ch + 1) * size, n_act), dt, inc)
+        a, b = _pair_rows(p, law, pb, ch * size, min((ch + 1) * size, n_act), dt, inc)
         e0 += a
         e1 += b
-        e2 += c
-    return e0, e1, e2
+    return e0, e1
+
+
+@numba.njit(cache=True, inline="always")
+def _add_nc(nc, i, col, fx, fy, rx, ry):
+    """Add force (fx, fy) acting at arm (rx, ry) from particle i's centroid to nc[i, col:col+3]."""
+    nc[i, col] += fx
+    nc[i, col + 1] += fy
+    nc[i, col + 2] += rx * fy - ry * fx
 
 
 @numba.njit(cache=True)
@@ -320,10 +366,15 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, pair_e):
     dt = prm[PRM_DT]
     inc = prm[PRM_INC]
     n = p.mass.shape[0]
+    kn = law[LAW_KN]
+    dashpot = law[LAW_Z] > 0.0
+    tangential = law[LAW_KT] > 0.0 and law[LAW_MU] > 0.0
     for i in range(n):
         p.force[i, 0] = p.mass[i] * prm[PRM_GX]
         p.force[i, 1] = p.mass[i] * prm[PRM_GY]
         p.torque[i] = 0.0
+        for q in range(6):
+            p.nc[i, q] = 0.0
     for k in range(n_act):
         if pb.out[k, OUT_TOUCH] > 0.5:
             c = pb.act[k]
@@ -335,9 +386,25 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, pair_e):
             p.force[j, 1] -= pb.fbuf[k, 1]
             p.torque[i] += pb.fbuf[k, 2]
             p.torque[j] += pb.fbuf[k, 3]
-    fric = pair_e[0]
-    damp = pair_e[1]
-    strain = pair_e[2]
+            if dashpot or tangential:
+                rix = pb.geo[k, 2] - p.pos[i, 0]
+                riy = pb.geo[k, 3] - p.pos[i, 1]
+                rjx = pb.geo[k, 2] - p.pos[j, 0]
+                rjy = pb.geo[k, 3] - p.pos[j, 1]
+                nx = pb.geo[k, 4]
+                ny = pb.geo[k, 5]
+                if dashpot:  # dissipative part of the normal force, same lever arms
+                    fd = pb.out[k, OUT_FN] - kn * pb.geo[k, 1]
+                    _add_nc(p.nc, i, 0, fd * nx, fd * ny, rix, riy)
+                    _add_nc(p.nc, j, 0, -fd * nx, -fd * ny, rjx, rjy)
+                if tangential:
+                    fs = pb.out[k, OUT_FS]
+                    _add_nc(p.nc, i, 3, -fs * ny, fs * nx, rix, riy)
+                    _add_nc(p.nc, j, 3, fs * ny, -fs * nx, rjx, rjy)
+    strain = pair_e[0]
+    strain_t = pair_e[1]
+    fric = 0.0
+    damp = 0.0
     wall_work = 0.0
     walls = wb.walls
     for w in range(walls.shape[0]):
@@ -373,7 +440,7 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, pair_e):
         vry = p.vel[i, 1] + p.omega[i] * rx - vwy
         vn = vrx * nx + vry * ny
         vt = vrx * tx + vry * ty
-        fn, fs, e0, e1, e2 = _law(law, overlap, vn, vt, p.mass[i], wb.hist[i, w], dt, inc)
+        fn, fs, sn, st = _law(law, overlap, vn, vt, p.mass[i], wb.hist[i, w], dt, inc)
         wb.hist[i, w] = fs
         fx = fn * nx + fs * tx
         fy = fn * ny + fs * ty
@@ -386,9 +453,16 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, pair_e):
         wb.force[w, 0] -= fx
         wb.force[w, 1] -= fy
         wall_work += (fx * vwx + fy * vwy) * dt * inc
-        fric += e0
-        damp += e1
-        strain += e2
+        # the kicks book -F . v_particle; the dissipation is -F . (v_particle - v_wall)
+        if dashpot:
+            fd = fn - kn * overlap
+            _add_nc(p.nc, i, 0, fd * nx, fd * ny, rx, ry)
+            damp += fd * (nx * vwx + ny * vwy) * dt * inc
+        if tangential:
+            _add_nc(p.nc, i, 3, fs * tx, fs * ty, rx, ry)
+            fric += fs * (tx * vwx + ty * vwy) * dt * inc
+        strain += sn
+        strain_t += st
     for q in range(tethers.shape[0]):
         i = int(tethers[q, 0])
         dx = p.pos[i, 0] - tethers[q, 1]
@@ -408,19 +482,20 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, pair_e):
                 if v != 0.0:
                     fd = -alpha * abs(p.force[i, d]) * math.copysign(1.0, v)
                     p.force[i, d] += fd
-                    damp -= fd * v * dt * inc
+                    p.nc[i, d] += fd
             w = p.omega[i]
             if w != 0.0:
                 md = -alpha * abs(p.torque[i]) * math.copysign(1.0, w)
                 p.torque[i] += md
-                damp -= md * w * dt * inc
+                p.nc[i, 2] += md
     if prm[PRM_CORRECT] > 0.5:
-        for i in range(n):
-            im = 0.5 * dt / p.mass[i]
-            p.vel[i, 0] += im * p.force[i, 0]
-            p.vel[i, 1] += im * p.force[i, 1]
-            p.omega[i] += 0.5 * dt * p.torque[i] / p.inertia[i]
+        w_damp, w_tang = half_kick(p, dt)
+        damp -= w_damp
+        fric -= w_tang
+    # friction: work taken by the tangential forces minus what their springs now store
+    fric -= strain_t - acc[ACC_TSTRAIN]
+    acc[ACC_TSTRAIN] = strain_t
     acc[ACC_FRICTION] += fric
     acc[ACC_DAMPING] += damp
     acc[ACC_WALL_WORK] += wall_work
-    acc[ACC_STRAIN] = strain
+    acc[ACC_STRAIN] = strain + strain_t

@@ -102,7 +102,8 @@ class WallBuffers(NamedTuple):
 PRM_DT, PRM_GX, PRM_GY, PRM_ALPHA, PRM_INC, PRM_CORRECT = range(6)
 PRM_WIDTH = 6
 # energy accumulators: cumulative friction / damping dissipation, wall work; current strain
-ACC_FRICTION, ACC_DAMPING, ACC_WALL_WORK, ACC_STRAIN = range(4)
-ACC_WIDTH = 4
+# (normal + tangential + tethers) and current tangential strain alone
+ACC_FRICTION, ACC_DAMPING, ACC_WALL_WORK, ACC_STRAIN, ACC_TSTRAIN = range(5)
+ACC_WIDTH = 5
 # tether rows: particle, anchor x, anchor y, rest length, stiffness
 TETHER_WIDTH = 5

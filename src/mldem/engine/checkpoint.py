@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..shapes.base import shape_from_descriptor
-from .buffers import PairBuffers, WallBuffers
+from .buffers import ACC_WIDTH, PairBuffers, WallBuffers
 from .contact_law import LinearSpring, LocalDamping
 from .state import ParticleState
 from .walls import Wall
@@ -84,6 +84,11 @@ def load(cls, path: Path, resolver):
         dt_safety=meta["dt_safety"],
     )
     sim.shapes = [shape_from_descriptor(d) for d in meta["shapes"]]
+    n = len(arrays["state.mass"])
+    # checkpoints from before the nc field / tangential strain accumulator: zeros
+    arrays.setdefault("state.nc", np.zeros((n, 6)))
+    acc = arrays["acc"]
+    arrays["acc"] = np.concatenate([acc, np.zeros(ACC_WIDTH - len(acc))])
     sim.state = ParticleState(
         **{k: np.ascontiguousarray(arrays[f"state.{k}"]) for k in ParticleState._fields}
     )

@@ -228,6 +228,7 @@ class Simulation:
             np.zeros((n, 2)),
             np.zeros(n),
             pos.copy(),
+            np.zeros((n, 6)),
         )
         first = self.state.n
         self.state = self.state.appended(new)
@@ -441,7 +442,7 @@ class Simulation:
         """Advance one time step dt."""
         if not self._ready:
             self._ensure_ready()
-        disp = _kernels.predict(self.state, self.dt)
+        disp = _kernels.predict(self.state, self.dt, self._acc)
         if self._walls_move:
             move_walls(self._walls, self.dt)
         if 2.0 * disp > self._skin_used:

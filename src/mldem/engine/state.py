@@ -16,7 +16,10 @@ class ParticleState(NamedTuple):
     density[N] (kg/m^3); mass[N] (kg per m of thickness); inertia[N] moment
     of inertia about the centroid (kg m^2 per m); radius[N] bounding-circle
     radius (m); force[N,2] (N/m) and torque[N] (N m/m) last evaluated at pos;
-    ref_pos[N,2] positions at the last broad-phase rebuild (m).
+    ref_pos[N,2] positions at the last broad-phase rebuild (m); nc[N,6] the
+    non-conservative parts of force and torque (x, y, torque of local damping +
+    contact dashpots, then of the tangential contact forces; N/m, N m/m), kept
+    so both half kicks that apply them can book their work.
     """
 
     pos: np.ndarray
@@ -32,6 +35,7 @@ class ParticleState(NamedTuple):
     force: np.ndarray
     torque: np.ndarray
     ref_pos: np.ndarray
+    nc: np.ndarray
 
     @property
     def n(self) -> int:
@@ -43,7 +47,7 @@ class ParticleState(NamedTuple):
         z2 = np.zeros((0, 2))
         return cls(
             z2, z1, z2.copy(), z1.copy(), z1.copy(), np.zeros(0, dtype=np.int64), z1.copy(),
-            z1.copy(), z1.copy(), z1.copy(), z2.copy(), z1.copy(), z2.copy(),
+            z1.copy(), z1.copy(), z1.copy(), z2.copy(), z1.copy(), z2.copy(), np.zeros((0, 6)),
         )  # fmt: skip
 
     def appended(self, other: ParticleState) -> ParticleState:

@@ -1,16 +1,32 @@
-"""Engine speed on dense packings of ellipses (aspect 0.5, sizes 0.04-0.06 m).
+"""Engine speed on settled, contact-rich packings of ellipses (aspect 0.5, sizes 0.04-0.06 m).
 
-Setup (documented, reproducible with seed 0): particles on a staggered grid
-of pitch 0.086 m x 0.044 m (major axes horizontal, rotations +-0.1 rad),
-sizes uniform in [0.04, 0.06] m, so neighbours nearly touch; a box of four
-segment walls; gravity, kn = kt = 1e7, friction 0.2, LocalDamping(0.7),
-dt = 1e-4 s; a short settle, then timed steps. Phases: broad (Verlet check
-and rebuilds), narrow (candidate gathering + resolver calls), contact law
-(pair law, wall contacts, tethers, gravity, damping, second half kick),
-integration (first half kick and drift). Writes benchmarks/results/engine.json.
+Packings (deterministic from seed 0, cached in benchmarks/data/packing-N.npz;
+N = 50,000 is ten copies of the N = 5,000 packing side by side, see ``tiled``):
+a loose staggered grid (pitch 0.088 m x 0.045 m, major axes horizontal,
+rotations +-0.1 rad, no initial contact) of 16 rows (so every N settles in
+about the same number of steps) in a box of four segment walls, settled
+under gravity with kn = kt = 1e7, friction 0.2, LocalDamping(0.7),
+dt = 1e-4 s until the rms speed is below 0.005 m/s (or 15,000 steps). The
+cache holds positions, angles and sizes; loading re-settles 200 untimed steps
+(the tangential history is not cached). Then ``steps`` steps are timed, wall
+clock (time.perf_counter) and CPU (time.process_time, all threads of this
+process), first through Simulation.step, then through a copy of its body with
+a clock around each phase:
 
-    python benchmarks/engine.py            # N = 500, 5000, 50000
-    python benchmarks/engine.py --quick    # N = 500, 2000, few steps
+- broad: the Verlet displacement check and list rebuilds;
+- narrow: gathering the candidates whose bounding circles overlap, the
+  resolver calls (particle-particle and particle-wall);
+- contact_law: the pair law and the assembly of forces, walls, gravity and
+  local damping, with the energy bookkeeping;
+- integration: the two half kicks and the drift.
+
+Reports coordination (2 x particle-particle contacts / N), contacts per
+particle (all contacts incl. walls / N) and particle-steps/s to
+benchmarks/results/engine.json, one entry per (N, thread count).
+
+    python benchmarks/engine.py                   # N = 500, 5000, 50000, 1 and all threads
+    python benchmarks/engine.py --quick           # N = 500 and 5000, fewer steps
+    python benchmarks/engine.py --regenerate      # rebuild the cached packings
 """
 
 from __future__ import annotations
@@ -29,36 +45,126 @@ import mldem
 from mldem.engine import _kernels
 from mldem.engine.walls import move_walls
 
+DATA = Path(__file__).parent / "data"
+PITCH = (0.088, 0.045)
+ROWS = 16
+SETTLE_SPEED = 0.005  # rms m/s
+SETTLE_CAP_STEPS = 15000
 
-def dense_packing(n: int, seed: int = 0) -> mldem.Simulation:
+
+def _simulation(n: int, seed: int = 0):
+    """The loose grid in its box (positions, sizes, angles from ``seed``)."""
     rng = np.random.default_rng(seed)
     shape = mldem.Ellipse(0.5)
-    cols = int(np.ceil(np.sqrt(n * 0.044 / 0.086) * 1.0))
-    rows = int(np.ceil(n / cols))
+    rows = ROWS
+    cols = int(np.ceil(n / rows))
     ix, iy = np.meshgrid(np.arange(cols), np.arange(rows))
-    x = (ix + 0.5 * (iy % 2) + 0.5) * 0.086
-    y = (iy + 0.5) * 0.044
+    x = (ix + 0.5 * (iy % 2) + 0.75) * PITCH[0]
+    y = (iy + 0.75) * PITCH[1]
     xy = np.column_stack([x.ravel(), y.ravel()])[:n]
+    sizes = rng.uniform(0.04, 0.06, n)
+    angles = rng.uniform(-0.1, 0.1, n)
     sim = mldem.Simulation(
         mldem.GeometricResolver(shape),
         dt=1e-4,
         contact=mldem.LinearSpring(1e7, 1e7, friction=0.2),
         damping=mldem.LocalDamping(0.7),
     )
-    sim.add_particles(shape, rng.uniform(0.04, 0.06, n), xy, rng.uniform(-0.1, 0.1, n))
-    w, h = (cols + 1) * 0.086, (rows + 1) * 0.044
+    tiles = n // 5000 if n > 5000 and n % 5000 == 0 else 1
+    w = tiles * (int(np.ceil(n / tiles / rows)) + 1) * PITCH[0]
+    h = (rows + 1.5) * PITCH[1]
     for a, b in [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]:
         sim.add_wall(mldem.Wall.segment(a, b))
-    return sim
+    return sim, shape, sizes, xy, angles
+
+
+def settle(n: int, seed: int = 0) -> dict:
+    """Settle the grid under gravity; returns the arrays to cache and how it went."""
+    sim, shape, sizes, xy, angles = _simulation(n, seed)
+    sim.add_particles(shape, sizes, xy, angles)
+    t0 = time.perf_counter()
+    steps = 0
+    vrms = np.inf
+    while steps < SETTLE_CAP_STEPS:
+        sim.run(500 * sim.dt)
+        steps += 500
+        vrms = float(np.sqrt(np.mean(np.sum(sim.state.vel**2, axis=1))))
+        print(f"  settle N={n}: {steps} steps, rms speed {vrms:.3g} m/s", flush=True)
+        if vrms < SETTLE_SPEED:
+            break
+    return {
+        "pos": sim.state.pos.copy(),
+        "angle": sim.state.angle.copy(),
+        "size": sim.state.size.copy(),
+        "settle_steps": np.array(steps),
+        "settle_rms_speed": np.array(vrms),
+        "settle_seconds": np.array(time.perf_counter() - t0),
+    }
+
+
+def tiled(n: int, regenerate: bool) -> dict:
+    """n = k x 5000: k copies of the settled 5000 packing side by side (same 16-row layer
+    in a k times wider box; settling 50,000 directly would take an hour on 2 shared cores)."""
+    base = cached(5000, regenerate)
+    k = n // 5000
+    width = (int(np.ceil(5000 / ROWS)) + 1) * PITCH[0]
+    shift = np.repeat(np.arange(k) * width, 5000)
+    pos = np.tile(base["pos"], (k, 1))
+    pos[:, 0] += shift
+    return {
+        **base,
+        "pos": pos,
+        "angle": np.tile(base["angle"], k),
+        "size": np.tile(base["size"], k),
+    }
+
+
+def cached(n: int, regenerate: bool) -> dict:
+    """Arrays of the settled packing of n (from benchmarks/data, else settled and cached)."""
+    if n > 5000 and n % 5000 == 0:
+        return tiled(n, regenerate)
+    path = DATA / f"packing-{n}.npz"
+    if regenerate or not path.exists():
+        DATA.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, **settle(n))
+    with np.load(path) as d:
+        return {k: d[k] for k in d.files}
+
+
+def packing(n: int, regenerate: bool = False) -> tuple[mldem.Simulation, dict]:
+    """The settled packing of n ellipses in its box, re-settled 200 steps."""
+    data = cached(n, regenerate)
+    sim, shape, _, _, _ = _simulation(n)
+    sim.add_particles(shape, data["size"], data["pos"], data["angle"])
+    sim.run(200 * sim.dt)
+    info = {k: float(data[k]) for k in ("settle_steps", "settle_rms_speed", "settle_seconds")}
+    info["tiled_from_5000"] = n > 5000
+    return sim, info
+
+
+def contact_counts(sim: mldem.Simulation) -> dict:
+    c = sim.contacts()
+    n = sim.state.n
+    pp = int(np.sum(c.pairs[:, 1] >= 0))
+    pw = int(np.sum(c.pairs[:, 1] < 0))
+    return {
+        "particle_contacts": pp,
+        "wall_contacts": pw,
+        "coordination_number": 2.0 * pp / n,
+        "contacts_per_particle": (pp + pw) / n,
+        "rattlers_fraction": float(
+            np.mean(np.bincount(c.pairs[c.pairs[:, 1] >= 0].ravel(), minlength=n) == 0)
+        ),
+    }
 
 
 def timed_steps(sim: mldem.Simulation, steps: int) -> dict:
-    """The body of Simulation.step with a clock around each phase."""
+    """The body of Simulation.step with a wall clock around each phase."""
     t = dict(broad=0.0, narrow=0.0, contact_law=0.0, integration=0.0)
     clock = time.perf_counter
     for _ in range(steps):
         c0 = clock()
-        disp = _kernels.predict(sim.state, sim.dt)
+        disp = _kernels.predict(sim.state, sim.dt, sim._acc)
         if sim._walls_move:
             move_walls(sim._walls, sim.dt)
         c1 = clock()
@@ -74,67 +180,89 @@ def timed_steps(sim: mldem.Simulation, steps: int) -> dict:
         t["broad"] += c2 - c1
         t["narrow"] += c3 - c2
         t["contact_law"] += c4 - c3
+    # the second half kick runs inside the force kernel: time it alone and move it over
+    s = sim.state
+    c0 = clock()
+    for _ in range(steps):
+        _kernels.half_kick(s, 0.0)
+    kick = clock() - c0
+    t["integration"] += kick
+    t["contact_law"] = max(t["contact_law"] - kick, 0.0)
     return t
 
 
-def bench(n: int, settle: int, steps: int) -> dict:
-    sim = dense_packing(n)
-    t0 = time.perf_counter()
-    sim.run(settle * sim.dt)  # includes the first build and numba compilation
-    setup = time.perf_counter() - t0
+def bench(sim: mldem.Simulation, steps: int) -> dict:
     rebuilds0 = sim.rebuilds
-    t0 = time.perf_counter()
+    w0, p0 = time.perf_counter(), time.process_time()
     for _ in range(steps):
         sim.step()
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - w0, time.process_time() - p0
     phases = timed_steps(sim, steps)
     total = sum(phases.values())
+    n = sim.state.n
     return {
         "n_particles": n,
+        "numba_threads": numba.get_num_threads(),
         "steps_timed": steps,
-        "settle_steps": settle,
-        "seconds_per_step": wall / steps,
-        "particle_steps_per_second": n * steps / wall,
-        "microseconds_per_particle_step": 1e6 * wall / (n * steps),
+        "wall_seconds_per_step": wall / steps,
+        "cpu_seconds_per_step": cpu / steps,
+        "particle_steps_per_second_wall": n * steps / wall,
+        "particle_steps_per_second_cpu": n * steps / cpu,
+        "microseconds_per_particle_step_wall": 1e6 * wall / (n * steps),
+        "microseconds_per_particle_step_cpu": 1e6 * cpu / (n * steps),
         "phase_share": {k: v / total for k, v in phases.items()},
         "phase_seconds_per_step": {k: v / steps for k, v in phases.items()},
         "active_pairs": int(sim._n_act),
         "candidate_pairs": int(len(sim._pairs)),
-        "touching_contacts": int(len(sim.contacts())),
+        "wall_candidates": int(sim._n_w),
+        **contact_counts(sim),
         "rebuilds_while_timed": int(sim.rebuilds - rebuilds0),
-        "setup_seconds_incl_compile": setup,
+        "load_average_1min": os.getloadavg()[0],
     }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="small sizes, few steps")
+    ap.add_argument("--quick", action="store_true", help="N = 500 and 5000, fewer steps")
+    ap.add_argument("--regenerate", action="store_true", help="settle the packings again")
+    ap.add_argument("--threads", type=int, nargs="*", help="thread counts (default 1 and all)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "engine.json"))
     args = ap.parse_args()
-    plan = [(500, 20, 40), (2000, 10, 10)] if args.quick else [
-        (500, 100, 200), (5000, 20, 30), (50000, 3, 4)]  # fmt: skip
+    plan = [(500, 100), (5000, 20)] if args.quick else [(500, 400), (5000, 60), (50000, 8)]
+    threads = args.threads or sorted({1, numba.config.NUMBA_NUM_THREADS})
     results = []
-    for n, settle, steps in plan:
-        r = bench(n, settle, steps)
-        results.append(r)
-        print(
-            f"N={n:6d}: {r['particle_steps_per_second']:12,.0f} particle-steps/s, "
-            f"{1e6 * r['seconds_per_step']:10.0f} us/step, shares "
-            + ", ".join(f"{k} {v:.0%}" for k, v in r["phase_share"].items()),
-            flush=True,
-        )
-    base = results[0]["microseconds_per_particle_step"]
+    for n, steps in plan:
+        sim, info = packing(n, args.regenerate)
+        for nt in threads:
+            numba.set_num_threads(nt)
+            sim.step()  # compile the thread-count dependent paths untimed
+            r = bench(sim, steps)
+            r["packing"] = info
+            results.append(r)
+            print(
+                f"N={n:6d} threads={nt}: Z={r['coordination_number']:.2f}, "
+                f"{r['particle_steps_per_second_wall']:11,.0f} particle-steps/s wall, "
+                f"{r['particle_steps_per_second_cpu']:11,.0f} cpu, shares "
+                + ", ".join(f"{k} {v:.0%}" for k, v in r["phase_share"].items()),
+                flush=True,
+            )
+    ratios = {}
+    for nt in threads:
+        rs = [r for r in results if r["numba_threads"] == nt]
+        for clk in ("wall", "cpu"):
+            key = f"microseconds_per_particle_step_{clk}"
+            ratios[f"threads={nt},{clk}"] = rs[-1][key] / rs[0][key]
     out = {
         "benchmark": "engine",
         "quick": args.quick,
         "machine": {
             "platform": platform.platform(),
             "cpus": os.cpu_count(),
-            "numba_threads": numba.get_num_threads(),
+            "numba_threads_max": numba.config.NUMBA_NUM_THREADS,
             "load_average_1min": os.getloadavg()[0],
         },
         "results": results,
-        "cost_ratio_largest_vs_smallest": results[-1]["microseconds_per_particle_step"] / base,
+        "cost_ratio_largest_vs_smallest": ratios,
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=2))

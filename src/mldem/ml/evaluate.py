@@ -239,6 +239,10 @@ def evaluate_model(
         metrics["accuracy_vs_size_pw"] = rows
         if figures:
             fig_size_study(rows, out)
+    elif "accuracy_vs_size_pw" in model.manifest.get("metrics", {}):
+        # the size study retrains classifiers from scratch on the same dataset, so it does
+        # not depend on the shipped nets: keep an earlier one
+        metrics["accuracy_vs_size_pw"] = model.manifest["metrics"]["accuracy_vs_size_pw"]
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     if store_in_manifest:
         export.update_metrics(model_path, metrics)

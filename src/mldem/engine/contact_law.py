@@ -5,6 +5,14 @@ dashpot, a fraction ``damping_ratio`` of critical), incremental tangential
 spring of stiffness ``kt`` capped by Coulomb friction ``friction * Fn``.
 ``LocalDamping``: PFC-style non-viscous damping, per component
 ``F_damp = -alpha |F_unbalanced| sign(v)`` (same for the moment).
+
+Known energy drift: forces act at the paper's contact point M (midpoint of
+the deepest point A and N, Appendix A), whose lever arm is not the gradient
+of the overlap energy 0.5 kn delta^2 for elongated particles: the torque falls
+short of -dU/dtheta by a fraction proportional to the overlap (1.3 % at
+delta = 0.01 D). Frictionless undamped ellipses therefore drift in energy,
+independently of dt and less at higher kn (one ellipse: 3.8 % at kn = 1e6,
+0.24 % at 1e7, 0.055 % at 1e8). Disks are exact. See docs/engine.md.
 """
 
 from __future__ import annotations

@@ -1,27 +1,35 @@
 """Exact contact kernels for Fourier grains, polygons and mixed pairs (paper Appendix A).
 
-Every shape is packed once into ``(kind, prm, tab)``: an int, a float64 vector
-of scalars and a float64 table (m, 5); the numba kernels never see Python
-objects. Geometry is done in the *unit frame* of a particle (template of unit
-equivalent diameter, centroid at the origin, body axes).
+Every shape is packed once into one flat float64 array (``pack_shape``): a
+header of ``_HDR`` scalars (kind, radii, Lipschitz constants, offsets) followed
+by its tables; the numba kernels never see Python objects, and passing one
+array per shape keeps the calls between kernels cheap. Geometry is done in the
+*unit frame* of a particle (template of unit equivalent diameter, centroid at
+the origin, body axes).
 
 - Ellipse: closed forms (boundary parameter t, p = (a cos t, b sin t)).
 - Fourier grain: radius about the centroid R(psi) tabulated at ``_N_TABLE``
   nodes of the pseudo-angle u in [0, 4) (u = y / (|x| + |y|) per quadrant, no
   trigonometry needed), with exact R and dR/du at the nodes and cubic Hermite
-  interpolation between them (interpolation error ~1e-12 of the size for
-  grain-1, see docs/contact-geometry.md).
+  interpolation between them, stored as the cubic's coefficients per interval
+  (interpolation error ~1e-10 of the size for grain-1, see
+  docs/contact-geometry.md). Extra tables: the boundary speed bound per block
+  of intervals (local step limit of the walks) and the convex hull of the
+  nodes (support points by binary search).
 - Polygon: exact vertices; inside test by crossing number, signed distance to
   the edges, exact segment intersections for polygon pairs.
 
 The *gauge* of a particle (positive outside, negative inside, zero on the
-boundary, Lipschitz constant ``prm[_LIP]`` per unit-frame length) drives all
-searches: boundary intersections are found by walking each boundary with steps
-max(h, |g| / L) (a step |g| / L cannot jump over a zero), bracketing sign
-changes and refining them (Illinois false position); two samples of the same
-sign whose Lipschitz bound does not exclude a zero between them trigger a
-golden-section search for a hidden dip (shallow lens). Both boundaries are
-walked and the second walk skips crossings already found by the first.
+boundary, Lipschitz constant ``sp[_LIP]`` per unit-frame length) drives all
+searches: boundary intersections are found by walking a boundary with steps
+max(h, |g| / L) (a step |g| / L cannot jump over a zero; L is the gauge's
+constant times the largest boundary speed of the walker over the step),
+bracketing sign changes and refining them (Illinois false position); two
+samples of the same sign whose Lipschitz bound does not exclude a zero between
+them trigger a golden-section search for a hidden dip (shallow lens). The
+second boundary is walked too when either shape is a polygon (a smooth walker
+can step over a corner) or when the first walk found fewer than two crossings;
+it skips crossings already found by the first.
 """
 
 from __future__ import annotations
@@ -29,25 +37,34 @@ from __future__ import annotations
 import numba
 import numpy as np
 from numba import prange
+from scipy.spatial import ConvexHull
 
 from ..errors import InputError
 from ..shapes import Ellipse, FourierShape, Polygon, Shape
 from ._threads import use_threads
 
 ELLIPSE, FOURIER, POLYGON = 0, 1, 2
-# prm layout
-_RB, _RIN, _LIP, _SPEED, _A, _B, _NTAB, _STEP = range(8)
-_PRM_WIDTH = 8
-_TAB_WIDTH = 5
+# header layout of a packed shape
+(_KIND, _RB, _RIN, _LIP, _SPEED, _A, _B, _NTAB, _STEP, _NBLK, _OFF_BLK, _NHULL, _OFF_HULL) = range(
+    13
+)
+_HDR = 16  # header length; the table of rows of width _TW starts here
+_TW = 8  # table row width
 _N_TABLE = 4096  # Fourier table nodes over the pseudo-angle u in [0, 4); a power of two
+_BLOCK = 32  # table intervals per block of the local speed bound
 _N_STEPS = 1024  # walk step h: 1/_N_STEPS of a full turn of the boundary parameter
 _MAX_CROSS = 32  # boundary intersections kept per pair
 _ROOT_TOL = 1e-14  # parameter tolerance of the root refinement (unit frame)
 _DIP_TOL = 1e-11  # bracket width at which a dip search gives up (unit frame parameter)
+# Fourier row: cubic coefficients of R on the interval (t in [0, 1]), node point, support
+# of the curve in the node direction (rounded up), unused
+_C0, _C1, _C2, _C3, _PX, _PY, _HS = range(7)
+# polygon row: vertex, unit edge vector, edge length
+_VX, _VY, _EX, _EY, _LEN = range(5)
 
 
 # --------------------------------------------------------------------------- packing
-def _fourier_table(shape: FourierShape) -> tuple[np.ndarray, np.ndarray]:
+def _fourier_table(shape: FourierShape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact radius about the centroid and its derivative in the pseudo-angle at the nodes."""
     u = 4.0 * np.arange(_N_TABLE) / _N_TABLE
     q = np.floor(u)
@@ -69,47 +86,99 @@ def _fourier_table(shape: FourierShape) -> tuple[np.ndarray, np.ndarray]:
     return r, dr_du, dr_dtheta / dpsi_dtheta
 
 
-def pack_shape(shape: Shape) -> tuple[int, np.ndarray, np.ndarray]:
-    """Numba-friendly data of a template: (kind, prm (8,), tab (m, 5))."""
+def _hermite_coefficients(r: np.ndarray, dr_du: np.ndarray) -> np.ndarray:
+    """(n, 4) coefficients c0..c3 of R(t) = c0 + c1 t + c2 t^2 + c3 t^3 per table interval."""
+    h = 4.0 / len(r)
+    r1, d0, d1 = np.roll(r, -1), dr_du * h, np.roll(dr_du, -1) * h
+    return np.column_stack([r, d0, 3.0 * (r1 - r) - 2.0 * d0 - d1, 2.0 * (r - r1) + d0 + d1])
+
+
+def _speed_blocks(coef: np.ndarray) -> np.ndarray:
+    """Upper bound (2 % margin) of |dp/du| of the Hermite curve over blocks b and b + 1."""
+    n = len(coef)
+    t = np.linspace(0.0, 1.0, 17)
+    c0, c1, c2, c3 = (coef[:, k : k + 1] for k in range(4))
+    rad = c0 + t * (c1 + t * (c2 + t * c3))
+    drad = (c1 + t * (2.0 * c2 + 3.0 * t * c3)) * (n / 4.0)
+    f = ((np.arange(n) % (n // 4))[:, None] + t) / (n / 4.0)
+    speed = np.sqrt(drad**2 + (rad / ((1.0 - f) ** 2 + f**2)) ** 2)
+    block = 1.02 * speed.reshape(n // _BLOCK, -1).max(axis=1)
+    return np.maximum(block, np.roll(block, -1))
+
+
+def _hull_tables(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Convex hull of the nodes: (pseudo-angles of the outward edge normals, ascending;
+    node index of each edge's first vertex)."""
+    pts = np.column_stack([px, py])
+    idx = ConvexHull(pts).vertices  # anticlockwise
+    nxt = np.roll(idx, -1)
+    ex, ey = px[nxt] - px[idx], py[nxt] - py[idx]
+    ang = np.array([_pseudo_angle(y, -x) for x, y in zip(ex, ey, strict=True)])  # normal (ey, -ex)
+    k = int(np.argmin(ang))
+    return np.roll(ang, -k), np.roll(idx, -k).astype(float)
+
+
+def _header(kind: int, shape: Shape) -> np.ndarray:
+    hdr = np.zeros(_HDR)
+    hdr[_KIND] = kind
+    hdr[_RB] = shape.bounding_radius
+    return hdr
+
+
+def pack_shape(shape: Shape) -> np.ndarray:
+    """Numba-friendly data of a template: one float64 array (header, then tables)."""
     if not isinstance(shape, Shape):
         raise InputError(
             f"shape must be an Ellipse, FourierShape or Polygon (generic kernel), got {shape!r}"
         )
-    prm = np.zeros(_PRM_WIDTH)
-    prm[_RB] = shape.bounding_radius
     if isinstance(shape, Ellipse):
-        prm[_RIN] = shape.b
-        prm[_LIP] = 1.0 / shape.b
-        prm[_SPEED] = shape.a
-        prm[_A], prm[_B] = shape.a, shape.b
-        prm[_STEP] = 2.0 * np.pi / _N_STEPS
-        return ELLIPSE, prm, np.zeros((1, _TAB_WIDTH))
+        hdr = _header(ELLIPSE, shape)
+        hdr[_RIN] = shape.b
+        hdr[_LIP] = 1.0 / shape.b
+        hdr[_SPEED] = shape.a
+        hdr[_A], hdr[_B] = shape.a, shape.b
+        hdr[_STEP] = 2.0 * np.pi / _N_STEPS
+        return hdr
     if isinstance(shape, FourierShape):
+        hdr = _header(FOURIER, shape)
         r, dr_du, dr_dpsi = _fourier_table(shape)
         u = 4.0 * np.arange(_N_TABLE) / _N_TABLE
         dx, dy = _direction_np(u)
-        tab = np.column_stack([r, dr_du, r * dx, r * dy, np.zeros_like(r)])
-        prm[_RIN] = r.min()
-        prm[_LIP] = 1.02 * np.max(np.sqrt(1.0 + (dr_dpsi / r) ** 2) / r)
+        coef = _hermite_coefficients(r, dr_du)
+        tab = np.zeros((_N_TABLE, _TW))
+        tab[:, _C0 : _C3 + 1] = coef
+        tab[:, _PX], tab[:, _PY] = r * dx, r * dy
+        hdr[_RIN] = r.min()
+        hdr[_LIP] = 1.02 * np.max(np.sqrt(1.0 + (dr_dpsi / r) ** 2) / r)
         f = u - np.floor(u)
         dpsi_du = 1.0 / ((1.0 - f) ** 2 + f**2)
-        prm[_SPEED] = 1.02 * np.max(np.sqrt(r**2 + dr_dpsi**2) * dpsi_du)
-        prm[_NTAB] = _N_TABLE
-        prm[_STEP] = 4.0 / _N_STEPS
-        tab = np.ascontiguousarray(tab)
-        _fill_support_column(FOURIER, prm, tab)
-        return FOURIER, prm, tab
+        blocks = _speed_blocks(coef)
+        hdr[_SPEED] = max(1.02 * np.max(np.sqrt(r**2 + dr_dpsi**2) * dpsi_du), blocks.max())
+        hdr[_NTAB] = _N_TABLE
+        hdr[_STEP] = 4.0 / _N_STEPS
+        ang, hull_idx = _hull_tables(tab[:, _PX], tab[:, _PY])
+        hdr[_NBLK] = len(blocks)
+        hdr[_OFF_BLK] = _HDR + tab.size
+        hdr[_NHULL] = len(ang)
+        hdr[_OFF_HULL] = hdr[_OFF_BLK] + len(blocks)
+        sp = np.concatenate([hdr, tab.ravel(), blocks, ang, hull_idx])
+        _fill_support_column(sp)
+        return sp
     if isinstance(shape, Polygon):
+        hdr = _header(POLYGON, shape)
         v = shape.vertices
         e = np.roll(v, -1, axis=0) - v
         length = np.hypot(e[:, 0], e[:, 1])
-        tab = np.column_stack([v, e / length[:, None], length])
-        prm[_RIN] = shape.inner_radius
-        prm[_LIP] = 1.0
-        prm[_SPEED] = 1.0
-        prm[_NTAB] = len(v)
-        prm[_STEP] = 2.0 * np.pi * shape.bounding_radius / _N_STEPS
-        return POLYGON, prm, np.ascontiguousarray(tab)
+        tab = np.zeros((len(v), _TW))
+        tab[:, _VX : _VY + 1] = v
+        tab[:, _EX : _EY + 1] = e / length[:, None]
+        tab[:, _LEN] = length
+        hdr[_RIN] = shape.inner_radius
+        hdr[_LIP] = 1.0
+        hdr[_SPEED] = 1.0
+        hdr[_NTAB] = len(v)
+        hdr[_STEP] = 2.0 * np.pi * shape.bounding_radius / _N_STEPS
+        return np.concatenate([hdr, tab.ravel()])
     raise InputError(
         f"shape must be an Ellipse, FourierShape or Polygon for the generic kernel, got {shape!r}"
     )
@@ -160,47 +229,47 @@ def _direction(u):
 
 
 @numba.njit(cache=True, inline="always")
-def _radius(tab, ntab, u):
+def _radius(sp, u):
     """Cubic Hermite interpolation of the tabulated radius at pseudo-angle u."""
+    ntab = int(sp[_NTAB])
     x = u * (ntab * 0.25)
     fl = np.floor(x)
     t = x - fl
-    i = int(fl) & (ntab - 1)  # ntab is a power of two
-    j = (i + 1) & (ntab - 1)
-    h = 4.0 / ntab
-    r0, r1 = tab[i, 0], tab[j, 0]
-    d0, d1 = tab[i, 1] * h, tab[j, 1] * h
-    t2 = t * t
-    t3 = t2 * t
-    return (
-        (2.0 * t3 - 3.0 * t2 + 1.0) * r0
-        + (t3 - 2.0 * t2 + t) * d0
-        + (-2.0 * t3 + 3.0 * t2) * r1
-        + (t3 - t2) * d1
-    )
+    o = _HDR + _TW * (int(fl) & (ntab - 1))  # ntab is a power of two
+    return sp[o] + t * (sp[o + 1] + t * (sp[o + 2] + t * sp[o + 3]))
 
 
 @numba.njit(cache=True, inline="always")
-def _point(kind, prm, tab, piece, u):
+def _row(sp, i):
+    """Offset of table row i."""
+    return _HDR + _TW * i
+
+
+@numba.njit(cache=True, inline="always")
+def _point(sp, piece, u):
     """Boundary point (unit frame) at parameter u of piece (polygon edge index, else 0)."""
+    kind = sp[_KIND]
     if kind == ELLIPSE:
-        return prm[_A] * np.cos(u), prm[_B] * np.sin(u)
+        return sp[_A] * np.cos(u), sp[_B] * np.sin(u)
     if kind == FOURIER:
-        r = _radius(tab, int(prm[_NTAB]), u)
+        r = _radius(sp, u)
         cx, cy = _direction(u)
         return r * cx, r * cy
-    return tab[piece, 0] + u * tab[piece, 2], tab[piece, 1] + u * tab[piece, 3]
+    o = _row(sp, piece)
+    return sp[o + _VX] + u * sp[o + _EX], sp[o + _VY] + u * sp[o + _EY]
 
 
 @numba.njit(cache=True, inline="always")
-def _polygon_gauge(tab, n, x, y):
+def _polygon_gauge(sp, x, y):
     """Signed distance to a polygon (unit frame): > 0 outside, < 0 inside."""
+    n = int(sp[_NTAB])
     best = 1e300
     inside = False
     for i in range(n):
-        x0, y0 = tab[i, 0], tab[i, 1]
-        j = i + 1 if i + 1 < n else 0
-        x1, y1 = tab[j, 0], tab[j, 1]
+        o = _row(sp, i)
+        x0, y0 = sp[o + _VX], sp[o + _VY]
+        oj = _row(sp, i + 1 if i + 1 < n else 0)
+        x1, y1 = sp[oj + _VX], sp[oj + _VY]
         ex, ey = x1 - x0, y1 - y0
         wx, wy = x - x0, y - y0
         t = (wx * ex + wy * ey) / (ex * ex + ey * ey)
@@ -221,15 +290,16 @@ def _polygon_gauge(tab, n, x, y):
 
 
 @numba.njit(cache=True, inline="always")
-def _gauge(kind, prm, tab, x, y):
+def _gauge(sp, x, y):
     """Gauge of a unit-frame point: > 0 outside, 0 on the boundary, < 0 inside."""
+    kind = sp[_KIND]
     if kind == ELLIPSE:
-        a, b = prm[_A], prm[_B]
+        a, b = sp[_A], sp[_B]
         return np.sqrt((x / a) ** 2 + (y / b) ** 2) - 1.0
     if kind == FOURIER:
         rho = np.sqrt(x * x + y * y)
-        return rho / _radius(tab, int(prm[_NTAB]), _pseudo_angle(x, y)) - 1.0
-    return _polygon_gauge(tab, int(prm[_NTAB]), x, y)
+        return rho / _radius(sp, _pseudo_angle(x, y)) - 1.0
+    return _polygon_gauge(sp, x, y)
 
 
 @numba.njit(cache=True, inline="always")
@@ -241,13 +311,13 @@ def _eval(mode, sa, sb, xf, piece, u):
     xf = (ox, oy, dx, dy).
     """
     if mode == 0:
-        px, py = _point(sa[0], sa[1], sa[2], piece, u)
+        px, py = _point(sa, piece, u)
         qx = xf[0] + xf[2] * px - xf[3] * py
         qy = xf[1] + xf[3] * px + xf[2] * py
     else:
         qx = xf[0] + u * xf[2]
         qy = xf[1] + u * xf[3]
-    return _gauge(sb[0], sb[1], sb[2], qx, qy)
+    return _gauge(sb, qx, qy)
 
 
 @numba.njit(cache=True)
@@ -318,8 +388,8 @@ def _near_known(sa, piece, a, b, known, nknown):
     """True when a known crossing (walker unit frame) lies within the chord circle of [a, b]."""
     if nknown == 0:
         return False
-    ax, ay = _point(sa[0], sa[1], sa[2], piece, a)
-    bx, by = _point(sa[0], sa[1], sa[2], piece, b)
+    ax, ay = _point(sa, piece, a)
+    bx, by = _point(sa, piece, b)
     mx, my = 0.5 * (ax + bx), 0.5 * (ay + by)
     r2 = 0.25 * ((bx - ax) ** 2 + (by - ay) ** 2) * 4.0 + 1e-20
     for k in range(nknown):
@@ -329,11 +399,25 @@ def _near_known(sa, piece, a, b, known, nknown):
     return False
 
 
+@numba.njit(cache=True, inline="always")
+def _local_bound(sa, u, gauge_lip):
+    """Local Lipschitz bound of G for a Fourier walker at u: gauge_lip times the speed bound
+    of the two blocks from u's block on, and the end of those blocks (the bound's range)."""
+    nblk = int(sa[_NBLK])
+    width = 4.0 / nblk
+    fb = np.floor(u / width)
+    v = sa[int(sa[_OFF_BLK]) + (int(fb) & (nblk - 1))]
+    return gauge_lip * v, (fb + 2.0) * width
+
+
 @numba.njit(cache=True)
-def _walk(mode, sa, sb, xf, piece, lo, hi, h, lip, roots, nroot, known, nknown, first):
+def _walk(mode, sa, sb, xf, piece, lo, hi, h, lip, gauge_lip, roots, nroot, known, nknown, first):
     """Zeros of G on [lo, hi] appended to roots[nroot:] (parameters); returns the new count.
 
-    Steps max(h, |G| / lip). A sign change between samples is refined; a
+    Steps max(h, |G| / L), L the global Lipschitz constant ``lip`` of G or, for
+    a Fourier walker in mode 0 with gauge_lip > 0 (the gauge's constant times
+    the scale), the local bound of the blocks the step stays in when that
+    gives the longer step. A sign change between samples is refined; a
     sample where |G| is a discrete local minimum (same sign on both
     neighbours) that the Lipschitz bound cannot clear starts a dip search on
     its two neighbouring intervals (shallow lens between samples). With
@@ -341,18 +425,27 @@ def _walk(mode, sa, sb, xf, piece, lo, hi, h, lip, roots, nroot, known, nknown, 
     bracket contains a ``known`` point (walker unit frame, mode 0 only) are
     skipped.
     """
+    local = mode == 0 and gauge_lip > 0.0 and sa[_KIND] == FOURIER
     u1 = lo
     g1 = _eval(mode, sa, sb, xf, piece, u1)
-    u0, g0 = u1, g1
+    u0, g0, l01 = u1, g1, lip
     cap = roots.shape[0]
     start = nroot
     while u1 < hi and nroot < cap:
         step = abs(g1) / lip
+        l12, lloc, end = lip, lip, -1.0
+        if local:
+            lloc, end = _local_bound(sa, u1, gauge_lip)
+            sloc = min(abs(g1) / lloc, end - u1)
+            if sloc > step:
+                step = sloc
         if step < h:
             step = h
         u2 = u1 + step
         if u2 > hi:
             u2 = hi
+        if local and u2 <= end:
+            l12 = lloc
         g2 = _eval(mode, sa, sb, xf, piece, u2)
         if (g1 > 0.0) != (g2 > 0.0):
             if not (mode == 0 and _near_known(sa, piece, u1, u2, known, nknown)):
@@ -363,10 +456,10 @@ def _walk(mode, sa, sb, xf, piece, lo, hi, h, lip, roots, nroot, known, nknown, 
             and u0 < u1
             and abs(g1) <= abs(g0)
             and abs(g1) <= abs(g2)
-            and (abs(g0) + abs(g1) < lip * (u1 - u0) or abs(g1) + abs(g2) < lip * (u2 - u1))
+            and (abs(g0) + abs(g1) < l01 * (u1 - u0) or abs(g1) + abs(g2) < l12 * (u2 - u1))
         ):
             sgn = 1.0 if g1 > 0.0 else -1.0
-            m = _dip(mode, sa, sb, xf, piece, u0, u2, sgn * g0, sgn * g2, sgn, lip)
+            m = _dip(mode, sa, sb, xf, piece, u0, u2, sgn * g0, sgn * g2, sgn, max(l01, l12))
             if not np.isnan(m):
                 gm = _eval(mode, sa, sb, xf, piece, m)
                 if not (mode == 0 and _near_known(sa, piece, u0, u2, known, nknown)):
@@ -377,7 +470,7 @@ def _walk(mode, sa, sb, xf, piece, lo, hi, h, lip, roots, nroot, known, nknown, 
                         nroot += 1
         if first > 0 and nroot - start >= first:
             break
-        u0, g0 = u1, g1
+        u0, g0, l01 = u1, g1, l12
         u1, g1 = u2, g2
     return nroot
 
@@ -386,9 +479,9 @@ def _walk(mode, sa, sb, xf, piece, lo, hi, h, lip, roots, nroot, known, nknown, 
 def _ray_first(sp, ox, oy, dx, dy, s0, s1, roots):
     """First parameter s in (s0, s1] where the ray o + s d (unit frame, |d| = 1) meets the
     boundary of sp, or NaN."""
-    kind, prm, tab = sp
+    kind = sp[_KIND]
     if kind == ELLIPSE:
-        a2, b2 = prm[_A] ** 2, prm[_B] ** 2
+        a2, b2 = sp[_A] ** 2, sp[_B] ** 2
         qa = dx * dx / a2 + dy * dy / b2
         qb = 2.0 * (ox * dx / a2 + oy * dy / b2)
         qc = ox * ox / a2 + oy * oy / b2 - 1.0
@@ -407,11 +500,12 @@ def _ray_first(sp, ox, oy, dx, dy, s0, s1, roots):
             return hi
         return np.nan
     if kind == POLYGON:
-        n = int(prm[_NTAB])
+        n = int(sp[_NTAB])
         best = np.nan
         for i in range(n):
-            x0, y0 = tab[i, 0], tab[i, 1]
-            ex, ey = tab[i, 2] * tab[i, 4], tab[i, 3] * tab[i, 4]
+            o = _row(sp, i)
+            x0, y0 = sp[o + _VX], sp[o + _VY]
+            ex, ey = sp[o + _EX] * sp[o + _LEN], sp[o + _EY] * sp[o + _LEN]
             den = dx * ey - dy * ex
             if den == 0.0:
                 continue
@@ -423,66 +517,95 @@ def _ray_first(sp, ox, oy, dx, dy, s0, s1, roots):
         return best
     xf = np.empty(4)
     xf[0], xf[1], xf[2], xf[3] = ox, oy, dx, dy
-    h = prm[_RB] * 2.0 * np.pi / _N_STEPS
-    n = _walk(1, sp, sp, xf, 0, s0, s1, h, prm[_LIP], roots, 0, roots.reshape(-1, 1), 0, 1)
+    h = sp[_RB] * 2.0 * np.pi / _N_STEPS
+    n = _walk(1, sp, sp, xf, 0, s0, s1, h, sp[_LIP], 0.0, roots, 0, roots.reshape(-1, 1), 0, 1)
     if n == 0:
         return np.nan
     return roots[0]
 
 
 @numba.njit(cache=True)
+def _hull_vertex(sp, dx, dy):
+    """Table node of the convex hull vertex supporting direction (dx, dy) (Fourier)."""
+    m = int(sp[_NHULL])
+    off = int(sp[_OFF_HULL])
+    a = _pseudo_angle(dx, dy)
+    lo, hi = 0, m  # first edge whose outward normal angle is >= a
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if sp[off + mid] < a:
+            lo = mid + 1
+        else:
+            hi = mid
+    k = lo if lo < m else 0
+    # the candidate and its hull neighbours (guards against rounding in the angles)
+    best, jb = -1e300, 0
+    for dk in (-1, 0, 1):
+        j = int(sp[off + m + ((k + dk) % m)])
+        o = _row(sp, j)
+        v = sp[o + _PX] * dx + sp[o + _PY] * dy
+        if v > best:
+            best, jb = v, j
+    return best, jb
+
+
+@numba.njit(cache=True)
 def _support(sp, dx, dy):
     """Support of sp in unit direction (dx, dy), unit frame: (h, px, py) with h = max p.d."""
-    kind, prm, tab = sp
+    kind = sp[_KIND]
     if kind == ELLIPSE:
-        a, b = prm[_A], prm[_B]
+        a, b = sp[_A], sp[_B]
         h = np.sqrt((a * dx) ** 2 + (b * dy) ** 2)
         px, py = a * a * dx / h, b * b * dy / h
         return h, px, py
-    n = int(prm[_NTAB])
-    best, jb = -1e300, 0
-    col = 0 if kind == POLYGON else 2
-    for j in range(n):
-        v = tab[j, col] * dx + tab[j, col + 1] * dy
-        if v > best:
-            best, jb = v, j
+    n = int(sp[_NTAB])
     if kind == POLYGON:
-        return best, tab[jb, 0], tab[jb, 1]
+        best, jb = -1e300, 0
+        for j in range(n):
+            o = _row(sp, j)
+            v = sp[o + _VX] * dx + sp[o + _VY] * dy
+            if v > best:
+                best, jb = v, j
+        o = _row(sp, jb)
+        return best, sp[o + _VX], sp[o + _VY]
+    best, jb = _hull_vertex(sp, dx, dy)
     # golden-section maximization of p(u).d on the two table intervals around node jb
     step = 4.0 / n
     a, b = (jb - 1) * step, (jb + 1) * step
     r = 0.3819660112501051
     c, d = a + r * (b - a), b - r * (b - a)
-    px, py = _point(kind, prm, tab, 0, c)
+    px, py = _point(sp, 0, c)
     fc = px * dx + py * dy
-    px, py = _point(kind, prm, tab, 0, d)
+    px, py = _point(sp, 0, d)
     fd = px * dx + py * dy
     while b - a > 1e-12:
         if fc > fd:
             b, d, fd = d, c, fc
             c = a + r * (b - a)
-            px, py = _point(kind, prm, tab, 0, c)
+            px, py = _point(sp, 0, c)
             fc = px * dx + py * dy
         else:
             a, c, fc = c, d, fd
             d = b - r * (b - a)
-            px, py = _point(kind, prm, tab, 0, d)
+            px, py = _point(sp, 0, d)
             fd = px * dx + py * dy
     u = 0.5 * (a + b)
-    px, py = _point(kind, prm, tab, 0, u)
+    px, py = _point(sp, 0, u)
     hv = px * dx + py * dy
     if hv < best:  # the node itself is better (can only happen by rounding)
-        return best, tab[jb, 2], tab[jb, 3]
+        o = _row(sp, jb)
+        return best, sp[o + _PX], sp[o + _PY]
     return hv, px, py
 
 
 @numba.njit(cache=True)
-def _fill_support_column(kind, prm, tab):
-    """tab[:, 4] = support of the (tabulated) curve in each node direction, rounded up."""
-    for j in range(tab.shape[0]):
-        r = np.sqrt(tab[j, 2] ** 2 + tab[j, 3] ** 2)
-        h, _, _ = _support((kind, prm, tab), tab[j, 2] / r, tab[j, 3] / r)
-        tab[j, 4] = h * (1.0 + 1e-9) + 1e-12
+def _fill_support_column(sp):
+    """Fourier rows' _HS = support of the (tabulated) curve in each node direction, rounded up."""
+    for j in range(int(sp[_NTAB])):
+        o = _row(sp, j)
+        r = np.sqrt(sp[o + _PX] ** 2 + sp[o + _PY] ** 2)
+        h, _, _ = _support(sp, sp[o + _PX] / r, sp[o + _PY] / r)
+        sp[o + _HS] = h * (1.0 + 1e-9) + 1e-12
 
 
 @numba.njit(cache=True)
@@ -492,19 +615,19 @@ def _support_bound(sp, dx, dy):
     Fourier: h is sublinear, so with d = a d_j + b d_k (a, b >= 0) between two
     node directions, h(d) <= a h(d_j) + b h(d_k).
     """
-    kind, prm, tab = sp
-    if kind != FOURIER:
+    if sp[_KIND] != FOURIER:
         return _support(sp, dx, dy)[0]
-    n = int(prm[_NTAB])
+    n = int(sp[_NTAB])
     x = _pseudo_angle(dx, dy) * (n * 0.25)
     j = int(np.floor(x)) & (n - 1)
     k = (j + 1) & (n - 1)
-    jx, jy, kx, ky = tab[j, 2], tab[j, 3], tab[k, 2], tab[k, 3]
+    oj, ok = _row(sp, j), _row(sp, k)
+    jx, jy, kx, ky = sp[oj + _PX], sp[oj + _PY], sp[ok + _PX], sp[ok + _PY]
     den = jx * ky - jy * kx
     a = (dx * ky - dy * kx) / den
     b = (jx * dy - jy * dx) / den
     # node vectors are R dir, so d = (a R_j) dir_j + (b R_k) dir_k
-    return a * tab[j, 0] * tab[j, 4] + b * tab[k, 0] * tab[k, 4]
+    return a * sp[oj + _C0] * sp[oj + _HS] + b * sp[ok + _C0] * sp[ok + _HS]
 
 
 # --------------------------------------------------------------------------- pair driver
@@ -526,36 +649,38 @@ def _walk_boundary(sa, sb, xf, scale, known, nknown, roots, cross, ncross):
 
     xf maps sa's unit frame into sb's: q = T + S p, S = scale * rotation.
     """
-    kind, prm, tab = sa
-    lip = sb[1][_LIP] * scale * prm[_SPEED]
-    h = prm[_STEP]
+    kind = sa[_KIND]
+    gauge_lip = sb[_LIP] * scale
+    lip = gauge_lip * sa[_SPEED]
+    h = sa[_STEP]
     cap = cross.shape[0]
     # centre and bounding radius of sb in sa's unit frame: p = S^-1 (0 - T)
     cs, sn = xf[2] / scale, xf[3] / scale
     cx = -(cs * xf[0] + sn * xf[1]) / scale
     cy = -(-sn * xf[0] + cs * xf[1]) / scale
-    rb = sb[1][_RB] / scale * (1.0 + 1e-9)
+    rb = sb[_RB] / scale * (1.0 + 1e-9)
     if kind == POLYGON:
-        n = int(prm[_NTAB])
+        n = int(sa[_NTAB])
         for i in range(n):
-            x0, y0 = tab[i, 0], tab[i, 1]
-            length = tab[i, 4]
-            t = (cx - x0) * tab[i, 2] + (cy - y0) * tab[i, 3]
+            o = _row(sa, i)
+            x0, y0, ux, uy = sa[o + _VX], sa[o + _VY], sa[o + _EX], sa[o + _EY]
+            length = sa[o + _LEN]
+            t = (cx - x0) * ux + (cy - y0) * uy
             t = min(max(t, 0.0), length)
-            ex, ey = x0 + t * tab[i, 2] - cx, y0 + t * tab[i, 3] - cy
+            ex, ey = x0 + t * ux - cx, y0 + t * uy - cy
             if ex * ex + ey * ey > rb * rb:
                 continue
-            nr = _walk(0, sa, sb, xf, i, 0.0, length, h, lip, roots, 0, known, nknown, 0)
+            nr = _walk(0, sa, sb, xf, i, 0.0, length, h, lip, 0.0, roots, 0, known, nknown, 0)
             for k in range(nr):
                 if ncross < cap:
-                    cross[ncross, 0], cross[ncross, 1] = _point(kind, prm, tab, i, roots[k])
+                    cross[ncross, 0], cross[ncross, 1] = _point(sa, i, roots[k])
                     ncross += 1
         return ncross
     full = 4.0 if kind == FOURIER else 2.0 * np.pi
     dist = np.sqrt(cx * cx + cy * cy)
     lo, hi = 0.0, full
     if dist > rb:
-        r_in, r_out = prm[_RIN] * 0.98, prm[_RB] * 1.02
+        r_in, r_out = sa[_RIN] * 0.98, sa[_RB] * 1.02
         rt = np.sqrt(dist * dist - rb * rb)
         if r_in <= rt <= r_out:
             w = np.arcsin(rb / dist)
@@ -574,14 +699,14 @@ def _walk_boundary(sa, sb, xf, scale, known, nknown, roots, cross, ncross):
             if kind == FOURIER:
                 lo, hi = _pseudo_angle(lx, ly), _pseudo_angle(hx, hy)
             else:
-                lo = np.arctan2(ly / prm[_B], lx / prm[_A])
-                hi = np.arctan2(hy / prm[_B], hx / prm[_A])
+                lo = np.arctan2(ly / sa[_B], lx / sa[_A])
+                hi = np.arctan2(hy / sa[_B], hx / sa[_A])
             if hi <= lo:
                 hi += full
-    nr = _walk(0, sa, sb, xf, 0, lo, hi, h, lip, roots, 0, known, nknown, 0)
+    nr = _walk(0, sa, sb, xf, 0, lo, hi, h, lip, gauge_lip, roots, 0, known, nknown, 0)
     for k in range(nr):
         if ncross < cap:
-            cross[ncross, 0], cross[ncross, 1] = _point(kind, prm, tab, 0, roots[k])
+            cross[ncross, 0], cross[ncross, 1] = _point(sa, 0, roots[k])
             ncross += 1
     return ncross
 
@@ -589,23 +714,23 @@ def _walk_boundary(sa, sb, xf, scale, known, nknown, roots, cross, ncross):
 @numba.njit(cache=True)
 def _polygon_crossings(s1, s2, xf, cross):
     """Exact edge-edge intersections of two polygons, in polygon 2's unit frame."""
-    t1, t2 = s1[2], s2[2]
-    n1, n2 = int(s1[1][_NTAB]), int(s2[1][_NTAB])
+    n1, n2 = int(s1[_NTAB]), int(s2[_NTAB])
     cap = cross.shape[0]
     nc = 0
     for i in range(n1):
-        j1 = i + 1 if i + 1 < n1 else 0
-        ax = xf[0] + xf[2] * t1[i, 0] - xf[3] * t1[i, 1]
-        ay = xf[1] + xf[3] * t1[i, 0] + xf[2] * t1[i, 1]
-        bx = xf[0] + xf[2] * t1[j1, 0] - xf[3] * t1[j1, 1]
-        by = xf[1] + xf[3] * t1[j1, 0] + xf[2] * t1[j1, 1]
+        oi, oj = _row(s1, i), _row(s1, i + 1 if i + 1 < n1 else 0)
+        ax = xf[0] + xf[2] * s1[oi + _VX] - xf[3] * s1[oi + _VY]
+        ay = xf[1] + xf[3] * s1[oi + _VX] + xf[2] * s1[oi + _VY]
+        bx = xf[0] + xf[2] * s1[oj + _VX] - xf[3] * s1[oj + _VY]
+        by = xf[1] + xf[3] * s1[oj + _VX] + xf[2] * s1[oj + _VY]
         ex, ey = bx - ax, by - ay
         for j in range(n2):
-            fx, fy = t2[j, 2] * t2[j, 4], t2[j, 3] * t2[j, 4]
+            o = _row(s2, j)
+            fx, fy = s2[o + _EX] * s2[o + _LEN], s2[o + _EY] * s2[o + _LEN]
             den = ex * fy - ey * fx
             if den == 0.0:
                 continue
-            wx, wy = t2[j, 0] - ax, t2[j, 1] - ay
+            wx, wy = s2[o + _VX] - ax, s2[o + _VY] - ay
             t = (wx * fy - wy * fx) / den
             u = (wx * ey - wy * ex) / den
             if 0.0 <= t < 1.0 and 0.0 <= u < 1.0 and nc < cap:
@@ -625,7 +750,7 @@ def _line_hit(sp, so, frame_p, frame_o, mx, my, nx, ny, pref, roots):
     cx, cy, cs, sn, size = frame_p[0], frame_p[1], frame_p[2], frame_p[3], frame_p[4]
     ox, oy = _to_unit(mx, my, cx, cy, cs, sn, size)
     dx, dy = cs * nx + sn * ny, -sn * nx + cs * ny
-    smax = np.sqrt(ox * ox + oy * oy) + sp[1][_RB] * 1.01
+    smax = np.sqrt(ox * ox + oy * oy) + sp[_RB] * 1.01
     best, best_sg = np.inf, 0.0
     near, near_sg = np.inf, 0.0
     for k in range(2):
@@ -640,7 +765,7 @@ def _line_hit(sp, so, frame_p, frame_o, mx, my, nx, ny, pref, roots):
                 near, near_sg = r, sg
             hx, hy = mx + sg * r * size * nx, my + sg * r * size * ny
             qx, qy = _to_unit(hx, hy, frame_o[0], frame_o[1], frame_o[2], frame_o[3], frame_o[4])
-            if _gauge(so[0], so[1], so[2], qx, qy) < 0.0:
+            if _gauge(so, qx, qy) < 0.0:
                 best, best_sg = r, sg
                 break
             s = r + 1e-9
@@ -682,7 +807,7 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known):
     ox, oy = pose1[0], pose1[1]  # local origin: centroid of particle 1 (precision)
     x2, y2 = pose2[0] - ox, pose2[1] - oy
     dist = np.sqrt(x2 * x2 + y2 * y2)
-    if dist >= size1 * s1[1][_RB] + size2 * s2[1][_RB]:
+    if dist >= size1 * s1[_RB] + size2 * s2[_RB]:
         return
     c1, n1 = np.cos(pose1[2]), np.sin(pose1[2])
     c2, n2 = np.cos(pose2[2]), np.sin(pose2[2])
@@ -701,7 +826,7 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known):
     xf12[0], xf12[1] = _to_unit(0.0, 0.0, x2, y2, c2, n2, size2)
     xf12[2], xf12[3] = s12 * cd, s12 * sd
     ncross = 0
-    if s1[0] == POLYGON and s2[0] == POLYGON:
+    if s1[_KIND] == POLYGON and s2[_KIND] == POLYGON:
         nc = _polygon_crossings(s1, s2, xf12, known)
         for k in range(nc):
             cross[k, 0], cross[k, 1] = _from_unit(known[k, 0], known[k, 1], x2, y2, c2, n2, size2)
@@ -713,27 +838,31 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known):
             # the same point in particle 2's unit frame, for the second walk to skip
             known[k, 0], known[k, 1] = _to_unit(cross[k, 0], cross[k, 1], x2, y2, c2, n2, size2)
         ncross = nc
-        s21 = size2 / size1
-        xf21 = np.empty(4)
-        xf21[0], xf21[1] = _to_unit(x2, y2, 0.0, 0.0, c1, n1, size1)
-        xf21[2], xf21[3] = s21 * cd, -s21 * sd
-        sub = cross[ncross:]
-        nb = _walk_boundary(s2, s1, xf21, s21, known, nc, roots, sub, 0)
-        for k in range(nb):
-            sub[k, 0], sub[k, 1] = _from_unit(sub[k, 0], sub[k, 1], x2, y2, c2, n2, size2)
-        ncross += nb
+        # walk 2: a smooth walker can step over a polygon corner; between smooth curves
+        # every crossing is a sign change on both walks, so walk 2 only rechecks pairs
+        # where walk 1 found fewer than two crossings (apart, tangent, or a missed lens)
+        if nc < 2 or s1[_KIND] == POLYGON or s2[_KIND] == POLYGON:
+            s21 = size2 / size1
+            xf21 = np.empty(4)
+            xf21[0], xf21[1] = _to_unit(x2, y2, 0.0, 0.0, c1, n1, size1)
+            xf21[2], xf21[3] = s21 * cd, -s21 * sd
+            sub = cross[ncross:]
+            nb = _walk_boundary(s2, s1, xf21, s21, known, nc, roots, sub, 0)
+            for k in range(nb):
+                sub[k, 0], sub[k, 1] = _from_unit(sub[k, 0], sub[k, 1], x2, y2, c2, n2, size2)
+            ncross += nb
     if ncross < 2:
         if ncross == 1:
             return  # tangency within the refinement tolerance: treated as no contact
         # no boundary crossing: containment or apart
-        px, py = _point(s1[0], s1[1], s1[2], 0, 0.0)
+        px, py = _point(s1, 0, 0.0)
         wx, wy = _from_unit(px, py, 0.0, 0.0, c1, n1, size1)
         qx, qy = _to_unit(wx, wy, x2, y2, c2, n2, size2)
-        inside12 = _gauge(s2[0], s2[1], s2[2], qx, qy) < 0.0
-        px, py = _point(s2[0], s2[1], s2[2], 0, 0.0)
+        inside12 = _gauge(s2, qx, qy) < 0.0
+        px, py = _point(s2, 0, 0.0)
         wx, wy = _from_unit(px, py, x2, y2, c2, n2, size2)
         qx, qy = _to_unit(wx, wy, 0.0, 0.0, c1, n1, size1)
-        inside21 = _gauge(s1[0], s1[1], s1[2], qx, qy) < 0.0
+        inside21 = _gauge(s1, qx, qy) < 0.0
         if inside12 or inside21:
             _containment(s1, s2, f1, f2, row)
             row[2] += ox
@@ -785,7 +914,8 @@ def _pair_parallel(s1, s2, size1, pose1, size2, pose2, out, bounds):
 def pair(data1, data2, size1, pose1, size2, pose2, out) -> None:
     """Particle-particle features of n pairs into out (n, 6) (see records.py).
 
-    data1, data2 from :func:`pack_shape`; size (n,), pose (n, 3) float64 contiguous.
+    data1, data2 from :func:`pack_shape` (one float64 array each); size (n,), pose (n, 3)
+    float64 contiguous.
     """
     n = len(size1)
     if n == 0:
@@ -804,13 +934,15 @@ def _wall_one(sp, size, pose, alpha, d_o, row):
         row[k] = 0.0
     wx, wy = np.sin(alpha), -np.cos(alpha)
     fc = pose[0] * wx + pose[1] * wy - d_o
-    if abs(fc) >= size * sp[1][_RB]:
+    if abs(fc) >= size * sp[_RB]:
         return
     side = 1.0 if fc >= 0.0 else -1.0
     nx, ny = side * wx, side * wy
     cs, sn = np.cos(pose[2]), np.sin(pose[2])
     # deepest point: support toward the wall, direction -n in the body frame
     ux, uy = -(cs * nx + sn * ny), -(-sn * nx + cs * ny)
+    if size * _support_bound(sp, ux, uy) <= abs(fc):  # cheap reject: the bound is >= h
+        return
     _, px, py = _support(sp, ux, uy)
     ax = pose[0] + size * (cs * px - sn * py)
     ay = pose[1] + size * (sn * px + cs * py)

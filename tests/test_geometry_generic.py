@@ -340,3 +340,35 @@ def test_polygon_features_are_exact():
 def test_pack_shape_rejects_unknown_shapes():
     with pytest.raises(InputError, match="Ellipse, FourierShape or Polygon"):
         _generic_kernels.pack_shape(object())
+
+
+# --------------------------------------------------------------------------- packed tables
+def test_fourier_support_matches_dense_boundary():
+    # hull binary search + refinement vs brute force over the exact series boundary
+    sp = _generic_kernels.pack_shape(GRAIN)
+    fine = GRAIN.boundary(1 << 16)
+    phi = np.random.default_rng(3).uniform(0.0, 2.0 * np.pi, 500)
+    worst = 0.0
+    for a in phi:
+        d = np.array([np.cos(a), np.sin(a)])
+        h, px, py = _generic_kernels._support(sp, d[0], d[1])
+        assert abs(px * d[0] + py * d[1] - h) < 1e-15
+        worst = max(worst, abs(h - np.max(fine @ d)))
+        assert _generic_kernels._support_bound(sp, d[0], d[1]) >= h
+    chord = 2.0 * np.pi * GRAIN.bounding_radius / (1 << 16)
+    assert worst < 1e-9 + chord**2 * 10.0, worst  # Hermite error + sagitta of the dense reference
+
+
+def test_fourier_speed_blocks_bound_the_walked_curve():
+    # the local step limit is safe only if each block's bound covers the curve's true speed
+    sp = _generic_kernels.pack_shape(GRAIN)
+    nblk = int(sp[_generic_kernels._NBLK])
+    blocks = sp[int(sp[_generic_kernels._OFF_BLK]) :][:nblk]
+    u = np.linspace(0.0, 4.0, 1 << 18, endpoint=False)
+    du = 1e-7
+    pts = np.array([_generic_kernels._point(sp, 0, x) for x in np.r_[u, u + du]])
+    speed = np.hypot(*(pts[len(u) :] - pts[: len(u)]).T) / du
+    b = (u / (4.0 / nblk)).astype(int)
+    assert np.all(speed <= blocks[b])  # block b's entry covers blocks b and b + 1
+    assert np.all(speed <= blocks[(b - 1) % nblk])
+    assert np.max(speed / blocks[b]) > 0.9  # and is not uselessly loose

@@ -43,10 +43,19 @@ def _poly(c, off, deg, x):
 
 
 @numba.njit(cache=True, fastmath=False)
-def _bracket_root(c, off, deg, lo, hi, flo, tol):
-    """Root of the polynomial in [lo, hi] where it changes sign (f(lo) = flo): Newton
-    steps, bisection whenever Newton leaves the bracket; stops at relative step ``tol``."""
-    x = 0.5 * (lo + hi)
+def _curvature(c, off, deg, x):
+    """Second derivative at x of sum_k c[off + k] x**k, k = 0..deg."""
+    d2 = 0.0
+    for k in range(deg, 1, -1):
+        d2 = d2 * x + k * (k - 1) * c[off + k]
+    return d2
+
+
+@numba.njit(cache=True, fastmath=False)
+def _bracket_root(c, off, deg, lo, hi, flo, x, tol):
+    """Root of the polynomial in [lo, hi] where it changes sign (f(lo) = flo), from the
+    start x: Newton steps, bisection whenever Newton leaves the bracket; stops at relative
+    step ``tol``."""
     for _ in range(200):
         f, df = _poly(c, off, deg, x)
         if f == 0.0:
@@ -67,15 +76,42 @@ def _bracket_root(c, off, deg, lo, hi, flo, tol):
 
 
 @numba.njit(cache=True, fastmath=False)
+def _start(c, off, deg, ends, n_ends, i, f_lo, f_hi):
+    """Newton start in the bracket ends[i:i + 2]: from the end that is a critical point
+    (interior ends are) with the smaller |f|, the root of the Taylor parabola there,
+    x = e -+ sqrt(-2 f(e) / f''(e)); the midpoint when that falls outside the bracket."""
+    lo, hi = ends[i], ends[i + 1]
+    left_ok, right_ok = i >= 1, i + 1 <= n_ends - 2
+    if left_ok and (not right_ok or abs(f_lo) <= abs(f_hi)):
+        e, f, sgn = lo, f_lo, 1.0
+    elif right_ok:
+        e, f, sgn = hi, f_hi, -1.0
+    else:
+        return 0.5 * (lo + hi)
+    d2 = _curvature(c, off, deg, e)
+    if d2 != 0.0:
+        r = -2.0 * f / d2
+        if r > 0.0:
+            x = e + sgn * np.sqrt(r)
+            if lo < x < hi:
+                return x
+    return 0.5 * (lo + hi)
+
+
+@numba.njit(cache=True, fastmath=False)
 def _roots_in(c, off, deg, ends, n_ends, roots, roots_off, tol):
     """Roots of the polynomial between consecutive sorted ``ends[0:n_ends]`` where it
-    changes sign; written to roots[roots_off:]; returns how many."""
+    changes sign (interior ends: its critical points); written to roots[roots_off:];
+    returns how many."""
     count = 0
     f_prev, _ = _poly(c, off, deg, ends[0])
     for i in range(n_ends - 1):
         f_next, _ = _poly(c, off, deg, ends[i + 1])
         if (f_prev < 0.0 and f_next > 0.0) or (f_prev > 0.0 and f_next < 0.0):
-            roots[roots_off + count] = _bracket_root(c, off, deg, ends[i], ends[i + 1], f_prev, tol)
+            x0 = _start(c, off, deg, ends, n_ends, i, f_prev, f_next)
+            roots[roots_off + count] = _bracket_root(
+                c, off, deg, ends[i], ends[i + 1], f_prev, x0, tol
+            )
             count += 1
         f_prev = f_next
     return count

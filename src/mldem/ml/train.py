@@ -394,7 +394,12 @@ def train_model(
         training["retrained_only"] = sorted(only)
         training["resumed"] = bool(resume)
         training["previous_training"] = old.manifest["training"]
-    export.save_model(out, shape, k, nets, ranges, training, name=name or out.name)
+    kept_metrics = {}
+    if old is not None and "accuracy_vs_size_pw" in old.manifest.get("metrics", {}):
+        kept_metrics["accuracy_vs_size_pw"] = old.manifest["metrics"]["accuracy_vs_size_pw"]
+    export.save_model(
+        out, shape, k, nets, ranges, training, name=name or out.name, metrics=kept_metrics
+    )
     return out
 
 

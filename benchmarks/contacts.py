@@ -1,6 +1,6 @@
 """Contact kernel throughput (pairs/s) on candidate pairs from the sampling region.
 
-Run: ``.venv/bin/python benchmarks/contacts.py [--quick] [--n N]``. Writes
+Run: ``.venv/bin/python benchmarks/contacts.py [--quick] [--n N] [--only TYPE ...]``. Writes
 benchmarks/results/contacts.json: machine info, numba version, and for every
 pair type and thread count the number of pairs, touching fraction and pairs/s
 (best of ``repeats`` kernel calls, compile excluded; wall-clock and process
@@ -153,6 +153,12 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="small batches, one repeat")
     parser.add_argument("--n", type=int, default=None, help="pairs per ellipse type")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        metavar="TYPE",
+        help="time only these pair types (e.g. fourier-fourier)",
+    )
     args = parser.parse_args()
     n_ell = args.n or (50_000 if args.quick else 1_000_000)
     n_gen = max(n_ell // 5, 1000)
@@ -161,6 +167,8 @@ def main() -> None:
     thread_counts = sorted({1, all_threads})
     rows = []
     for seed, (name, kind, shapes, n) in enumerate(benchmark_types(n_ell, n_gen)):
+        if args.only and name not in args.only:
+            continue
         t = time.perf_counter()
         if kind == "pair":
             cases = pair_cases(shapes[0], shapes[-1], n, seed)

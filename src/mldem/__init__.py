@@ -2,6 +2,7 @@
 
 from .engine import LinearSpring, LocalDamping, Record, Simulation, Wall
 from .geometry import Contact, ContactBatch, GeometricResolver
+from .ml import NetworkResolver
 from .shapes import Ellipse, FourierShape, Polygon, Shape
 
 __version__ = "0.1.0"
@@ -14,6 +15,7 @@ __all__ = [
     "GeometricResolver",
     "LinearSpring",
     "LocalDamping",
+    "NetworkResolver",
     "Polygon",
     "Record",
     "Shape",

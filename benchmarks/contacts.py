@@ -159,6 +159,12 @@ def main() -> None:
         metavar="TYPE",
         help="time only these pair types (e.g. fourier-fourier)",
     )
+    parser.add_argument(
+        "--models",
+        nargs="*",
+        default=["ellipse-0.5", "grain-1"],
+        help="NetDEM models to time against GeoDEM on the same pairs (none: skip)",
+    )
     args = parser.parse_args()
     n_ell = args.n or (50_000 if args.quick else 1_000_000)
     n_gen = max(n_ell // 5, 1000)
@@ -190,6 +196,13 @@ def main() -> None:
     geo = GeometricResolver(Ellipse(0.5))
     small = pair_cases(Ellipse(0.5), Ellipse(0.5), min(n_ell, 200_000), 99)
     resolvers = [dict(pair_type="ellipse-ellipse", **time_resolver(geo, "pair", small, repeats))]
+    netdem = []
+    if args.models:
+        from mldem.ml.bench import benchmark_rows
+
+        netdem = benchmark_rows(tuple(args.models), n_pairs=n_gen, repeats=repeats)
+        for row in netdem:
+            print(row, flush=True)
     result = dict(
         machine=dict(
             platform=platform.platform(),
@@ -203,8 +216,13 @@ def main() -> None:
         quick=args.quick,
         repeats=repeats,
         results=rows,
-        resolvers=resolvers,  # public-API timings; add NetworkResolver rows the same way
+        resolvers=resolvers,
+        netdem=netdem,  # NetworkResolver vs GeometricResolver on the same pairs
     )
+    if args.only and args.out.exists():  # a filtered run updates its rows, keeps the others
+        old = json.loads(args.out.read_text())
+        kept = [r for r in old.get("results", []) if r.get("pair_type") not in args.only]
+        result["results"] = kept + rows
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     print(f"wrote {args.out}")

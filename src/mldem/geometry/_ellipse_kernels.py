@@ -7,8 +7,10 @@ polynomial Q(t), whose real roots (at most 4) are the boundary intersections.
 They are found as roots of a quartic in u = tan(tau / 2) (tau measured from
 the sample point where |Q| is largest, so no root sits at u = infinity),
 isolated between the critical points of the quartic (which are isolated by the
-critical points of its derivative) and refined by safeguarded Newton, then
-polished by Newton on Q(t). Overlap: line-ellipse intersections (quadratics).
+critical points of its derivative) and refined by safeguarded Newton started at
+the root of the Taylor parabola of the nearer critical end (so that the close
+root pairs of shallow contacts converge in a few steps), then polished by
+Newton on Q(t). Overlap: line-ellipse intersections (quadratics).
 
 Rules (docs/contact-geometry.md): more than two intersections -> the farthest
 pair; one intersection (tangency) -> not touching; no intersection and one
@@ -32,63 +34,55 @@ _COS8 = (1.0, _R, 0.0, -_R, -1.0, -_R, 0.0, _R)  # cos(j pi / 4); sin(j pi/4) = 
 
 
 @numba.njit(cache=True, fastmath=False)
-def _poly(c, off, deg, x):
-    """Value and derivative at x of sum_k c[off + k] x**k, k = 0..deg."""
-    f = c[off + deg]
-    df = 0.0
-    for k in range(deg - 1, -1, -1):
-        df = df * x + f
-        f = f * x + c[off + k]
-    return f, df
+def _poly(c0, c1, c2, c3, c4, x):
+    """Value and derivative at x of c4 x^4 + c3 x^3 + c2 x^2 + c1 x + c0 (Horner)."""
+    f = c4 * x + c3
+    df = c4 * x + f
+    f = f * x + c2
+    df = df * x + f
+    f = f * x + c1
+    df = df * x + f
+    return f * x + c0, df
 
 
 @numba.njit(cache=True, fastmath=False)
-def _curvature(c, off, deg, x):
-    """Second derivative at x of sum_k c[off + k] x**k, k = 0..deg."""
-    d2 = 0.0
-    for k in range(deg, 1, -1):
-        d2 = d2 * x + k * (k - 1) * c[off + k]
-    return d2
+def _bracket_root(c0, c1, c2, c3, c4, lo, hi, flo, x, tol):
+    """Root of the polynomial in [lo, hi] where it changes sign (f(lo) = flo), from x.
 
-
-@numba.njit(cache=True, fastmath=False)
-def _bracket_root(c, off, deg, lo, hi, flo, x, tol):
-    """Root of the polynomial in [lo, hi] where it changes sign (f(lo) = flo), from the
-    start x: Newton steps, bisection whenever Newton leaves the bracket; stops at relative
-    step ``tol``."""
+    Newton steps, bisection whenever Newton leaves the bracket; returns x - f/f'
+    once that step is at most ``tol`` (1 + |x|), i.e. inside quadratic convergence.
+    """
     for _ in range(200):
-        f, df = _poly(c, off, deg, x)
+        f, df = _poly(c0, c1, c2, c3, c4, x)
         if f == 0.0:
             return x
+        step = f / df if df != 0.0 else np.inf
+        if abs(step) <= tol * (1.0 + abs(x)):
+            return x - step
         if (f < 0.0) == (flo < 0.0):
             lo = x
         else:
             hi = x
-        xn = 0.5 * (lo + hi)
-        if df != 0.0:
-            xt = x - f / df
-            if lo < xt < hi:
-                xn = xt
-        if abs(xn - x) <= tol * (1.0 + abs(x)) or hi - lo <= 4e-16 * (1.0 + abs(x)):
-            return xn
+        xn = x - step
+        if not lo < xn < hi:
+            xn = 0.5 * (lo + hi)
+            if hi - lo <= 4e-16 * (1.0 + abs(x)):
+                return xn
         x = xn
     return x
 
 
 @numba.njit(cache=True, fastmath=False)
-def _start(c, off, deg, ends, n_ends, i, f_lo, f_hi):
-    """Newton start in the bracket ends[i:i + 2]: from the end that is a critical point
-    (interior ends are) with the smaller |f|, the root of the Taylor parabola there,
-    x = e -+ sqrt(-2 f(e) / f''(e)); the midpoint when that falls outside the bracket."""
-    lo, hi = ends[i], ends[i + 1]
-    left_ok, right_ok = i >= 1, i + 1 <= n_ends - 2
-    if left_ok and (not right_ok or abs(f_lo) <= abs(f_hi)):
-        e, f, sgn = lo, f_lo, 1.0
-    elif right_ok:
-        e, f, sgn = hi, f_hi, -1.0
+def _start(lo, hi, f_lo, f_hi, d2_lo, d2_hi, left_crit, right_crit):
+    """Newton start in a sign-change bracket [lo, hi]: at the end that is a critical point
+    (f = f_lo or f_hi, second derivative d2) with the smaller |f|, the root of the Taylor
+    parabola, e -+ sqrt(-2 f / d2); the midpoint when there is none inside the bracket."""
+    if left_crit and (not right_crit or abs(f_lo) <= abs(f_hi)):
+        e, f, d2, sgn = lo, f_lo, d2_lo, 1.0
+    elif right_crit:
+        e, f, d2, sgn = hi, f_hi, d2_hi, -1.0
     else:
         return 0.5 * (lo + hi)
-    d2 = _curvature(c, off, deg, e)
     if d2 != 0.0:
         r = -2.0 * f / d2
         if r > 0.0:
@@ -99,62 +93,61 @@ def _start(c, off, deg, ends, n_ends, i, f_lo, f_hi):
 
 
 @numba.njit(cache=True, fastmath=False)
-def _roots_in(c, off, deg, ends, n_ends, roots, roots_off, tol):
-    """Roots of the polynomial between consecutive sorted ``ends[0:n_ends]`` where it
-    changes sign (interior ends: its critical points); written to roots[roots_off:];
-    returns how many."""
-    count = 0
-    f_prev, _ = _poly(c, off, deg, ends[0])
-    for i in range(n_ends - 1):
-        f_next, _ = _poly(c, off, deg, ends[i + 1])
-        if (f_prev < 0.0 and f_next > 0.0) or (f_prev > 0.0 and f_next < 0.0):
-            x0 = _start(c, off, deg, ends, n_ends, i, f_prev, f_next)
-            roots[roots_off + count] = _bracket_root(
-                c, off, deg, ends[i], ends[i + 1], f_prev, x0, tol
-            )
-            count += 1
-        f_prev = f_next
-    return count
-
-
-@numba.njit(cache=True, fastmath=False)
 def _quartic_real_roots(p4, p3, p2, p1, p0, w):
     """Real roots of p4 u^4 + ... + p0 (p4 != 0), ascending, in w[20:24]; returns count.
 
-    Scratch w (>= 32): w[0:5] quartic, w[5:9] its derivative (cubic), w[10:16]
-    interval ends, w[16:19] cubic roots.
+    Monic quartic f; its real critical points (roots of f', isolated by the roots of
+    f'') in w[16:19], interval ends of f' in w[10:12]. Outside the Cauchy bound
+    1 + max |a_k| the signs are known (f > 0, f' < 0 left, f' > 0 right).
     """
     inv = 1.0 / p4
-    w[0], w[1], w[2], w[3], w[4] = p0 * inv, p1 * inv, p2 * inv, p3 * inv, 1.0
-    w[5], w[6], w[7], w[8] = w[1], 2.0 * w[2], 3.0 * w[3], 4.0
-    bound = 1.0 + max(max(abs(w[0]), abs(w[1])), max(abs(w[2]), abs(w[3])))
-    # critical points of the cubic: roots of 12 u^2 + 6 a3 u + 2 a2
-    qa, qb, qc = 12.0, 6.0 * w[3], 2.0 * w[2]
-    disc = qb * qb - 4.0 * qa * qc
-    n_ends = 0
-    w[10] = -bound
-    n_ends = 1
+    a0, a1, a2, a3 = p0 * inv, p1 * inv, p2 * inv, p3 * inv
+    bound = 1.0 + max(max(abs(a0), abs(a1)), max(abs(a2), abs(a3)))
+    # f' = 4 u^3 + b2 u^2 + b1 u + b0, f'' = 12 u^2 + 2 b2 u + b1
+    b0, b1, b2 = a1, 2.0 * a2, 3.0 * a3
+    qb = 2.0 * b2
+    disc = qb * qb - 48.0 * b1
+    n_e = 0
     if disc > 0.0:
         sq = np.sqrt(disc)
         q = -0.5 * (qb + sq) if qb >= 0.0 else -0.5 * (qb - sq)
-        e1, e2 = q / qa, qc / q
+        e1, e2 = q / 12.0, b1 / q
         if e1 > e2:
             e1, e2 = e2, e1
-        if -bound < e1 < bound:
-            w[10 + n_ends] = e1
-            n_ends += 1
-        if -bound < e2 < bound:
-            w[10 + n_ends] = e2
-            n_ends += 1
-    w[10 + n_ends] = bound
-    n_ends += 1
-    n_crit = _roots_in(w, 5, 3, w[10:], n_ends, w, 16, 1e-10)
-    # interval ends for the quartic: -bound, cubic roots, bound
-    w[10] = -bound
-    for k in range(n_crit):
-        w[11 + k] = w[16 + k]
-    w[11 + n_crit] = bound
-    return _roots_in(w, 0, 4, w[10:], n_crit + 2, w, 20, 1e-13)
+        for e in (e1, e2):
+            if -bound < e < bound:
+                w[10 + n_e] = e
+                n_e += 1
+    # critical points of f: roots of f' between -bound, the roots of f'', bound
+    n_crit = 0
+    lo, flo = -bound, -1.0
+    for j in range(n_e + 1):
+        hi, fhi = bound, 1.0
+        if j < n_e:
+            hi = w[10 + j]
+            fhi, _ = _poly(b0, b1, b2, 4.0, 0.0, hi)
+        if (flo < 0.0) != (fhi < 0.0) and flo != 0.0 and fhi != 0.0:
+            d2lo, d2hi = 24.0 * lo + 2.0 * b2, 24.0 * hi + 2.0 * b2
+            x0 = _start(lo, hi, flo, fhi, d2lo, d2hi, j >= 1, j < n_e)
+            w[16 + n_crit] = _bracket_root(b0, b1, b2, 4.0, 0.0, lo, hi, flo, x0, 1e-10)
+            n_crit += 1
+        lo, flo = hi, fhi
+    # roots of f between -bound, its critical points, bound
+    count = 0
+    lo, flo = -bound, 1.0
+    for j in range(n_crit + 1):
+        hi, fhi = bound, 1.0
+        if j < n_crit:
+            hi = w[16 + j]
+            fhi, _ = _poly(a0, a1, a2, a3, 1.0, hi)
+        if (flo < 0.0) != (fhi < 0.0) and flo != 0.0 and fhi != 0.0:
+            d2lo = (12.0 * lo + 2.0 * b2) * lo + b1
+            d2hi = (12.0 * hi + 2.0 * b2) * hi + b1
+            x0 = _start(lo, hi, flo, fhi, d2lo, d2hi, j >= 1, j < n_crit)
+            w[20 + count] = _bracket_root(a0, a1, a2, a3, 1.0, lo, hi, flo, x0, 1e-10)
+            count += 1
+        lo, flo = hi, fhi
+    return count
 
 
 @numba.njit(cache=True, fastmath=False)

@@ -50,3 +50,71 @@ def test_minmax_scaler_maps_to_unit_interval_and_back():
     np.testing.assert_allclose(sc.inverse(z), data, atol=1e-12)
     sc2 = features.MinMaxScaler.from_dict(sc.to_dict())
     np.testing.assert_allclose(sc2.forward(data), z)
+
+
+def _cue_path(shape, rel, phi, theta, n=2001):
+    """Cue poses (n, 3) moved outward along polar angle phi from r_lower to r_upper."""
+    from mldem.ml.sampling import pp_radius_bounds
+
+    lo, hi = pp_radius_bounds(shape, shape, rel)
+    r = np.linspace(lo, hi, n)
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), np.full(n, theta)])
+
+
+def test_pp_normal_training_targets_are_continuous_across_the_chord_flip():
+    """The labels' n.(O1 - M) > 0 rule flips n inside the sampling region; the targets the
+    normal nets train on (centroid side) must not jump, and the rule must be recoverable.
+
+    The shipped ellipse-0.5 normal nets were trained on the raw labels and could not fit
+    this jump (validation error stuck ~50x above the training error)."""
+    shape = Ellipse(0.5)
+    geo = GeometricResolver(shape)
+    cue = _cue_path(shape, 1.9, 0.5, 0.5)
+    b = geo.particle_particle(1.0, np.zeros(3), 1.9, cue)
+    t = b.touching
+    assert t.sum() > 1000
+    point, normal, c = b.point[t], b.normal[t], cue[t, :2]
+    raw = np.column_stack([np.full(len(c), 1.9), cue[t]])
+    labels = np.column_stack([point, b.overlap[t], normal])
+    target = features.pp_training_targets(raw, labels)[:, 3:5]  # what train_model fits
+    step = np.linalg.norm(np.diff(cue[t, :2], axis=0), axis=1).max()
+    # smooth targets: a change of at most ~25 x the step (measured ~2 x along this path)
+    assert np.abs(np.diff(target, axis=0)).max() < 25 * step
+    np.testing.assert_allclose(np.einsum("ij,ij->i", target, -c) > 0, True)
+    rule = features.pp_normal_sign_rule(c, point, normal)
+    if rule == "chord":  # the path does cross the flip: the raw labels jump by ~2
+        assert np.abs(np.diff(normal, axis=0)).max() > 1.0
+        np.testing.assert_array_equal(features.pp_normal_chord_rule(point, target), normal)
+    else:
+        np.testing.assert_array_equal(target, normal)
+
+
+def test_pp_normal_sign_rule_of_sampled_labels():
+    """On sampling-region labels the chord rule is recovered exactly from (M, centroid-side n),
+    and the flipped share is the ~1 % seen in the shipped dataset (not 'never')."""
+    from mldem.ml.sampling import label_pp, sample_pp
+
+    shape = Ellipse(0.5)
+    raw = sample_pp(shape, shape, 6000, 2.0, np.random.default_rng(4))
+    status, tg = label_pp(GeometricResolver(shape), raw)
+    c, point, normal = raw[status, 1:3], tg[status, 0:2], tg[status, 3:5]
+    assert features.pp_normal_sign_rule(c, point, normal) == "chord"
+    flipped = np.einsum("ij,ij->i", normal, c) > 0
+    assert 0.003 < flipped.mean() < 0.05
+    target = features.pp_normal_centroid_side(c, normal)
+    np.testing.assert_array_equal(features.pp_normal_chord_rule(point, target), normal)
+    # the flip happens where n.(O1 - O2) is far from 0, so the centroid-side sign is robust
+    assert np.abs(np.einsum("ij,ij->i", normal, c) / np.hypot(*c.T)).min() > 0.2
+
+
+def test_pp_normal_sign_rule_refuses_inconsistent_labels():
+    import pytest
+
+    from mldem.errors import InputError
+
+    c = np.array([[1.0, 0.0], [1.0, 0.0]])
+    point = np.array([[0.5, 0.0], [0.5, 0.0]])
+    normal = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    with pytest.raises(InputError, match="normal labels"):
+        features.pp_normal_sign_rule(c, point, normal)
+    assert features.pp_normal_sign_rule(c[1:], point[1:], normal[1:]) == "centroid"

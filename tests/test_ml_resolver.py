@@ -94,6 +94,31 @@ def test_parity_with_geometric_resolver(tiny):
     assert np.all(a.overlap[both] >= 0)
 
 
+def test_normal_nets_train_on_centroid_side_and_predict_the_labels_rule(tiny):
+    """The manifest records the labels' normal rule; the nets' centroid-side normals are
+    re-signed by it, so predicted pp normals obey n.(O1 - M) >= 0 like the labels."""
+    from mldem.ml import export
+
+    out, ds, _ = tiny
+    assert json.loads((out / "manifest.json").read_text())["pp"]["normal_sign"] == "chord"
+    model = NetworkModel.load(out, dtype=np.float64)
+    raw = ds.split("pp", "test")[0]
+    status, f = model.predict_pp_raw(raw)
+    assert status.sum() > 100
+    assert np.all(np.einsum("ij,ij->i", f[status, 3:5], f[status, 0:2]) <= 0.0)
+    # the raw net outputs are the centroid-side normals: n.(O1 - O2) > 0 for most rows
+    loaded = export.load_model(out)
+    x = loaded.input_scalers["pp"].forward(_pp_in(raw[status]))
+    from mldem.ml.inference import _mlp
+
+    nx = next(n for n in loaded.nets["pp"] if n.name == "normal_x")
+    ny = next(n for n in loaded.nets["pp"] if n.name == "normal_y")
+    n_raw = np.column_stack(
+        [n.output_scaler.inverse(_mlp(n.layers, x, False))[:, 0] for n in (nx, ny)]
+    )
+    assert np.mean(np.einsum("ij,ij->i", n_raw, -raw[status, 1:3]) > 0) > 0.99
+
+
 def test_swapping_particles_flips_only_the_normal(tiny):
     out, _, _ = tiny
     net = NetworkResolver.load(out)

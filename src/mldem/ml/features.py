@@ -15,12 +15,23 @@ alpha = pi.
 
 Outputs (Appendix A), all in the standardized frame: pp
 ``[px, py, overlap, nx, ny]``; pw ``[px, py, overlap]``.
+
+Normal sign. The exact labels orient n by the paper's rule n . (O1 - M) > 0
+("chord" rule). Where the object's centroid O1 lies beyond the chord I1 I2
+(deep overlaps with the cue's long axis toward the object; about 1.4 % of the
+touching ellipse-0.5 samples of the sampling region) that rule flips n, so the
+labelled normal jumps by 2 across the surface n . M = 0 of the input space, a
+discontinuity a small tanh net cannot fit. The normal nets are therefore
+trained on the "centroid-side" normal (n . (O1 - O2) > 0, continuous there),
+and inference re-applies the labels' rule from the predicted contact point
+(:func:`pp_normal_chord_rule`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
 from ..shapes import Ellipse, Shape
 
 PP_INPUTS = ("rel_size", "x", "y", "cos_k_theta", "sin_k_theta")
@@ -38,6 +49,46 @@ def pp_inputs(rel, x, y, theta, k: int) -> np.ndarray:
     """Net inputs (n, 5) from cue relative size, centroid and rotation (rad), arrays (n,)."""
     kt = k * np.asarray(theta, dtype=float)
     return np.column_stack([rel, x, y, np.cos(kt), np.sin(kt)]).astype(float)
+
+
+PP_NORMAL_SIGN_RULES = ("chord", "centroid")
+
+
+def pp_normal_centroid_side(cue_xy: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Normals (n, 2) flipped so that n . (O1 - O2) >= 0, O1 = origin, O2 = cue_xy (n, 2)."""
+    normal = np.asarray(normal, dtype=float)
+    flip = np.einsum("ij,ij->i", normal, np.asarray(cue_xy, dtype=float)) > 0.0
+    return np.where(flip[:, None], -normal, normal)
+
+
+def pp_training_targets(raw: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """The pp targets (n, 5) the regressors train on: labels with centroid-side normals.
+
+    raw (n, 4) [rel, x, y, theta]; rows of NaN targets (apart) stay NaN.
+    """
+    out = np.array(targets, dtype=float)
+    out[:, 3:5] = pp_normal_centroid_side(np.asarray(raw)[:, 1:3], out[:, 3:5])
+    return out
+
+
+def pp_normal_chord_rule(point: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Normals (n, 2) flipped so that n . (O1 - M) >= 0 (paper rule), O1 = origin, M = point."""
+    normal = np.asarray(normal, dtype=float)
+    flip = np.einsum("ij,ij->i", normal, np.asarray(point, dtype=float)) > 0.0
+    return np.where(flip[:, None], -normal, normal)
+
+
+def pp_normal_sign_rule(cue_xy, point, normal, tol: float = 1e-9) -> str:
+    """Which rule orients the labelled normals (n, 2): "centroid" if all n . (O1 - O2) > 0,
+    else "chord" if all n . (O1 - M) >= -tol; raises InputError if neither holds."""
+    normal = np.asarray(normal, dtype=float)
+    if np.all(np.einsum("ij,ij->i", normal, np.asarray(cue_xy, dtype=float)) < 0.0):
+        return "centroid"
+    if np.all(np.einsum("ij,ij->i", normal, np.asarray(point, dtype=float)) <= tol):
+        return "chord"
+    raise InputError(
+        "pp normal labels follow neither n.(O1-O2) > 0 nor n.(O1-M) > 0; cannot train normals"
+    )
 
 
 def pw_inputs(alpha, d) -> np.ndarray:

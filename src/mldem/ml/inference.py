@@ -91,6 +91,9 @@ class NetworkModel:
                 continue
             y = _mlp(layers, xt, False).astype(float)
             feats[idx[:, None], np.asarray(net.columns)[None, :]] = net.output_scaler.inverse(y)
+        if kind == "pp" and self.manifest["pp"].get("normal_sign") == "chord":
+            # nets predict the centroid-side normal; re-apply the labels' rule (features.py)
+            feats[idx, 3:5] = features.pp_normal_chord_rule(feats[idx, 0:2], feats[idx, 3:5])
         return status, feats
 
     def predict_pp_raw(self, raw: np.ndarray):

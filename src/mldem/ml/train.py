@@ -324,6 +324,7 @@ def train_model(
     shape = dataset.shape
     k = features.symmetry_order(shape)
     old = _previous_model(out, dataset) if only else None
+    normal_sign = _plan_normal_sign(dataset, cfg, old, only)
     log_file = open(log_path, "a") if log_path else None  # noqa: SIM115
     nets: dict[str, dict] = {}
     summary: dict[str, dict] = {}
@@ -340,6 +341,8 @@ def train_model(
             x = xs.forward(x_raw)
             jobs = [("status", None, x, _one_hot(status))]
             touch = status.astype(bool)
+            if kind == "pp":  # continuous normal targets (features module docstring)
+                targets = features.pp_training_targets(raw, targets)
             for fname, cols in _net_plan(kind, cfg):
                 jobs.append((fname, cols, x[touch], targets[touch][:, cols]))
             for j, (fname, cols, xj, yj) in enumerate(jobs):
@@ -400,7 +403,41 @@ def train_model(
     export.save_model(
         out, shape, k, nets, ranges, training, name=name or out.name, metrics=kept_metrics
     )
+    if normal_sign is not None:
+        manifest_path = out / "manifest.json"
+        manifest = json.loads(manifest_path.read_text())
+        manifest["pp"]["normal_sign"] = normal_sign
+        manifest_path.write_text(json.dumps(manifest, indent=2))
     return out
+
+
+def _normal_nets(cfg: TrainConfig) -> set[str]:
+    """Names of the pp nets that predict a normal component (columns 3 or 4)."""
+    return {f"pp/{n}" for n, cols in _net_plan("pp", cfg) if {3, 4} & set(cols)}
+
+
+def _plan_normal_sign(dataset: Dataset, cfg: TrainConfig, old, only) -> str | None:
+    """The manifest's pp "normal_sign": how inference orients the normal the nets predict.
+
+    Normal nets train on centroid-side normals; "chord" tells inference to re-apply
+    the labels' n.(O1 - M) > 0 rule, "centroid" that the nets' sign is the labels'.
+    Kept normal nets keep their model's value (None: legacy nets of the raw labels).
+    """
+    normal_nets = _normal_nets(cfg)
+    retrained = normal_nets if old is None else normal_nets & set(only)
+    old_sign = None if old is None else old.manifest["pp"].get("normal_sign")
+    if not retrained:
+        return old_sign
+    raw, status, targets = dataset.split("pp", "train")
+    touch = status.astype(bool)
+    t = targets[touch]
+    sign = features.pp_normal_sign_rule(raw[touch, 1:3], t[:, 0:2], t[:, 3:5])
+    if normal_nets - retrained and old_sign != sign:
+        raise InputError(
+            f"normal nets trained with normal_sign {old_sign!r} would be kept next to new "
+            f"ones ({sign!r}); retrain {sorted(normal_nets)} together"
+        )
+    return sign
 
 
 def _previous_model(out: Path, dataset: Dataset):

@@ -436,11 +436,12 @@ def explanations(results: dict) -> list[str]:
     scan = results.get("repose", {}).get("tangent_scan", {})
     if "GeoDEM" in r:
         txt = (
-            f"Angle of repose: GeoDEM {_angle(r['GeoDEM'])} deg (paper 20.5 deg). Our "
-            "damping is PFC local damping (the paper does not define its 'damping 0.7'); "
-            "local damping of 0.7 resists every unbalanced force including that of "
-            "flowing grains, which we expect to steepen heaps relative to viscous damping, "
-            "and the heap angle of such small systems depends on the fit band."
+            f"Angle of repose: GeoDEM {_angle(r['GeoDEM'])} deg (paper 20.5 deg; the "
+            "uncertainty is of our fit only). Remaining sources of difference: the paper's "
+            "'damping 0.7' is undefined (ours: PFC local damping, which also resists "
+            "flowing grains), its angle-measuring method is not given (ours: line fit to "
+            "the 15-85 % height band of the free surface), and the heap of 500 grains is "
+            "about 20 grains high, so the band choice moves the angle by about a degree."
         )
         if "NetDEM" in r:
             txt += (
@@ -452,6 +453,24 @@ def explanations(results: dict) -> list[str]:
                 "spurious roughness that adds shear resistance, the paper's explanation."
             )
         out.append(txt)
+    if "NetDEM" in pk and "GeoDEM" in pk:
+        out.append(
+            f"Packing fraction: NetDEM {pk['NetDEM']['packing_fraction']:.3f} vs GeoDEM "
+            f"{pk['GeoDEM']['packing_fraction']:.3f}, and NetDEM's expanded coordination is "
+            "above GeoDEM's: NetDEM beds sit slightly closer, consistent with contacts that "
+            "the classifier misses at small overlap, so that grains sink a little further "
+            "before they are pushed apart."
+        )
+    m = _model_metrics("ellipse-0.5")
+    if m:
+        out.append(
+            "Model accuracy: our shipped ellipse-0.5 model has test overlap MAE "
+            f"{m['pp']['test']['mae']['overlap']:.2g} (unit size) and contact-point MAE "
+            f"{m['pp']['test']['mae']['point']:.2g}, against the paper's ~1e-4: its "
+            "near-contact errors are larger than the paper's, so NetDEM effects (missed "
+            "contacts, spurious roughness) are expected to be at least as strong as the "
+            "paper's."
+        )
     cp = _runs(results.get("compression", {}))
     if "GeoDEM" in cp and "NetDEM" in cp:
         g, n = cp["GeoDEM"]["peak_axial_stress_Pa"], cp["NetDEM"]["peak_axial_stress_Pa"]
@@ -460,7 +479,9 @@ def explanations(results: dict) -> list[str]:
             "apart). Each resolver compresses its own packing, so the initial beds differ "
             f"(lid start {cp['NetDEM'].get('lid_start_m', float('nan')):.3f} vs "
             f"{cp['GeoDEM'].get('lid_start_m', float('nan')):.3f} m); with kn = 1e7 N/m the "
-            "stress rise is set by the strain after first lid contact."
+            "stress rise is set by the strain after first lid contact. NetDEM resolved "
+            f"{cp['NetDEM'].get('netdem_fallbacks', 0)} pair evaluations exactly because they "
+            "were compressed past the trained range."
         )
     speed = []
     for name, runs in table2_rows(results):

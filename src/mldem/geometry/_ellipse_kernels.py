@@ -35,14 +35,12 @@ _COS8 = (1.0, _R, 0.0, -_R, -1.0, -_R, 0.0, _R)  # cos(j pi / 4); sin(j pi/4) = 
 
 @numba.njit(cache=True, fastmath=False)
 def _poly(c0, c1, c2, c3, c4, x):
-    """Value and derivative at x of c4 x^4 + c3 x^3 + c2 x^2 + c1 x + c0 (Horner)."""
-    f = c4 * x + c3
-    df = c4 * x + f
-    f = f * x + c2
-    df = df * x + f
-    f = f * x + c1
-    df = df * x + f
-    return f * x + c0, df
+    """Value and derivative at x of c4 x^4 + c3 x^3 + c2 x^2 + c1 x + c0 (Estrin's
+    scheme: shorter dependency chains than Horner)."""
+    x2 = x * x
+    f = (c0 + c1 * x) + x2 * ((c2 + c3 * x) + c4 * x2)
+    df = (c1 + 2.0 * c2 * x) + x2 * (3.0 * c3 + 4.0 * c4 * x)
+    return f, df
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -151,13 +149,13 @@ def _quartic_real_roots(p4, p3, p2, p1, p0, w):
 
 
 @numba.njit(cache=True, fastmath=False)
-def _line_hit(mx, my, nx, ny, c, s, a, b, cx, cy, oc, os, oa, ob, ocx, ocy):
-    """Signed distance along (nx, ny) from M to where the line meets ellipse (c, s, a, b,
-    centre): the hit inside the other ellipse (oc, os, oa, ob, ocentre) nearest to M,
-    else the nearest hit."""
+def _line_hit(mx, my, nx, ny, c, s, ia, ib, cx, cy, oc, os, oia, oib, ocx, ocy):
+    """Signed distance along (nx, ny) from M to where the line meets ellipse (c, s,
+    inverse semi-axes ia, ib, centre): the hit inside the other ellipse (oc, os, oia,
+    oib, ocentre) nearest to M, else the nearest hit."""
     rx, ry = mx - cx, my - cy
-    qx, qy = (c * rx + s * ry) / a, (-s * rx + c * ry) / b
-    vx, vy = (c * nx + s * ny) / a, (-s * nx + c * ny) / b
+    qx, qy = (c * rx + s * ry) * ia, (-s * rx + c * ry) * ib
+    vx, vy = (c * nx + s * ny) * ia, (-s * nx + c * ny) * ib
     qa = vx * vx + vy * vy
     qb = qx * vx + qy * vy
     qc = qx * qx + qy * qy - 1.0
@@ -171,7 +169,7 @@ def _line_hit(mx, my, nx, ny, c, s, a, b, cx, cy, oc, os, oa, ob, ocx, ocy):
     for k in range(2):
         sk = s1 if k == 0 else s2
         px, py = mx + sk * nx - ocx, my + sk * ny - ocy
-        ux, uy = (oc * px + os * py) / oa, (-os * px + oc * py) / ob
+        ux, uy = (oc * px + os * py) * oia, (-os * px + oc * py) * oib
         inside = ux * ux + uy * uy <= 1.0
         if k == 0:
             best, best_in = sk, inside
@@ -201,8 +199,9 @@ def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
     c1, s1 = np.cos(t1), np.sin(t1)
     c2, s2 = np.cos(t2), np.sin(t2)
     # separating axis along the centre line: h1(u) + h2(-u) < |d| (ellipses are symmetric)
-    h1 = np.hypot(a1 * (c1 * dx + s1 * dy), b1 * (-s1 * dx + c1 * dy))
-    h2 = np.hypot(a2 * (c2 * dx + s2 * dy), b2 * (-s2 * dx + c2 * dy))
+    u1, v1 = a1 * (c1 * dx + s1 * dy), b1 * (-s1 * dx + c1 * dy)
+    u2, v2 = a2 * (c2 * dx + s2 * dy), b2 * (-s2 * dx + c2 * dy)
+    h1, h2 = np.sqrt(u1 * u1 + v1 * v1), np.sqrt(u2 * u2 + v2 * v2)
     if h1 + h2 < dx * dx + dy * dy:  # both sides times |d|
         return
     # ellipse 2 in the frame of ellipse 1: d' = R1^T d, relative rotation phi
@@ -221,15 +220,15 @@ def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
     k1, k2 = 2.0 * bvx, 2.0 * bvy
     k3, k4 = 0.5 * (A11 - A22), A12
     # base angle: the sample of |Q| largest, so no root lies at u = infinity
-    big, t0, q_at_t0 = -1.0, 0.0, 0.0
+    big, j0, q_at_t0 = -1.0, 0, 0.0
     for j in range(8):
         cj, sj = _COS8[j], _COS8[(j + 6) % 8]
         qj = k0 + k1 * cj + k2 * sj + k3 * _COS8[(2 * j) % 8] + k4 * _COS8[(2 * j + 6) % 8]
         if abs(qj) > big:
-            big, t0, q_at_t0 = abs(qj), 0.25 * np.pi * j, qj
-    base = t0 + np.pi
-    cb, sb = np.cos(base), np.sin(base)
-    c2b, s2b = np.cos(2 * base), np.sin(2 * base)
+            big, j0, q_at_t0 = abs(qj), j, qj
+    # base = t0 + pi, t0 = j0 pi / 4: its cos and sin (and of 2 base) from the table
+    cb, sb = -_COS8[j0], -_COS8[(j0 + 6) % 8]
+    c2b, s2b = _COS8[(2 * j0) % 8], _COS8[(2 * j0 + 6) % 8]
     r1, r2 = k1 * cb + k2 * sb, k2 * cb - k1 * sb
     r3, r4 = k3 * c2b + k4 * s2b, k4 * c2b - k3 * s2b
     n_roots = _quartic_real_roots(
@@ -287,8 +286,9 @@ def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
     mx, my = 0.5 * (ix1 + ix2), 0.5 * (iy1 + iy2)
     if nx * (x1 - mx) + ny * (y1 - my) < 0.0:
         nx, ny = -nx, -ny
-    sn1 = _line_hit(mx, my, nx, ny, c1, s1, a1, b1, x1, y1, c2, s2, a2, b2, x2, y2)
-    sn2 = _line_hit(mx, my, nx, ny, c2, s2, a2, b2, x2, y2, c1, s1, a1, b1, x1, y1)
+    ra1, rb1, ra2, rb2 = 1.0 / a1, 1.0 / b1, 1.0 / a2, 1.0 / b2
+    sn1 = _line_hit(mx, my, nx, ny, c1, s1, ra1, rb1, x1, y1, c2, s2, ra2, rb2, x2, y2)
+    sn2 = _line_hit(mx, my, nx, ny, c2, s2, ra2, rb2, x2, y2, c1, s1, ra1, rb1, x1, y1)
     out[i, 0] = 1.0
     out[i, 1] = abs(sn1 - sn2)
     out[i, 2], out[i, 3] = mx, my

@@ -16,7 +16,10 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from mldem import Ellipse, GeometricResolver
+from mldem.geometry import _ellipse_kernels
 from mldem.geometry._ellipse_kernels import _quartic_real_roots
+from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.sampling_region import sample_pair_cases
 
 EPS = np.finfo(float).eps
 
@@ -194,3 +197,16 @@ def test_shallow_contacts_match_high_precision_reference(seed):
     assert err["overlap"] < 1e-8
     assert err["point"] < 1e-12
     assert err["normal"] < 1e-9
+
+
+def test_threaded_and_serial_paths_agree_bitwise():
+    """The prange path (batches >= PARALLEL_MIN_PAIRS) runs the same per-pair code."""
+    e = Ellipse(0.5)
+    cases = sample_pair_cases(e, e, 5000, np.random.default_rng(6))
+    cases = tuple(np.ascontiguousarray(a, dtype=float) for a in cases)
+    semi = np.array([e.a, e.b])
+    serial, threaded = np.zeros((5000, OUT_WIDTH)), np.zeros((5000, OUT_WIDTH))
+    _ellipse_kernels._ellipse_ellipse_rows(semi, semi, *cases, serial, 0, 5000)
+    _ellipse_kernels._ellipse_ellipse_parallel(semi, semi, *cases, threaded)
+    assert serial[:, 0].sum() > 500
+    assert np.array_equal(serial, threaded)

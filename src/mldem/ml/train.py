@@ -382,6 +382,8 @@ def train_model(
                     "seconds": res.seconds, "rows": int(len(xj)),
                     "rows_used": int(min(len(xj), net_cfg.max_train or len(xj))),
                 }  # fmt: skip
+                if theta0 is not None:
+                    summary[net_name]["resumed_from"] = _resumed_from(old, net_name, summary)
             nets[f"{kind}/input_scaler"] = xs.to_dict()
     finally:
         if log_file:
@@ -409,6 +411,19 @@ def train_model(
         manifest["pp"]["normal_sign"] = normal_sign
         manifest_path.write_text(json.dumps(manifest, indent=2))
     return out
+
+
+def _resumed_from(old, net_name: str, summary: dict) -> dict:
+    """Previous run of a resumed net; warns when resuming can only replay its validation stop.
+
+    Training is deterministic in the seed and the rows, so resuming a net that stopped by
+    validation on the same rows retraces its last epochs and stops again (best epoch 0).
+    """
+    prev = old.manifest["training"]["nets"].get(net_name, {})
+    info = {k: prev.get(k) for k in ("epochs", "stop", "best_epoch", "rows_used")}
+    if prev.get("stop") == "validation" and prev.get("rows_used") == summary[net_name]["rows_used"]:
+        print(f"note: {net_name} had stopped by validation on the same rows; resuming replays it")
+    return info
 
 
 def _normal_nets(cfg: TrainConfig) -> set[str]:

@@ -210,3 +210,21 @@ def test_threaded_and_serial_paths_agree_bitwise():
     _ellipse_kernels._ellipse_ellipse_parallel(semi, semi, *cases, threaded)
     assert serial[:, 0].sum() > 500
     assert np.array_equal(serial, threaded)
+
+
+@pytest.mark.parametrize("turn", [0.0, np.pi, -np.pi])
+def test_coincident_ellipses_give_the_containment_contact(turn):
+    """Same ellipse twice (also turned by pi: the same set): Q vanishes identically, the
+    containment rule applies with n = (1, 0): overlap = twice the support along x
+    (this raised ZeroDivisionError before)."""
+    e = Ellipse(0.4)
+    geo = GeometricResolver(e)
+    for angle in (0.0, 0.3, 1.2, 2.5):
+        size = 0.05
+        pose = [0.2, -0.1, angle]
+        c = geo.particle_particle(size, pose, size, [0.2, -0.1, angle + turn])
+        width = 2.0 * size * np.hypot(e.a * np.cos(angle), e.b * np.sin(angle))
+        assert c is not None
+        assert np.allclose(c.normal, [1.0, 0.0])
+        assert c.overlap == pytest.approx(width, rel=1e-12)
+        assert np.allclose(c.point, pose[:2], atol=1e-12 * size)

@@ -188,6 +188,22 @@ def _support_point(c, s, a, b, cx, cy, dx, dy):
 
 
 @numba.njit(cache=True, fastmath=False)
+def _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, out, i):
+    """Containment contact (no boundary intersection, or coincident boundaries) into
+    out[i]: n = unit(O1 - O2) ((1, 0) for coincident centroids), overlap and M from the
+    two support points along n."""
+    dx, dy = x2 - x1, y2 - y1
+    nrm = np.hypot(dx, dy)
+    nx, ny = (-dx / nrm, -dy / nrm) if nrm > 0.0 else (1.0, 0.0)
+    px2, py2 = _support_point(c2, s2, a2, b2, x2, y2, nx, ny)
+    px1, py1 = _support_point(c1, s1, a1, b1, x1, y1, -nx, -ny)
+    out[i, 0] = 1.0
+    out[i, 1] = nx * (px2 - px1) + ny * (py2 - py1)
+    out[i, 2], out[i, 3] = 0.5 * (px1 + px2), 0.5 * (py1 + py2)
+    out[i, 4], out[i, 5] = nx, ny
+
+
+@numba.njit(cache=True, fastmath=False)
 def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
     """Contact of one ellipse pair (world semi-axes, centres, angles) into out[i]."""
     for k in range(6):
@@ -231,6 +247,9 @@ def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
     c2b, s2b = _COS8[(2 * j0) % 8], _COS8[(2 * j0 + 6) % 8]
     r1, r2 = k1 * cb + k2 * sb, k2 * cb - k1 * sb
     r3, r4 = k3 * c2b + k4 * s2b, k4 * c2b - k3 * s2b
+    if big <= 1e-13 * (A11 + A22):  # Q = 0 on all 8 samples, so everywhere: coincident
+        _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, out, i)
+        return
     n_roots = _quartic_real_roots(
         k0 - r1 + r3, 2.0 * r2 - 4.0 * r4, 2.0 * k0 - 6.0 * r3, 2.0 * r2 + 4.0 * r4, k0 + r1 + r3, w
     )
@@ -240,16 +259,8 @@ def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
         one_in_two = q_at_t0 < 0.0
         ex, ey = ddx / a1, ddy / b1
         two_in_one = ex * ex + ey * ey < 1.0
-        if not (one_in_two or two_in_one):
-            return
-        nrm = np.hypot(dx, dy)
-        nx, ny = (-dx / nrm, -dy / nrm) if nrm > 0.0 else (1.0, 0.0)
-        px2, py2 = _support_point(c2, s2, a2, b2, x2, y2, nx, ny)
-        px1, py1 = _support_point(c1, s1, a1, b1, x1, y1, -nx, -ny)
-        out[i, 0] = 1.0
-        out[i, 1] = nx * (px2 - px1) + ny * (py2 - py1)
-        out[i, 2], out[i, 3] = 0.5 * (px1 + px2), 0.5 * (py1 + py2)
-        out[i, 4], out[i, 5] = nx, ny
+        if one_in_two or two_in_one:
+            _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, out, i)
         return
     # intersection points, Newton-polished on Q(t), in world coordinates (w[24:32])
     for k in range(n_roots):

@@ -141,8 +141,12 @@ def _model_metrics(name: str) -> dict | None:
         from ..ml.inference import resolve_model_path
 
         manifest = json.loads((resolve_model_path(name) / "manifest.json").read_text())
-        return manifest.get("metrics")
-    except Exception:  # no model shipped
+        m = manifest["metrics"]
+        for kind in ("pp", "pw"):  # the fields the report quotes
+            m[kind]["test"]["status_accuracy_percent"]
+            m[kind]["test"]["mae"]["overlap"]
+        return m
+    except Exception:  # no model shipped, or no evaluation metrics in its manifest
         return None
 
 

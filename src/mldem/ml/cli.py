@@ -80,6 +80,9 @@ def register(app: typer.Typer) -> None:
         ] = False,
         max_epochs: Annotated[int, typer.Option(help="epoch cap per net")] = 5000,
         max_fail: Annotated[int, typer.Option(help="validation failures before stopping")] = 10,
+        mu: Annotated[
+            float, typer.Option(help="initial LM damping (a resume starts at max(mu, last mu))")
+        ] = 1e-3,
         time_limit: Annotated[
             float | None, typer.Option(help="seconds per net (stop early)")
         ] = None,
@@ -127,6 +130,7 @@ def register(app: typer.Typer) -> None:
             shared_regressor=shared_regressor,
             max_epochs=max_epochs,
             max_fail=max_fail,
+            mu=mu,
             time_limit_s=time_limit,
             max_train=max_train,
             classifier_optimizer=classifier_optimizer,

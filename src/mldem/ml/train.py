@@ -76,6 +76,10 @@ class TrainConfig:
             raise InputError(f"hidden layer widths must be positive integers, got {self.hidden!r}")
         if not (0.0 < self.val_fraction < 1.0):
             raise InputError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
+        if not (0.0 < self.mu < self.mu_max):
+            raise InputError(
+                f"mu (initial LM damping) must be in (0, {self.mu_max}), got {self.mu}"
+            )
         if self.max_epochs < 1 or self.max_fail < 1:
             raise InputError("max_epochs and max_fail must be >= 1")
 
@@ -361,6 +365,13 @@ def train_model(
                 net_cfg = classifier_config(cfg) if cols is None else cfg
                 seed = cfg.seed * 1000 + 17 * j + (kind == "pw")
                 theta0 = _previous_theta(old, kind, fname) if (old and resume) else None
+                prev_mu = (
+                    _previous_summary(old, net_name).get("mu_final") if theta0 is not None else None
+                )
+                if prev_mu is not None and net_cfg.optimizer == "lm":
+                    # a warm start at the small default mu takes one large Gauss-Newton step
+                    # that costs validation error the later epochs rarely win back
+                    net_cfg = replace(net_cfg, mu=max(net_cfg.mu, prev_mu))
                 res = fit_net(spec, xj, y_scaled, net_cfg, seed=seed, log=log, theta0=theta0)
                 if progress:
                     print(
@@ -382,8 +393,11 @@ def train_model(
                     "seconds": res.seconds, "rows": int(len(xj)),
                     "rows_used": int(min(len(xj), net_cfg.max_train or len(xj))),
                 }  # fmt: skip
+                if res.history and "mu" in res.history[-1]:
+                    summary[net_name]["mu_final"] = res.history[-1]["mu"]
                 if theta0 is not None:
                     summary[net_name]["resumed_from"] = _resumed_from(old, net_name, summary)
+                    summary[net_name]["mu_start"] = net_cfg.mu
             nets[f"{kind}/input_scaler"] = xs.to_dict()
     finally:
         if log_file:
@@ -411,6 +425,10 @@ def train_model(
         manifest["pp"]["normal_sign"] = normal_sign
         manifest_path.write_text(json.dumps(manifest, indent=2))
     return out
+
+
+def _previous_summary(old, net_name: str) -> dict:
+    return old.manifest["training"]["nets"].get(net_name, {}) if old is not None else {}
 
 
 def _resumed_from(old, net_name: str, summary: dict) -> dict:

@@ -11,7 +11,8 @@ Two sets of pairs:
 Each set is run through ``_ellipse_kernels.ellipse_ellipse`` ``repeats`` times
 (compile excluded, numba pinned to one thread); the best wall clock
 (time.perf_counter) and best process CPU time (time.process_time) are reported
-as pairs/s and ns per pair, with the touching fraction. ``--save`` writes the
+as pairs/s and ns per pair, with the touching fraction (also to
+benchmarks/results/ellipse_profile.json). ``--save`` writes the
 cases and output rows to an .npz; ``--cases`` reruns on the cases of such a
 file, so that two kernel versions can be compared on identical pairs (the
 engine's trajectory, hence the gathered pairs, depends on the kernel's last bits).
@@ -22,6 +23,9 @@ engine's trajectory, hence the gathered pairs, depends on the kernel's last bits
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import platform
 import sys
 import time
 from pathlib import Path
@@ -87,6 +91,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--save", help="write the cases and output rows of both sets to this .npz")
     ap.add_argument("--cases", help="take the cases from an earlier --save file")
+    ap.add_argument("--out", default=str(HERE / "results" / "ellipse_profile.json"))
     args = ap.parse_args()
     numba.set_num_threads(1)
     if args.cases:
@@ -94,15 +99,20 @@ def main() -> None:
             sets = {n: tuple(d[f"{n}_case{j}"] for j in range(4)) for n in ("sampling", "packing")}
     else:
         sets = {"sampling": sampling_pairs(args.n), "packing": packing_pairs(args.steps)}
-    outs = {}
+    outs, rows = {}, {}
     for name, cases in sets.items():
         row, outs[name] = time_kernel(cases, args.repeats)
+        rows[name] = row
         print(
             f"{name:9s}: {row['pairs']:7d} pairs, touching {row['touching_fraction']:.1%}, "
             f"{row['pairs_per_s_cpu']:12,.0f} pairs/s cpu ({row['ns_per_pair_cpu']:6.1f} ns), "
             f"{row['pairs_per_s_wall']:12,.0f} wall ({row['ns_per_pair_wall']:6.1f} ns)",
             flush=True,
         )
+    info = {"platform": platform.platform(), "cpus": os.cpu_count(),
+            "numba": numba.__version__, "load_average_1min": os.getloadavg()[0]}  # fmt: skip
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps({"machine": info, "sets": rows}, indent=2))
     if args.save:
         np.savez(args.save, **outs, **{f"{n}_case{j}": c for n, cs in sets.items()
                                        for j, c in enumerate(cs)})  # fmt: skip

@@ -14,7 +14,9 @@ Newton on Q(t). Overlap: line-ellipse intersections (quadratics).
 
 Rules (docs/contact-geometry.md): more than two intersections -> the farthest
 pair; one intersection (tangency) -> not touching; no intersection and one
-ellipse inside the other -> containment contact with n = unit(O1 - O2).
+ellipse inside the other -> containment contact with n = unit(O1 - O2);
+coincident boundaries (Q = 0 on all 8 samples, hence everywhere) -> the same
+containment contact.
 
 Kernels fill ``out`` (n, 6) = [touching, overlap, px, py, nx, ny] in place.
 """

@@ -308,8 +308,12 @@ def _blocks(results: dict, out: Path, quick: bool, total_s: float) -> list[tuple
             "p",
             f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
             f"(shared), Python {platform.python_version()}; commit {commit}; "
-            f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')} (runs use one "
-            f"thread); total {total_s:.0f} s."
+            "simulation loops run on one numba thread; "
+            + (
+                f"this call ran for {total_s:.0f} s."
+                if total_s > 0
+                else "report rebuilt from the summaries on disk (--report-only)."
+            )
             + (
                 " Quick mode: reduced sizes and durations, "
                 "numbers are not comparable to the paper's."
@@ -318,7 +322,14 @@ def _blocks(results: dict, out: Path, quick: bool, total_s: float) -> list[tuple
             ),
         )
     )
-    notes = sorted({n for s in results.values() for n in s.get("notes", []) if isinstance(n, str)})
+    notes = sorted(
+        {
+            f"{name}: {n}"
+            for name, s in results.items()
+            for n in s.get("notes", [])
+            if isinstance(n, str)
+        }
+    )
     if notes:
         b.append(("p", "Notes: " + " ".join(notes)))
     b.append(("h", 2, "Our numbers against the paper's"))
@@ -405,9 +416,14 @@ def _blocks(results: dict, out: Path, quick: bool, total_s: float) -> list[tuple
 
 
 def _figure_parts(s: dict):
+    """(subfolder, part with a "figures" list) of a summary; nested cases included."""
     if "packing" in s and isinstance(s["packing"], dict) and "figures" in s["packing"]:
         return [("packing", s["packing"]), ("compression", s["compression"])]
-    return [("", s)]
+    parts = [("", s)]
+    for key in sorted(k for k in s if k.startswith("case")):  # pendulum: one figure per case
+        if isinstance(s[key], dict) and isinstance(s[key].get("figure"), str):
+            parts.append(("", {"figures": [s[key]["figure"]]}))
+    return parts
 
 
 def explanations(results: dict) -> list[str]:

@@ -642,7 +642,7 @@ def paper(
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     ran = {} if report_only else run_all(out, quick, resolver, progress, only)
-    total = time.perf_counter() - start
+    total = 0.0 if report_only else time.perf_counter() - start
     results = collect(out, quick)
     for name, r in ran.items():
         if "error" in r:

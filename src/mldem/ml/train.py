@@ -369,8 +369,9 @@ def train_model(
                     _previous_summary(old, net_name).get("mu_final") if theta0 is not None else None
                 )
                 if prev_mu is not None and net_cfg.optimizer == "lm":
-                    # a warm start at the small default mu takes one large Gauss-Newton step
-                    # that costs validation error the later epochs rarely win back
+                    # continue at the damping the previous run ended with instead of the
+                    # default (on the ellipse-0.5 normals the accepted first step was the
+                    # same either way: measured, see models/README.md)
                     net_cfg = replace(net_cfg, mu=max(net_cfg.mu, prev_mu))
                 res = fit_net(spec, xj, y_scaled, net_cfg, seed=seed, log=log, theta0=theta0)
                 if progress:

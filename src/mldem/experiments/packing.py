@@ -211,19 +211,22 @@ def bed_surface(record, index: int = -1) -> tuple[float, float]:
     return float(np.min(h)), float(np.max(h))
 
 
-def bulk_region(record, box, index: int = -1) -> tuple[float, float, float, float]:
-    """Region of the bed two largest sizes away from the walls and below the lowest surface."""
-    d = 2.0 * float(np.max(record.size))
+def bulk_region(record, box, index: int = -1) -> tuple[float, float, float, float] | None:
+    """Region of the bed a margin away from the walls and below the lowest surface point:
+    two largest sizes, or one, or half of one for shallow beds; None if none fits."""
+    dmax = float(np.max(record.size))
     low, _ = bed_surface(record, index)
-    region = (box[0] + d, box[1] + d, box[2] - d, low - d)
-    if region[3] <= region[1] or region[2] <= region[0]:
-        raise InputError(f"bed too small for a bulk region (lowest surface {low:.3g} m)")
-    return region
+    for margin in (2.0 * dmax, dmax, 0.5 * dmax):
+        region = (box[0] + margin, box[1] + margin, box[2] - margin, low - margin)
+        if region[3] > region[1] and region[2] > region[0]:
+            return region
+    return None
 
 
 def measure_packing(record, res_obj, box) -> dict[str, Any]:
     """Key numbers of a settled packing (last frame)."""
     region = bulk_region(record, box)
+    phi = float("nan") if region is None else packing.packing_fraction_at(record, -1, region)
     z = coordination.coordination_at(record, -1)
     z_exp = coordination.coordination_at(record, -1, resolver=res_obj, expansion=0.01)
     hist = motion.motion_history(record)
@@ -234,7 +237,7 @@ def measure_packing(record, res_obj, box) -> dict[str, Any]:
     outside = (pos[:, 0] < box[0]) | (pos[:, 0] > box[2]) | (pos[:, 1] < box[1])
     tail = record.time >= record.time[-1] - 0.2 * record.time[-1]
     return {
-        "packing_fraction": packing.packing_fraction_at(record, -1, region),
+        "packing_fraction": phi,
         "packing_region_m": region,
         "bed_surface_m": [low, high],
         "mean_coordination": coordination.mean_coordination(z),

@@ -696,9 +696,14 @@ def register_commands(group, app) -> None:
     @app.command(name="paper")
     def paper_command(
         quick: Annotated[bool, typer.Option(help="reduced sizes and durations (minutes)")] = False,
-        out: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path(
-            "results/paper"
-        ),
+        out: Annotated[
+            Path | None,
+            typer.Option(
+                "--out",
+                "-o",
+                help="output folder (default results/paper, --quick: results/paper/quick)",
+            ),
+        ] = None,
         resolver: ResolverOpt = ResolverChoice.both,
         progress: Progress = False,
         only: Annotated[
@@ -715,5 +720,7 @@ def register_commands(group, app) -> None:
         bad = sorted(set(subset or ()) - set(EXPERIMENTS))
         if bad:
             raise InputError(f"--only: unknown experiments {bad}; choose from {list(EXPERIMENTS)}")
+        if out is None:  # quick runs must not overwrite the full runs' summaries
+            out = Path("results/paper/quick" if quick else "results/paper")
         md, page = paper(out, quick, resolver.value, progress, subset, report_only)
         typer.echo(f"wrote {md} and {page}")

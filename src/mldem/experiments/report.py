@@ -283,6 +283,11 @@ def comparison_rows(results: dict) -> list[list[str]]:
     return rows
 
 
+def _bed_top(packing_runs: dict, label: str) -> str:
+    top = packing_runs.get(label, {}).get("bed_surface_m")
+    return "-" if not top else f"{top[1]:.3f}"
+
+
 def _kpa(v):
     return None if v is None else v / 1e3
 
@@ -497,8 +502,8 @@ def explanations(results: dict) -> list[str]:
         out.append(
             f"Compression: peak axial stress NetDEM/GeoDEM = {n / g:.2f} (paper: about 20 % "
             "apart). Each resolver compresses its own packing, so the initial beds differ "
-            f"(lid start {cp['NetDEM'].get('lid_start_m', float('nan')):.3f} vs "
-            f"{cp['GeoDEM'].get('lid_start_m', float('nan')):.3f} m); with kn = 1e7 N/m the "
+            f"(bed tops {_bed_top(pk, 'NetDEM')} vs {_bed_top(pk, 'GeoDEM')} m); with "
+            "kn = 1e7 N/m the "
             "stress rise is set by the strain after first lid contact. NetDEM resolved "
             f"{cp['NetDEM'].get('netdem_fallbacks', 0)} pair evaluations exactly because they "
             "were compressed past the trained range."

@@ -284,7 +284,7 @@ def test_more_than_two_intersections_farthest_pair():
     mid = 0.5 * (hits[i] + hits[j])
     t = (hits[j] - hits[i]) / d[i, j]
     normal = np.array([t[1], -t[0]])
-    normal *= np.sign(normal @ (pose_bar[:2] - mid))
+    normal *= np.sign(normal @ (pose_bar[:2] - pose_u[:2]))  # toward particle 1: n.(O1 - O2) > 0
     assert c is not None
     np.testing.assert_allclose(c.point, mid, atol=1e-10)
     np.testing.assert_allclose(c.normal, normal, atol=1e-10)

@@ -89,22 +89,19 @@ def test_pp_normal_training_targets_are_continuous_across_the_chord_flip():
         np.testing.assert_array_equal(target, normal)
 
 
-def test_pp_normal_sign_rule_of_sampled_labels():
-    """On sampling-region labels the chord rule is recovered exactly from (M, centroid-side n),
-    and the flipped share is the ~1 % seen in the shipped dataset (not 'never')."""
+def test_sampled_labels_follow_the_centroid_rule():
+    """The geometry orients n by n.(O1 - O2) > 0 (docs/contact-geometry.md), so sampled
+    labels have no sign flips, the rule is recovered as 'centroid', and the nets'
+    centroid-side target equals the label."""
     from mldem.ml.sampling import label_pp, sample_pp
 
     shape = Ellipse(0.5)
     raw = sample_pp(shape, shape, 6000, 2.0, np.random.default_rng(4))
     status, tg = label_pp(GeometricResolver(shape), raw)
     c, point, normal = raw[status, 1:3], tg[status, 0:2], tg[status, 3:5]
-    assert features.pp_normal_sign_rule(c, point, normal) == "chord"
-    flipped = np.einsum("ij,ij->i", normal, c) > 0
-    assert 0.003 < flipped.mean() < 0.05
-    target = features.pp_normal_centroid_side(c, normal)
-    np.testing.assert_array_equal(features.pp_normal_chord_rule(point, target), normal)
-    # the flip happens where n.(O1 - O2) is far from 0, so the centroid-side sign is robust
-    assert np.abs(np.einsum("ij,ij->i", normal, c) / np.hypot(*c.T)).min() > 0.2
+    assert features.pp_normal_sign_rule(c, point, normal) == "centroid"
+    assert (np.einsum("ij,ij->i", normal, c) < 0).all()  # c = O2 - O1 in the object frame
+    np.testing.assert_array_equal(features.pp_normal_centroid_side(c, normal), normal)
 
 
 def test_pp_normal_sign_rule_refuses_inconsistent_labels():

@@ -94,29 +94,27 @@ def test_parity_with_geometric_resolver(tiny):
     assert np.all(a.overlap[both] >= 0)
 
 
-def test_normal_nets_train_on_centroid_side_and_predict_the_labels_rule(tiny):
-    """The manifest records the labels' normal rule; the nets' centroid-side normals are
-    re-signed by it, so predicted pp normals obey n.(O1 - M) >= 0 like the labels."""
-    from mldem.ml import export
+def test_normal_nets_predict_the_labels_rule(tiny, tmp_path):
+    """The manifest records the labels' normal rule ("centroid" for the current geometry:
+    n.(O1 - O2) > 0); the nets' normals are used as they are. A legacy "chord" model
+    gets its normals re-signed so that n.(O1 - M) >= 0, as its labels had."""
+    import shutil
 
     out, ds, _ = tiny
-    assert json.loads((out / "manifest.json").read_text())["pp"]["normal_sign"] == "chord"
-    model = NetworkModel.load(out, dtype=np.float64)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["pp"]["normal_sign"] == "centroid"
     raw = ds.split("pp", "test")[0]
-    status, f = model.predict_pp_raw(raw)
+    status, f = NetworkModel.load(out, dtype=np.float64).predict_pp_raw(raw)
     assert status.sum() > 100
-    assert np.all(np.einsum("ij,ij->i", f[status, 3:5], f[status, 0:2]) <= 0.0)
-    # the raw net outputs are the centroid-side normals: n.(O1 - O2) > 0 for most rows
-    loaded = export.load_model(out)
-    x = loaded.input_scalers["pp"].forward(_pp_in(raw[status]))
-    from mldem.ml.inference import _mlp
+    assert np.mean(np.einsum("ij,ij->i", f[status, 3:5], -raw[status, 1:3]) > 0) > 0.99
 
-    nx = next(n for n in loaded.nets["pp"] if n.name == "normal_x")
-    ny = next(n for n in loaded.nets["pp"] if n.name == "normal_y")
-    n_raw = np.column_stack(
-        [n.output_scaler.inverse(_mlp(n.layers, x, False))[:, 0] for n in (nx, ny)]
-    )
-    assert np.mean(np.einsum("ij,ij->i", n_raw, -raw[status, 1:3]) > 0) > 0.99
+    legacy = tmp_path / "legacy"
+    shutil.copytree(out, legacy)
+    manifest["pp"]["normal_sign"] = "chord"
+    (legacy / "manifest.json").write_text(json.dumps(manifest))
+    status_l, f_l = NetworkModel.load(legacy, dtype=np.float64).predict_pp_raw(raw)
+    np.testing.assert_array_equal(status_l, status)
+    assert np.all(np.einsum("ij,ij->i", f_l[status, 3:5], f_l[status, 0:2]) <= 0.0)
 
 
 def test_swapping_particles_flips_only_the_normal(tiny):

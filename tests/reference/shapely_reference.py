@@ -120,7 +120,7 @@ def reference_pair(
     tangent = _unit(i2 - i1)
     normal = np.array([tangent[1], -tangent[0]])  # tangent rotated clockwise
     mid = 0.5 * (i1 + i2)
-    if normal @ (o1 - mid) < 0.0:
+    if normal @ (o1 - o2) < 0.0:  # toward particle 1
         normal = -normal
     half = 4.0 * (size1 * shape1.bounding_radius + size2 * shape2.bounding_radius)
     n1 = _line_hit(ring1, poly2, mid, normal, half)

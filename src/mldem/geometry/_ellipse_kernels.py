@@ -297,7 +297,7 @@ def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
     tx, ty = (ix2 - ix1) / chord, (iy2 - iy1) / chord
     nx, ny = ty, -tx  # tangent rotated clockwise
     mx, my = 0.5 * (ix1 + ix2), 0.5 * (iy1 + iy2)
-    if nx * (x1 - mx) + ny * (y1 - my) < 0.0:
+    if nx * (x1 - x2) + ny * (y1 - y2) < 0.0:  # toward particle 1: n.(O1 - O2) > 0
         nx, ny = -nx, -ny
     ra1, rb1, ra2, rb2 = 1.0 / a1, 1.0 / b1, 1.0 / a2, 1.0 / b2
     sn1 = _line_hit(mx, my, nx, ny, c1, s1, ra1, rb1, x1, y1, c2, s2, ra2, rb2, x2, y2)

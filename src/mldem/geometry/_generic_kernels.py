@@ -881,7 +881,7 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known):
     tx, ty = (cross[bj, 0] - cross[bi, 0]) / d, (cross[bj, 1] - cross[bi, 1]) / d
     nx, ny = ty, -tx  # tangent rotated clockwise
     mx, my = 0.5 * (cross[bi, 0] + cross[bj, 0]), 0.5 * (cross[bi, 1] + cross[bj, 1])
-    if nx * (0.0 - mx) + ny * (0.0 - my) < 0.0:
+    if nx * x2 + ny * y2 > 0.0:  # toward particle 1 (the origin): n.(O1 - O2) > 0
         nx, ny = -nx, -ny
     ax, ay = _line_hit(s1, s2, f1, f2, mx, my, nx, ny, -1.0, roots)
     bx, by = _line_hit(s2, s1, f2, f1, mx, my, nx, ny, 1.0, roots)

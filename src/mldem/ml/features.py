@@ -16,15 +16,13 @@ alpha = pi.
 Outputs (Appendix A), all in the standardized frame: pp
 ``[px, py, overlap, nx, ny]``; pw ``[px, py, overlap]``.
 
-Normal sign. The exact labels orient n by the paper's rule n . (O1 - M) > 0
-("chord" rule). Where the object's centroid O1 lies beyond the chord I1 I2
-(deep overlaps with the cue's long axis toward the object; about 1.4 % of the
-touching ellipse-0.5 samples of the sampling region) that rule flips n, so the
-labelled normal jumps by 2 across the surface n . M = 0 of the input space, a
-discontinuity a small tanh net cannot fit. The normal nets are therefore
-trained on the "centroid-side" normal (n . (O1 - O2) > 0, continuous there),
-and inference re-applies the labels' rule from the predicted contact point
-(:func:`pp_normal_chord_rule`).
+Normal sign. The exact labels orient n by n . (O1 - O2) > 0 ("centroid" rule,
+docs/contact-geometry.md). Datasets labelled by earlier versions used
+n . (O1 - M) > 0 ("chord" rule), which flips n where the object's centroid O1
+lies beyond the chord I1 I2 (about 1.4 % of the touching ellipse-0.5 samples),
+a jump a small tanh net cannot fit. The normal nets always train on the
+centroid-side normal; a model whose manifest says "chord" has inference
+re-apply that rule from the predicted contact point (:func:`pp_normal_chord_rule`).
 """
 
 from __future__ import annotations

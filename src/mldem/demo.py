@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
+import typer
 
 from .geometry import GeometricResolver
 from .shapes import Ellipse, FourierShape, Polygon, Shape
@@ -54,7 +56,15 @@ def demo_cases() -> list[tuple[str, Shape, float, tuple, Shape | None, float, tu
         ("ellipse - ellipse", ell, 1.0, (0.0, 0.0, 0.3), ell, 1.6, (1.05, 0.62, 2.0)),
         ("ellipse - wall", ell, 1.0, (0.0, 0.32, 0.5), None, 0.0, (0.1, 0.0)),
         ("grain-1 - grain-1", grain, 1.0, (0.0, 0.0, 0.0), grain, 1.4, (1.1, 0.3, 1.0)),
-        ("polygon notch - ellipse (4 crossings)", notch, 1.0, (0.0, 0.0, 0.0), ell, 1.2, (0.0, 0.85, 1.5708)),
+        (
+            "polygon notch - ellipse (4 crossings)",
+            notch,
+            1.0,
+            (0.0, 0.0, 0.0),
+            ell,
+            1.2,
+            (0.0, 0.85, 1.5708),
+        ),
         ("grain-1 - wall", grain, 1.0, (0.0, 0.28, 0.7), None, 0.0, (0.0, 0.0)),
         ("polygon - grain-1", notch, 1.3, (0.0, 0.0, 0.4), grain, 1.0, (0.75, 0.95, 0.0)),
     ]
@@ -100,7 +110,9 @@ def draw_contact_demo(out_dir: str | Path) -> Path:
         ax.set_aspect("equal")
         ax.margins(0.1)
     axes.flat[0].legend(fontsize=7, loc="lower left")
-    fig.suptitle("mldem GeoDEM: contact point (black), normal toward particle 1 (red), overlap (green)")
+    fig.suptitle(
+        "mldem GeoDEM: contact point (black), normal toward particle 1 (red), overlap (green)"
+    )
     fig.tight_layout()
     path = out / "contact_geometry.png"
     fig.savefig(path, dpi=120)
@@ -110,10 +122,11 @@ def draw_contact_demo(out_dir: str | Path) -> Path:
 
 def register(app) -> None:
     """Add the ``demo`` command to the mldem CLI."""
-    import typer
 
     @app.command()
-    def demo(out: Path = typer.Option(Path("results/demo"), help="output folder")) -> None:
-        """Draw exact contact geometry for a few particle pairs (results/demo/contact_geometry.png)."""
+    def demo(
+        out: Annotated[Path, typer.Option(help="output folder")] = Path("results/demo"),
+    ) -> None:
+        """Draw exact contact geometry for six particle pairs (OUT/contact_geometry.png)."""
         path = draw_contact_demo(out)
         typer.echo(f"wrote {path}")

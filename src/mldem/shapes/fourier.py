@@ -48,11 +48,14 @@ class FourierShape(Shape):
         if np.min(r) <= 0.0:
             k = int(np.argmin(r))
             raise InputError(
-                f"FourierShape radius must be positive, got r = {r[k]:.4g} at theta = {theta[k]:.4f} rad"
+                f"FourierShape radius must be positive, got r = {r[k]:.4g} "
+                f"at theta = {theta[k]:.4f} rad"
             )
         w = 2.0 * np.pi / _N_QUAD
         area = 0.5 * np.sum(r**2) * w
-        cen = np.array([np.sum(r**3 * np.cos(theta)), np.sum(r**3 * np.sin(theta))]) * w / (3 * area)
+        cen = (
+            np.array([np.sum(r**3 * np.cos(theta)), np.sum(r**3 * np.sin(theta))]) * w / (3 * area)
+        )
         self._pole_offset = cen  # centroid of the unscaled series, relative to the pole
         self.scale = float(np.sqrt(UNIT_AREA / area))
         polar_pole = 0.25 * np.sum(r**4) * w
@@ -67,7 +70,9 @@ class FourierShape(Shape):
                 f"at theta = {theta[k]:.4f} rad"
             )
         fine = np.linspace(0.0, 2.0 * np.pi, 1 << 16, endpoint=False)
-        self._bounding = float(np.max(np.hypot(*self._point_and_derivative(fine)[0].T)) * (1 + 1e-8))
+        self._bounding = float(
+            np.max(np.hypot(*self._point_and_derivative(fine)[0].T)) * (1 + 1e-8)
+        )
         phi = np.unwrap(np.arctan2(p[:, 1], p[:, 0]))
         self._phi_table = phi
         self._theta_table = theta
@@ -89,8 +94,11 @@ class FourierShape(Shape):
         to D_8 = ``roughness`` for n = 4..7, and D_n = D_8 (n / 8)^-2 above 8
         (ours: the decay beyond 8 is a modelling choice). Phases uniform from ``seed``.
         """
-        for name, val in (("elongation", elongation), ("irregularity", irregularity),
-                          ("roughness", roughness)):
+        for name, val in (
+            ("elongation", elongation),
+            ("irregularity", irregularity),
+            ("roughness", roughness),
+        ):
             if not np.isfinite(val) or not 0.0 <= val < 0.5:
                 raise InputError(f"FourierShape {name} must be in [0, 0.5), got {val!r}")
         if int(n_harmonics) < 8:
@@ -166,8 +174,11 @@ class FourierShape(Shape):
         ph = np.asarray(phi, dtype=float)
         base = self._phi_table[0]
         wrapped = base + np.mod(ph - base, 2.0 * np.pi)
-        th = np.interp(wrapped, np.append(self._phi_table, base + 2 * np.pi),
-                       np.append(self._theta_table, 2 * np.pi))
+        th = np.interp(
+            wrapped,
+            np.append(self._phi_table, base + 2 * np.pi),
+            np.append(self._theta_table, 2 * np.pi),
+        )
         for _ in range(4):  # Newton on angle(p(theta)) = phi
             p, dp = self._point_and_derivative(th)
             ang = np.arctan2(p[..., 1], p[..., 0])

@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/mldem demo --out results/demo
+	NUMBA_CACHE_DIR=$(CURDIR)/.numba_cache $(BIN)/mldem demo --out results/demo
 	NUMBA_CACHE_DIR=$(CURDIR)/.numba_cache $(BIN)/mldem paper --quick
 
 test: $(STAMP)

@@ -43,6 +43,28 @@ def _broadcast(n: int, *arrays: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def pair_inputs(size1, pose1, size2, pose2):
+    """Validated, broadcast pair inputs: (s1 (n,), p1 (n, 3), s2, p2, scalar)."""
+    s1, p1, scalar1 = _as_pairs(size1, pose1, "particle 1")
+    s2, p2, scalar2 = _as_pairs(size2, pose2, "particle 2")
+    n = max(len(s1), len(s2), len(p1), len(p2))
+    s1, p1, s2, p2 = _broadcast(n, s1, p1, s2, p2)
+    return s1, p1, s2, p2, scalar1 and scalar2
+
+
+def wall_inputs(size, pose, alpha, d_o):
+    """Validated, broadcast wall inputs: (s (n,), p (n, 3), wall (n, 2) = [alpha, d_o], scalar)."""
+    s, p, scalar = _as_pairs(size, pose, "particle")
+    al = np.atleast_1d(np.asarray(alpha, dtype=float))
+    do = np.atleast_1d(np.asarray(d_o, dtype=float))
+    if not (np.all(np.isfinite(al)) and np.all(np.isfinite(do))):
+        raise InputError("wall alpha and d_o must be finite")
+    n = max(len(s), len(p), len(al), len(do))
+    s, p, al, do = _broadcast(n, s, p, al, do)
+    wall = np.ascontiguousarray(np.column_stack([al, do]))
+    return s, p, wall, scalar and np.ndim(alpha) == 0 and np.ndim(d_o) == 0
+
+
 class GeometricResolver:
     """Exact contact features for one shape, or a (shape_1, shape_2) pair.
 
@@ -82,29 +104,21 @@ class GeometricResolver:
 
     def particle_particle(self, size1, pose1, size2, pose2) -> Contact | None | ContactBatch:
         """Contact between particle 1 (shape_1) and particle 2 (shape_2), sizes in metres."""
-        s1, p1, scalar1 = _as_pairs(size1, pose1, "particle 1")
-        s2, p2, scalar2 = _as_pairs(size2, pose2, "particle 2")
-        n = max(len(s1), len(s2), len(p1), len(p2))
-        s1, p1, s2, p2 = _broadcast(n, s1, p1, s2, p2)
+        s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)
+        n = len(s1)
         out = np.zeros((n, OUT_WIDTH))
         self.particle_particle_into(s1, p1, s2, p2, out)
         batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
-        return batch[0] if (scalar1 and scalar2) else batch
+        return batch[0] if scalar else batch
 
     def particle_wall(self, size, pose, alpha, d_o) -> Contact | None | ContactBatch:
         """Contact between a particle of shape_1 and the wall line (alpha, d_o)."""
-        s, p, scalar = _as_pairs(size, pose, "particle")
-        al = np.atleast_1d(np.asarray(alpha, dtype=float))
-        do = np.atleast_1d(np.asarray(d_o, dtype=float))
-        if not (np.all(np.isfinite(al)) and np.all(np.isfinite(do))):
-            raise InputError("wall alpha and d_o must be finite")
-        n = max(len(s), len(p), len(al), len(do))
-        s, p, al, do = _broadcast(n, s, p, al, do)
-        wall = np.ascontiguousarray(np.column_stack([al, do]))
+        s, p, wall, scalar = wall_inputs(size, pose, alpha, d_o)
+        n = len(s)
         out = np.zeros((n, OUT_WIDTH))
         self.particle_wall_into(s, p, wall, out)
         batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
-        return batch[0] if (scalar and np.ndim(alpha) == 0 and np.ndim(d_o) == 0) else batch
+        return batch[0] if scalar else batch
 
     # ------------------------------------------------ fast path (trusted input)
     def particle_particle_into(self, size1, pose1, size2, pose2, out) -> None:

@@ -25,7 +25,7 @@ from ..errors import InputError
 from ..geometry import ContactBatch, GeometricResolver
 from ..geometry.frame import pair_to_world, to_standard_pair, to_standard_wall, wall_to_world
 from ..geometry.records import OUT_WIDTH
-from ..geometry.resolver import _as_pairs, _broadcast
+from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Shape
 from . import export, features
 
@@ -137,6 +137,14 @@ def _subframe(frame, idx: np.ndarray):
     return type(frame)(frame.origin[idx], frame.angle[idx], frame.scale[idx], frame.swapped[idx])
 
 
+def _store_rows(out: np.ndarray, rows, overlap, point, normal) -> None:
+    """Write touching contacts into rows of a kernel-layout (n, 6) array (records.py)."""
+    out[rows, 0] = 1.0
+    out[rows, 1] = overlap
+    out[rows, 2:4] = point
+    out[rows, 4:6] = normal
+
+
 class NetworkResolver:
     """Learned contact resolver with the GeometricResolver's interface (paper Sections 3-4).
 
@@ -196,10 +204,8 @@ class NetworkResolver:
 
     def particle_particle(self, size1, pose1, size2, pose2):
         """Contact between particle 1 and particle 2 (sizes in metres, poses (x, y, angle))."""
-        s1, p1, sc1 = _as_pairs(size1, pose1, "particle 1")
-        s2, p2, sc2 = _as_pairs(size2, pose2, "particle 2")
-        n = max(len(s1), len(s2), len(p1), len(p2))
-        s1, p1, s2, p2 = _broadcast(n, s1, p1, s2, p2)
+        s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)
+        n = len(s1)
         rel, cue, _, frame = to_standard_pair(s1, p1, s2, p2)
         dist = np.hypot(cue[:, 0], cue[:, 1])
         rng = self.model.ranges["pp"]
@@ -221,29 +227,19 @@ class NetworkResolver:
             point, normal, overlap = pair_to_world(
                 _subframe(frame, i), f[:, 0:2], normal, np.maximum(f[:, 2], 0.0)
             )
-            out[i, 0] = 1.0
-            out[i, 1] = overlap
-            out[i, 2:4] = point
-            out[i, 4:6] = normal
+            _store_rows(out, i, overlap, point, normal)
         if outside.any():
             j = np.flatnonzero(outside)
-            geo = self._geo.particle_particle(s1[j], p1[j], s2[j], p2[j])
-            out[j, 0] = geo.touching
-            out[j, 1] = geo.overlap
-            out[j, 2:4] = np.nan_to_num(geo.point)
-            out[j, 4:6] = np.nan_to_num(geo.normal)
+            exact = np.zeros((len(j), OUT_WIDTH))
+            self._geo.particle_particle_into(s1[j], p1[j], s2[j], p2[j], exact)
+            out[j] = exact
         batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
-        return batch[0] if (sc1 and sc2) else batch
+        return batch[0] if scalar else batch
 
     def particle_wall(self, size, pose, alpha, d_o):
         """Contact between a particle and the wall x sin(alpha) - y cos(alpha) - d_o = 0."""
-        s, p, scalar = _as_pairs(size, pose, "particle")
-        al = np.atleast_1d(np.asarray(alpha, dtype=float))
-        do = np.atleast_1d(np.asarray(d_o, dtype=float))
-        if not (np.all(np.isfinite(al)) and np.all(np.isfinite(do))):
-            raise InputError("wall alpha and d_o must be finite")
-        n = max(len(s), len(p), len(al), len(do))
-        s, p, al, do = _broadcast(n, s, p, al, do)
+        s, p, wall, scalar = wall_inputs(size, pose, alpha, d_o)
+        n, al, do = len(s), wall[:, 0], wall[:, 1]
         a_local, d_local, frame = to_standard_wall(s, p, al, do)
         dist = np.abs(d_local)
         lo, hi = self.model.ranges["pw"]["distance"]
@@ -263,16 +259,11 @@ class NetworkResolver:
             point, normal, overlap = wall_to_world(
                 _subframe(frame, i), f[:, 0:2], normal, np.maximum(f[:, 2], 0.0)
             )
-            out[i, 0] = 1.0
-            out[i, 1] = overlap
-            out[i, 2:4] = point
-            out[i, 4:6] = normal
+            _store_rows(out, i, overlap, point, normal)
         if outside.any():
             j = np.flatnonzero(outside)
-            geo = self._geo.particle_wall(s[j], p[j], al[j], do[j])
-            out[j, 0] = geo.touching
-            out[j, 1] = geo.overlap
-            out[j, 2:4] = np.nan_to_num(geo.point)
-            out[j, 4:6] = np.nan_to_num(geo.normal)
+            exact = np.zeros((len(j), OUT_WIDTH))
+            self._geo.particle_wall_into(s[j], p[j], np.ascontiguousarray(wall[j]), exact)
+            out[j] = exact
         batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
-        return batch[0] if (scalar and np.ndim(alpha) == 0 and np.ndim(d_o) == 0) else batch
+        return batch[0] if scalar else batch

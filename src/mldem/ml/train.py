@@ -109,14 +109,47 @@ def _targets(spec: NetSpec, y: torch.Tensor) -> torch.Tensor:
     return math.sqrt(2.0) * y[:, 1:2] if spec.output == "softmax" else y
 
 
+class _EarlyStop:
+    """Best-validation tracking, per-epoch log and the stop rules shared by all optimizers
+    (trainlm-style: stop after ``max_fail`` epochs without a new best, or past the time limit)."""
+
+    def __init__(self, cfg: TrainConfig, log, t0: float, val0: float, theta0):
+        self.cfg, self.log, self.t0 = cfg, log, t0
+        self.best = (val0, theta0.clone(), 0)
+        self.fails = 0
+        self.history: list[dict] = []
+
+    def end_epoch(self, epoch: int, theta, perf: float, val: float, **extra) -> str | None:
+        """Record one epoch; return the stop reason, or None to go on."""
+        if val < self.best[0]:
+            self.best, self.fails = (val, theta.clone(), epoch), 0
+        else:
+            self.fails += 1
+        rec = {"epoch": epoch, "train_mse": perf, "val_mse": val, **extra,
+               "seconds": time.perf_counter() - self.t0}  # fmt: skip
+        self.history.append(rec)
+        if self.log:
+            self.log(rec)
+        if self.fails >= self.cfg.max_fail:
+            return "validation"
+        limit = self.cfg.time_limit_s
+        if limit is not None and time.perf_counter() - self.t0 > limit:
+            return "time_limit"
+        return None
+
+    def result(self, epoch: int, stop: str, perf: float) -> FitResult:
+        val, theta, best_epoch = self.best
+        seconds = time.perf_counter() - self.t0
+        return FitResult(theta, epoch, stop, best_epoch, perf, val, seconds, self.history)
+
+
 def _fit_lm(spec, theta, xt, yt, xv, yv, cfg: TrainConfig, log, t0) -> FitResult:
     P = spec.n_params
     eye = torch.eye(P, dtype=torch.float64)
     mu = cfg.mu
     perf = _mse(spec, theta, xt, yt, cfg.chunk)
-    best = (_mse(spec, theta, xv, yv, cfg.chunk), theta.clone(), 0)
-    fails, stop, epoch = 0, "max_epochs", 0
-    history = []
+    tracker = _EarlyStop(cfg, log, t0, _mse(spec, theta, xv, yv, cfg.chunk), theta)
+    stop, epoch = None, 0
     for epoch in range(1, cfg.max_epochs + 1):
         jj = torch.zeros(P, P, dtype=torch.float64)
         je = torch.zeros(P, dtype=torch.float64)
@@ -147,24 +180,10 @@ def _fit_lm(spec, theta, xt, yt, xv, yv, cfg: TrainConfig, log, t0) -> FitResult
             stop = "mu_max"
             break
         val = _mse(spec, theta, xv, yv, cfg.chunk)
-        if val < best[0]:
-            best, fails = (val, theta.clone(), epoch), 0
-        else:
-            fails += 1
-        rec = {"epoch": epoch, "train_mse": perf, "val_mse": val, "mu": mu, "grad": grad,
-               "seconds": time.perf_counter() - t0}  # fmt: skip
-        history.append(rec)
-        if log:
-            log(rec)
-        if fails >= cfg.max_fail:
-            stop = "validation"
+        stop = tracker.end_epoch(epoch, theta, perf, val, mu=mu, grad=grad)
+        if stop:
             break
-        if cfg.time_limit_s is not None and time.perf_counter() - t0 > cfg.time_limit_s:
-            stop = "time_limit"
-            break
-    return FitResult(
-        best[1], epoch, stop, best[2], perf, best[0], time.perf_counter() - t0, history
-    )
+    return tracker.result(epoch, stop or "max_epochs", perf)
 
 
 def _loss_fn(spec: NetSpec, cfg: TrainConfig, theta, x, y):
@@ -188,8 +207,8 @@ def _fit_torch_opt(spec, theta, xt, yt, xv, yv, cfg: TrainConfig, log, t0, gen) 
         else torch.optim.Adam([theta], lr=cfg.lr)
     )
     yvt = _targets(spec, yv)
-    best = (math.inf, theta.detach().clone(), 0)
-    fails, stop, epoch, history = 0, "max_epochs", 0, []
+    tracker = _EarlyStop(cfg, log, t0, math.inf, theta.detach())
+    stop, epoch = None, 0
     for epoch in range(1, cfg.max_epochs + 1):
         if lbfgs:
 
@@ -211,24 +230,10 @@ def _fit_torch_opt(spec, theta, xt, yt, xv, yv, cfg: TrainConfig, log, t0, gen) 
             th = theta.detach()
             perf = _mse(spec, th, xt, _targets(spec, yt), cfg.chunk)
             val = _mse(spec, th, xv, yvt, cfg.chunk)
-        if val < best[0]:
-            best, fails = (val, th.clone(), epoch), 0
-        else:
-            fails += 1
-        rec = {"epoch": epoch, "train_mse": perf, "val_mse": val,
-               "seconds": time.perf_counter() - t0}  # fmt: skip
-        history.append(rec)
-        if log:
-            log(rec)
-        if fails >= cfg.max_fail:
-            stop = "validation"
+        stop = tracker.end_epoch(epoch, th, perf, val)
+        if stop:
             break
-        if cfg.time_limit_s is not None and time.perf_counter() - t0 > cfg.time_limit_s:
-            stop = "time_limit"
-            break
-    return FitResult(
-        best[1], epoch, stop, best[2], perf, best[0], time.perf_counter() - t0, history
-    )
+    return tracker.result(epoch, stop or "max_epochs", perf)
 
 
 def classifier_config(cfg: TrainConfig) -> TrainConfig:

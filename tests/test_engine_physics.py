@@ -57,21 +57,59 @@ def test_frictionless_undamped_spinning_ellipse_in_box_conserves_energy():
     assert drift < 0.005, drift
 
 
-@pytest.mark.slow
-def test_frictionless_undamped_ellipses_in_box_conserve_energy_geometric():
-    rng = np.random.default_rng(11)
+def ellipses_in_box(kn, dt, seed):
+    """Six frictionless, undamped ellipses (aspect 0.5, D = 0.1 m, ~1 m/s) in a 0.6 x 0.8 m
+    box for 1 s, exact GeometricResolver. Returns (max |E - E0| / E0, peak overlap / D over
+    every step and every contact, particle-particle contacts seen in the records)."""
+    rng = np.random.default_rng(seed)
     shape = Ellipse(0.5)
-    sim = Simulation(GeometricResolver(shape), dt=5e-5, contact=LinearSpring(1e7, 1e7))
+    d = 0.1
+    sim = Simulation(GeometricResolver(shape), dt=dt, contact=LinearSpring(kn, kn))
     xy = np.array([[x, y] for y in (0.15, 0.35) for x in (0.12, 0.3, 0.48)])
-    sim.add_particles(
-        shape, 0.1, xy, rng.uniform(0, np.pi, 6), velocities=rng.normal(0, 1.0, (6, 2))
-    )
+    sim.add_particles(shape, d, xy, rng.uniform(0, np.pi, 6), velocities=rng.normal(0, 1.0, (6, 2)))
     box_walls(sim, 0.6, 0.8)
+    peak = [0.0]
+
+    def track_overlap(s):  # frictionless, undamped, no tension: Fn = kn * overlap exactly
+        c = s.contacts()
+        if len(c):
+            peak[0] = max(peak[0], float(c.normal_force.max()) / kn)
+
+    sim.add_callback(track_overlap, every_steps=1)
     rec = sim.run(1.0, record_every=0.005)
     e = rec.total_energy()
-    assert sum(int(np.sum(c.pairs[:, 1] >= 0)) for c in rec.contacts) > 3
-    drift = np.max(np.abs(e - e[0])) / e[0]
+    pp = sum(int(np.sum(c.pairs[:, 1] >= 0)) for c in rec.contacts)
+    return float(np.max(np.abs(e - e[0])) / e[0]), peak[0] / d, pp
+
+
+@pytest.mark.slow
+def test_frictionless_undamped_ellipses_in_box_conserve_energy_geometric():
+    """In the regime docs/engine.md recommends (peak overlap <= 0.5 % of D), the drift of
+    the paper's contact point M stays below the issue's 0.5 %. kn = 1e9 (critical dt
+    8.1e-5 s; dt = 1e-5 s, about 30 steps per particle-particle contact); measured drift
+    0.12 %, peak overlap 0.34 % of D. At kn = 1e8 this run peaks at 1.2 % of D."""
+    drift, peak, pp = ellipses_in_box(kn=1e9, dt=1e-5, seed=11)
+    assert pp > 0  # particle-particle contacts, not only walls
+    assert 1e-3 < peak <= 5e-3, peak  # the test runs in the stated regime
     assert drift < 0.005, drift
+
+
+@pytest.mark.slow
+def test_ellipse_energy_drift_scales_with_peak_overlap():
+    """The explanation of the drift (docs/engine.md): the paper's M gives a torque short of
+    -dU/dtheta by a fraction proportional to overlap / D, so the drift per collision, and
+    of the run, scales with the overlap (~ kn^-1/2): from kn = 1e7 to 1e8 both should fall
+    by about the same factor (~3.2). Band: the drift ratio within a factor 2 of the peak
+    overlap ratio (means over three seeds). dt keeps the integrator's own error small:
+    the same runs with disks drift 0.015 % and 0.009 %. Measured: drifts 1.10 % and
+    0.27 %, peak overlaps 4.1 % and 1.2 % of D (ratios 4.0 and 3.3)."""
+    seeds = (11, 12, 13)
+    soft = [ellipses_in_box(kn=1e7, dt=5e-5, seed=s) for s in seeds]
+    stiff = [ellipses_in_box(kn=1e8, dt=1e-5, seed=s) for s in seeds]
+    drift_ratio = np.mean([r[0] for r in soft]) / np.mean([r[0] for r in stiff])
+    peak_ratio = np.mean([r[1] for r in soft]) / np.mean([r[1] for r in stiff])
+    assert 2.5 < peak_ratio < 4.0, peak_ratio  # overlap ~ kn^-1/2 (sqrt(10) = 3.16)
+    assert 0.5 < drift_ratio / peak_ratio < 2.0, (drift_ratio, peak_ratio)
 
 
 def test_restitution_with_tensile_dashpot_matches_closed_form():

@@ -57,12 +57,12 @@ def test_frictionless_undamped_spinning_ellipse_in_box_conserves_energy():
     assert drift < 0.005, drift
 
 
-def ellipses_in_box(kn, dt, seed):
-    """Six frictionless, undamped ellipses (aspect 0.5, D = 0.1 m, ~1 m/s) in a 0.6 x 0.8 m
-    box for 1 s, exact GeometricResolver. Returns (max |E - E0| / E0, peak overlap / D over
-    every step and every contact, particle-particle contacts seen in the records)."""
+def ellipses_in_box(kn, dt, seed, aspect=0.5):
+    """Six frictionless, undamped ellipses (aspect 0.5; 1.0: disks; D = 0.1 m, ~1 m/s) in a
+    0.6 x 0.8 m box for 1 s, exact GeometricResolver. Returns (max |E - E0| / E0, peak
+    overlap / D over every step and every contact, particle-particle contacts recorded)."""
     rng = np.random.default_rng(seed)
-    shape = Ellipse(0.5)
+    shape = Ellipse(aspect)
     d = 0.1
     sim = Simulation(GeometricResolver(shape), dt=dt, contact=LinearSpring(kn, kn))
     xy = np.array([[x, y] for y in (0.15, 0.35) for x in (0.12, 0.3, 0.48)])

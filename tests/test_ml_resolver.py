@@ -228,3 +228,87 @@ def test_inference_needs_no_torch(tiny):
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
+
+
+def _mixed_world_pairs(rng, n):
+    """World pairs spread over all three codes: apart, nets, and fallback (ratio > r_max
+    or centroids closer than r_lower)."""
+    s1 = rng.uniform(0.02, 0.05, n)
+    s2 = s1 * rng.uniform(0.4, 2.6, n)
+    p1 = np.column_stack([rng.uniform(-1, 1, (n, 2)), rng.uniform(-7, 7, n)])
+    ang = rng.uniform(0, 2 * np.pi, n)
+    r = 0.5 * (s1 + s2) * rng.uniform(0.2, 1.6, n)
+    p2 = np.column_stack([p1[:, 0] + r * np.cos(ang), p1[:, 1] + r * np.sin(ang),
+                          rng.uniform(-7, 7, n)])  # fmt: skip
+    return s1, p1, s2, p2
+
+
+def _check_against_reference(got, ref, code, margin, s, atol_rel, exact_rows):
+    """Fast path vs reference: identical codes/status away from the decision surface,
+    features within atol_rel * size, fallback rows exact."""
+    net_rows = code == 1
+    decided = net_rows & (np.abs(margin) > 1e-4)
+    np.testing.assert_array_equal(got[decided, 0], ref[decided, 0])
+    np.testing.assert_array_equal(got[code == 0], 0.0)
+    both = (got[:, 0] == 1) & (ref[:, 0] == 1) & net_rows
+    assert both.sum() > 50
+    scale = np.column_stack([np.ones_like(s), s, s, s, np.ones_like(s), np.ones_like(s)])
+    np.testing.assert_allclose(got[both] / scale[both], ref[both] / scale[both], atol=atol_rel)
+    fb = code == 2
+    assert fb.sum() > 10
+    np.testing.assert_allclose(got[fb], exact_rows[fb], atol=1e-12)
+
+
+@pytest.mark.parametrize("dtype, atol", [(np.float64, 1e-10), (np.float32, 2e-4)])
+def test_fast_path_matches_the_slow_reference(tiny, dtype, atol):
+    """The numba + stacked-net path against one float64 MLP per net through frame.py."""
+    from mldem.geometry.records import OUT_WIDTH
+    from mldem.ml import export
+    from tests.reference.net_resolver import reference_pairs, reference_walls
+
+    out, _, _ = tiny
+    loaded = export.load_model(out)
+    net = NetworkResolver.load(out, dtype=dtype)
+    geo = GeometricResolver(SHAPE)
+    rng = np.random.default_rng(12)
+    s1, p1, s2, p2 = _mixed_world_pairs(rng, 4000)
+    got = np.full((len(s1), OUT_WIDTH), np.nan)
+    net.particle_particle_into(s1, p1, s2, p2, got)
+    ref, code, margin = reference_pairs(loaded, s1, p1, s2, p2)
+    exact = np.zeros_like(got)
+    geo.particle_particle_into(s1, p1, s2, p2, exact)
+    assert net.fallback_count == int((code == 2).sum())
+    assert net.evaluated_count == int((code == 1).sum())
+    _check_against_reference(got, ref, code, margin, np.minimum(s1, s2), atol, exact)
+
+    n = 3000
+    s = rng.uniform(0.02, 0.05, n)
+    p = np.column_stack([rng.uniform(-1, 1, (n, 2)), rng.uniform(-7, 7, n)])
+    al = rng.uniform(-np.pi, 2 * np.pi, n)
+    dist = rng.choice([-1, 1], n) * rng.uniform(0.0, 0.8, n) * s
+    d_o = p[:, 0] * np.sin(al) - p[:, 1] * np.cos(al) - dist
+    wall = np.ascontiguousarray(np.column_stack([al, d_o]))
+    got = np.full((n, OUT_WIDTH), np.nan)
+    net.particle_wall_into(s, p, wall, got)
+    ref, code, margin = reference_walls(loaded, s, p, al, d_o)
+    exact = np.zeros_like(got)
+    geo.particle_wall_into(s, p, wall, exact)
+    _check_against_reference(got, ref, code, margin, s, atol, exact)
+
+
+def test_fast_path_re_signs_legacy_chord_rule_normals(tiny, tmp_path):
+    from mldem.ml import export
+    from tests.reference.net_resolver import reference_pairs
+
+    out, _, _ = tiny
+    legacy = tmp_path / "legacy"
+    shutil.copytree(out, legacy)
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["pp"]["normal_sign"] = "chord"
+    (legacy / "manifest.json").write_text(json.dumps(manifest))
+    rng = np.random.default_rng(13)
+    s1, p1, s2, p2 = _mixed_world_pairs(rng, 3000)
+    got = NetworkResolver.load(legacy, dtype=np.float64).particle_particle(s1, p1, s2, p2)
+    ref, code, _ = reference_pairs(export.load_model(legacy), s1, p1, s2, p2)
+    t = got.touching & (code == 1)
+    np.testing.assert_allclose(got.normal[t], ref[t, 4:6], atol=1e-10)

@@ -128,7 +128,7 @@ class MinMaxScaler:
         self.lo = np.asarray(lo, dtype=float)
         self.hi = np.asarray(hi, dtype=float)
         span = self.hi - self.lo
-        self._gain = np.where(span > 0, 2.0 / np.where(span > 0, span, 1.0), 0.0)
+        self.gain = np.where(span > 0, 2.0 / np.where(span > 0, span, 1.0), 0.0)
 
     @classmethod
     def fit(cls, data: np.ndarray) -> MinMaxScaler:
@@ -138,7 +138,7 @@ class MinMaxScaler:
 
     def forward(self, data: np.ndarray) -> np.ndarray:
         """Map raw values (n, m) to the scaled range."""
-        return np.where(self._gain > 0, (np.asarray(data) - self.lo) * self._gain - 1.0, 0.0)
+        return np.where(self.gain > 0, (np.asarray(data) - self.lo) * self.gain - 1.0, 0.0)
 
     def inverse(self, scaled: np.ndarray) -> np.ndarray:
         """Map scaled values (n, m) back to raw units."""

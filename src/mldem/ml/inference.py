@@ -12,24 +12,33 @@ than the sum of bounding radii are reported apart without evaluating nets.
 The classifier alone decides the status; a predicted overlap below zero on a
 pair it calls touching is clipped to 0, and the predicted normal is
 normalized to unit length.
+
+Speed: the frame changes run in numba kernels (``_net_kernels``), the
+regressors of equal widths are evaluated together (one batched float32 matmul
+per layer), and cases go through in blocks of ``BLOCK_ROWS`` so that the
+activations stay in cache, on all numba threads when there are several
+blocks. ``tests/reference/net_resolver.py`` is the slow reference.
 """
 
 from __future__ import annotations
 
+import functools
 import os
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from ..errors import InputError
 from ..geometry import ContactBatch, GeometricResolver
-from ..geometry.frame import pair_to_world, to_standard_pair, to_standard_wall, wall_to_world
 from ..geometry.records import OUT_WIDTH
 from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Shape
-from . import export, features
+from . import _net_kernels, export, features
 
 _RANGE_TOL = 1e-9  # relative slack on the trained ranges
+BLOCK_ROWS = 2048  # cases per pass through the nets: activations stay in cache
 
 
 def _mlp(layers, x: np.ndarray, softmax: bool) -> np.ndarray:
@@ -46,6 +55,82 @@ def _mlp(layers, x: np.ndarray, softmax: bool) -> np.ndarray:
     return z
 
 
+class _NetStack:
+    """Nets of equal widths evaluated together: one batched matmul per layer for all of them.
+
+    ``columns`` (g * n_out,) are the feature columns of the stacked outputs,
+    ``out_lo`` / ``out_half_span`` their output scalers (mapminmax inverse:
+    (y + 1) half_span + lo).
+    """
+
+    def __init__(self, nets, dtype):
+        self.W = [
+            np.ascontiguousarray(np.stack([n.layers[i][0].T for n in nets]), dtype=dtype)
+            for i in range(len(nets[0].layers))
+        ]
+        self.b = [
+            np.stack([n.layers[i][1] for n in nets])[:, None, :].astype(dtype)
+            for i in range(len(nets[0].layers))
+        ]
+        self.columns = np.concatenate([np.asarray(n.columns, dtype=np.int64) for n in nets])
+        self.out_lo = np.concatenate([n.output_scaler.lo for n in nets])
+        self.out_half_span = np.concatenate(
+            [0.5 * (n.output_scaler.hi - n.output_scaler.lo) for n in nets]
+        )
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Scaled outputs (m, g * n_out) for scaled inputs x (m, n_in)."""
+        h = x
+        for W, b in zip(self.W[:-1], self.b[:-1], strict=True):
+            h = np.matmul(h, W)
+            h += b
+            np.tanh(h, out=h)
+        z = np.matmul(h, self.W[-1])
+        z += self.b[-1]
+        return np.concatenate(list(z), axis=1) if len(z) > 1 else z[0]
+
+
+class _KindNets:
+    """The classifier and the regressors of one kind ("pp" or "pw"), ready to evaluate."""
+
+    def __init__(self, loaded: export.LoadedModel, kind: str, dtype):
+        self.n_out = len(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS)
+        scaler = loaded.input_scalers[kind]
+        self.in_lo = np.asarray(scaler.lo, dtype=float)
+        self.in_gain = np.asarray(scaler.gain, dtype=float)
+        nets = loaded.nets[kind]
+        status = next(n for n in nets if n.name == "status")
+        self.status_layers = [(W.T.astype(dtype), b.astype(dtype)) for W, b in status.layers]
+        groups: dict[tuple, list] = {}
+        for n in nets:
+            if n.name != "status":
+                groups.setdefault(tuple(W.shape for W, _ in n.layers), []).append(n)
+        self.stacks = [_NetStack(g, dtype) for g in groups.values()]
+        self.out_lo = np.zeros(self.n_out)
+        self.out_half_span = np.zeros(self.n_out)
+        for st in self.stacks:
+            self.out_lo[st.columns] = st.out_lo
+            self.out_half_span[st.columns] = st.out_half_span
+
+    def touching(self, x: np.ndarray) -> np.ndarray:
+        """Classifier decision (m,) bool on scaled inputs: softmax p(touching) > 0.5."""
+        h = x
+        for W, b in self.status_layers[:-1]:
+            h = h @ W
+            h += b
+            np.tanh(h, out=h)
+        W, b = self.status_layers[-1]
+        z = h @ W + b
+        return z[:, 1] > z[:, 0]
+
+    def regress(self, x: np.ndarray) -> np.ndarray:
+        """Scaled regressor outputs (m, n_out) in feature-column order."""
+        y = np.empty((len(x), self.n_out), dtype=x.dtype)
+        for st in self.stacks:
+            y[:, st.columns] = st(x)
+        return y
+
+
 class NetworkModel:
     """The nets of one model directory, evaluated in the standardized frame.
 
@@ -59,13 +144,8 @@ class NetworkModel:
         self.symmetry = int(self.manifest["symmetry_order"])
         self.ranges = self.manifest["ranges"]
         self.dtype = np.dtype(dtype)
-        self._nets = {
-            kind: [
-                (n, [(W.astype(self.dtype), b.astype(self.dtype)) for W, b in n.layers])
-                for n in nets
-            ]
-            for kind, nets in loaded.nets.items()
-        }
+        self.nets = {kind: _KindNets(loaded, kind, self.dtype) for kind in export.KINDS}
+        self.chord_rule = self.manifest["pp"].get("normal_sign") == "chord"
 
     @classmethod
     def load(cls, path: str | Path, dtype=np.float32) -> NetworkModel:
@@ -77,21 +157,15 @@ class NetworkModel:
         ``inputs`` as built by features.pp_inputs / pw_inputs. Regressors run
         only on the rows the classifier calls touching.
         """
+        nets = self.nets[kind]
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
-        n_out = len(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS)
-        feats = np.full((len(x), n_out), np.nan)
-        status_layers = next(la for n, la in self._nets[kind] if n.name == "status")
-        status = _mlp(status_layers, x, True)[:, 1] > 0.5
+        feats = np.full((len(x), nets.n_out), np.nan)
+        status = nets.touching(x)
         idx = np.flatnonzero(status)
-        if not len(idx):
-            return status, feats
-        xt = x[idx]
-        for net, layers in self._nets[kind]:
-            if net.name == "status":
-                continue
-            y = _mlp(layers, xt, False).astype(float)
-            feats[idx[:, None], np.asarray(net.columns)[None, :]] = net.output_scaler.inverse(y)
-        if kind == "pp" and self.manifest["pp"].get("normal_sign") == "chord":
+        if len(idx):
+            y = nets.regress(x[idx]).astype(float)
+            feats[idx] = (y + 1.0) * nets.out_half_span + nets.out_lo
+        if kind == "pp" and self.chord_rule:
             # nets predict the centroid-side normal; re-apply the labels' rule (features.py)
             feats[idx, 3:5] = features.pp_normal_chord_rule(feats[idx, 0:2], feats[idx, 3:5])
         return status, feats
@@ -130,19 +204,6 @@ def resolve_model_path(path_or_name: str | Path) -> Path:
         f"model {str(path_or_name)!r} is neither a directory nor a shipped model "
         f"(shipped: {shipped})"
     )
-
-
-def _subframe(frame, idx: np.ndarray):
-    """The rows ``idx`` of a StandardFrame."""
-    return type(frame)(frame.origin[idx], frame.angle[idx], frame.scale[idx], frame.swapped[idx])
-
-
-def _store_rows(out: np.ndarray, rows, overlap, point, normal) -> None:
-    """Write touching contacts into rows of a kernel-layout (n, 6) array (records.py)."""
-    out[rows, 0] = 1.0
-    out[rows, 1] = overlap
-    out[rows, 2:4] = point
-    out[rows, 4:6] = normal
 
 
 class NetworkResolver:
@@ -205,65 +266,100 @@ class NetworkResolver:
     def particle_particle(self, size1, pose1, size2, pose2):
         """Contact between particle 1 and particle 2 (sizes in metres, poses (x, y, angle))."""
         s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)
-        n = len(s1)
-        rel, cue, _, frame = to_standard_pair(s1, p1, s2, p2)
-        dist = np.hypot(cue[:, 0], cue[:, 1])
-        rng = self.model.ranges["pp"]
-        r_lower = rng["r_lower"][0] + rng["r_lower"][1] * rel
-        r_upper = rng["r_upper"][0] + rng["r_upper"][1] * rel
-        outside = (rel > rng["rel_size"][1] * (1 + _RANGE_TOL)) | (
-            dist < r_lower * (1 - _RANGE_TOL)
-        )
-        far = (dist > r_upper) & ~outside
-        self._fallback(outside, "particle-particle pairs")
-        out = np.zeros((n, OUT_WIDTH))
-        use = np.flatnonzero(~outside & ~far)
-        self.evaluated_count += len(use)
-        if len(use):
-            status, f = self.model.predict_pp_raw(np.column_stack([rel[use], cue[use]]))
-            i = use[status]
-            f = f[status]
-            normal = f[:, 3:5] / np.hypot(f[:, 3], f[:, 4])[:, None]
-            point, normal, overlap = pair_to_world(
-                _subframe(frame, i), f[:, 0:2], normal, np.maximum(f[:, 2], 0.0)
-            )
-            _store_rows(out, i, overlap, point, normal)
-        if outside.any():
-            j = np.flatnonzero(outside)
-            exact = np.zeros((len(j), OUT_WIDTH))
-            self._geo.particle_particle_into(s1[j], p1[j], s2[j], p2[j], exact)
-            out[j] = exact
+        out = np.empty((len(s1), OUT_WIDTH))
+        self.particle_particle_into(s1, p1, s2, p2, out)
         batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
         return batch[0] if scalar else batch
 
     def particle_wall(self, size, pose, alpha, d_o):
         """Contact between a particle and the wall x sin(alpha) - y cos(alpha) - d_o = 0."""
         s, p, wall, scalar = wall_inputs(size, pose, alpha, d_o)
-        n, al, do = len(s), wall[:, 0], wall[:, 1]
-        a_local, d_local, frame = to_standard_wall(s, p, al, do)
-        dist = np.abs(d_local)
-        lo, hi = self.model.ranges["pw"]["distance"]
-        outside = dist < lo * (1 - _RANGE_TOL)
-        far = (dist > hi) & ~outside
-        self._fallback(outside, "particle-wall pairs")
-        out = np.zeros((n, OUT_WIDTH))
-        use = np.flatnonzero(~outside & ~far)
-        self.evaluated_count += len(use)
-        if len(use):
-            status, f = self.model.predict_pw_raw(np.column_stack([a_local[use], d_local[use]]))
-            i = use[status]
-            f = f[status]
-            # normal toward the particle: from the wall's foot point back to the origin
-            sign = -np.sign(d_local[i])[:, None]
-            normal = sign * np.column_stack([np.sin(a_local[i]), -np.cos(a_local[i])])
-            point, normal, overlap = wall_to_world(
-                _subframe(frame, i), f[:, 0:2], normal, np.maximum(f[:, 2], 0.0)
-            )
-            _store_rows(out, i, overlap, point, normal)
-        if outside.any():
-            j = np.flatnonzero(outside)
-            exact = np.zeros((len(j), OUT_WIDTH))
-            self._geo.particle_wall_into(s[j], p[j], np.ascontiguousarray(wall[j]), exact)
-            out[j] = exact
+        out = np.empty((len(s), OUT_WIDTH))
+        self.particle_wall_into(s, p, wall, out)
         batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
         return batch[0] if scalar else batch
+
+    def particle_particle_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
+        """Fill ``out`` (n, 6) = [touching, overlap, px, py, nx, ny] without validation.
+
+        For callers holding validated C-contiguous float64 arrays of equal
+        length (the engine, records.py layout), as GeometricResolver's.
+        """
+        m, rng = self.model, self.model.ranges["pp"]
+        nets = m.nets["pp"]
+        bounds = (float(rng["rel_size"][1]), np.asarray(rng["r_lower"], float),
+                  np.asarray(rng["r_upper"], float))  # fmt: skip
+
+        def block(sl, x, code):
+            args = (size1[sl], pose1[sl], size2[sl], pose2[sl])
+            _net_kernels.pp_prepare(
+                *args, float(m.symmetry), *bounds, nets.in_lo, nets.in_gain, _RANGE_TOL, x, code
+            )
+            o = out[sl]
+            rows, y, evaluated = _nets_on_block(nets, x, code, o)
+            if len(rows):
+                _net_kernels.pp_finish(
+                    *args, rows, y, nets.out_lo, nets.out_half_span, m.chord_rule, o
+                )
+            return evaluated
+
+        j = self._run_blocks(len(size1), len(features.PP_INPUTS), block, "particle-particle pairs")
+        if len(j):
+            exact = np.empty((len(j), OUT_WIDTH))
+            self._geo.particle_particle_into(size1[j], pose1[j], size2[j], pose2[j], exact)
+            out[j] = exact
+
+    def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:
+        """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""
+        lo, hi = self.model.ranges["pw"]["distance"]
+        nets = self.model.nets["pw"]
+
+        def block(sl, x, code):
+            args = (size[sl], pose[sl], wall[sl])
+            _net_kernels.pw_prepare(
+                *args, float(lo), float(hi), nets.in_lo, nets.in_gain, _RANGE_TOL, x, code
+            )
+            o = out[sl]
+            rows, y, evaluated = _nets_on_block(nets, x, code, o)
+            if len(rows):
+                _net_kernels.pw_finish(*args, rows, y, nets.out_lo, nets.out_half_span, o)
+            return evaluated
+
+        j = self._run_blocks(len(size), len(features.PW_INPUTS), block, "particle-wall pairs")
+        if len(j):
+            exact = np.empty((len(j), OUT_WIDTH))
+            self._geo.particle_wall_into(size[j], pose[j], np.ascontiguousarray(wall[j]), exact)
+            out[j] = exact
+
+    def _run_blocks(self, n: int, n_in: int, block, what: str) -> np.ndarray:
+        """Run ``block(slice, x, code)`` over blocks of BLOCK_ROWS cases, on all numba threads
+        when there are several blocks (the kernels and numpy release the GIL); count the
+        evaluated and fallback cases; return the fallback rows."""
+        x = np.empty((n, n_in), dtype=self.model.dtype)
+        code = np.empty(n, dtype=np.int8)
+        slices = [slice(i, min(i + BLOCK_ROWS, n)) for i in range(0, n, BLOCK_ROWS)]
+        work = [(sl, x[sl], code[sl]) for sl in slices]
+        threads = numba.get_num_threads()
+        if len(work) > 1 and threads > 1:
+            evaluated = list(_pool(threads).map(lambda w: block(*w), work))
+        else:
+            evaluated = [block(*w) for w in work]
+        self.evaluated_count += sum(evaluated)
+        fallback = code == _net_kernels.FALLBACK
+        self._fallback(fallback, what)
+        return np.flatnonzero(fallback)
+
+
+def _nets_on_block(nets: _KindNets, x: np.ndarray, code: np.ndarray, out: np.ndarray):
+    """Zero ``out`` and classify the block's EVALUATE rows: (touching rows, their scaled
+    regressor outputs, number of rows evaluated)."""
+    out[:] = 0.0
+    ev = np.flatnonzero(code == _net_kernels.EVALUATE)
+    rows = ev[nets.touching(x[ev])] if len(ev) else ev
+    return rows, (nets.regress(x[rows]) if len(rows) else None), len(ev)
+
+
+@functools.cache
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """A process-wide thread pool for NetDEM blocks."""
+    return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="mldem-netdem")

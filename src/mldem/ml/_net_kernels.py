@@ -1,0 +1,157 @@
+"""numba kernels around the NetDEM nets: world pairs in, scaled net inputs out, and back.
+
+``pp_prepare`` / ``pw_prepare`` move each world case to the standardized frame
+(``geometry.frame``), classify it (0 = apart beyond the bounding circles,
+1 = evaluate the nets, 2 = outside the trained ranges: exact fallback) and
+write the mapminmax-scaled net inputs (``features.pp_inputs`` / ``pw_inputs``)
+for class 1 rows. ``pp_finish`` / ``pw_finish`` un-scale the regressors'
+outputs of the touching rows and write them, back in world coordinates, into
+the kernel-layout (n, 6) array of records.py. Same arithmetic as the numpy
+reference path (``frame.py`` + ``features.py``), one pass, no temporaries.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+APART, EVALUATE, FALLBACK = 0, 1, 2
+_TWO_PI = 2.0 * math.pi
+
+
+@numba.njit(cache=True, inline="always")
+def _scale_into(x, row, col, value, lo, gain):
+    """mapminmax of one input: (value - lo) gain - 1, or 0 for a constant column."""
+    x[row, col] = (value - lo[col]) * gain[col] - 1.0 if gain[col] > 0.0 else 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, x, code):
+    """Standard-frame pp inputs of n world pairs.
+
+    s1, s2 (n,) sizes (m); p1, p2 (n, 3) poses; k rotation symmetry order;
+    rel_max trained size-ratio bound; r_lower, r_upper (2,) = (c0, c1) of
+    c0 + c1 rel (object sizes); lo, gain (5,) input scaler; tol relative
+    slack on the ranges. Writes x (n, 5) float32 scaled inputs and code (n,)
+    int8 (APART / EVALUATE / FALLBACK).
+    """
+    for i in range(len(s1)):
+        if s2[i] < s1[i]:  # the smaller particle is the object
+            os, ox, oy, oa = s2[i], p2[i, 0], p2[i, 1], p2[i, 2]
+            cs, cx, cy, ca = s1[i], p1[i, 0], p1[i, 1], p1[i, 2]
+        else:
+            os, ox, oy, oa = s1[i], p1[i, 0], p1[i, 1], p1[i, 2]
+            cs, cx, cy, ca = s2[i], p2[i, 0], p2[i, 1], p2[i, 2]
+        c, s = math.cos(oa), math.sin(oa)
+        dx, dy = cx - ox, cy - oy
+        xs = (c * dx + s * dy) / os
+        ys = (-s * dx + c * dy) / os
+        rel = cs / os
+        dist = math.hypot(xs, ys)
+        if rel > rel_max * (1.0 + tol) or dist < (r_lower[0] + r_lower[1] * rel) * (1.0 - tol):
+            code[i] = FALLBACK
+            continue
+        if dist > r_upper[0] + r_upper[1] * rel:
+            code[i] = APART
+            continue
+        code[i] = EVALUATE
+        theta = k * ((ca - oa) % _TWO_PI)
+        _scale_into(x, i, 0, rel, lo, gain)
+        _scale_into(x, i, 1, xs, lo, gain)
+        _scale_into(x, i, 2, ys, lo, gain)
+        _scale_into(x, i, 3, math.cos(theta), lo, gain)
+        _scale_into(x, i, 4, math.sin(theta), lo, gain)
+
+
+@numba.njit(cache=True, nogil=True)
+def pp_finish(s1, p1, s2, p2, rows, y, out_lo, out_half_span, chord_rule, out):
+    """Write the touching pairs ``rows`` (m,) from scaled regressor outputs y (m, 5).
+
+    y columns [px, py, overlap, nx, ny] in the standardized frame, un-scaled by
+    (y + 1) out_half_span + out_lo; chord_rule re-signs n so that n . M <= 0
+    (legacy "chord" models). The normal is normalized, a negative overlap
+    clipped to 0; the record's normal points toward world particle 1.
+    """
+    for j in range(len(rows)):
+        i = rows[j]
+        f = np.empty(5)
+        for c in range(5):
+            f[c] = (y[j, c] + 1.0) * out_half_span[c] + out_lo[c]
+        nx, ny = f[3], f[4]
+        if chord_rule and nx * f[0] + ny * f[1] > 0.0:
+            nx, ny = -nx, -ny
+        norm = math.hypot(nx, ny)
+        nx, ny = nx / norm, ny / norm
+        swapped = s2[i] < s1[i]
+        if swapped:
+            os, ox, oy, oa = s2[i], p2[i, 0], p2[i, 1], p2[i, 2]
+            nx, ny = -nx, -ny
+        else:
+            os, ox, oy, oa = s1[i], p1[i, 0], p1[i, 1], p1[i, 2]
+        c, s = math.cos(oa), math.sin(oa)
+        out[i, 0] = 1.0
+        out[i, 1] = max(f[2], 0.0) * os
+        out[i, 2] = ox + (c * f[0] - s * f[1]) * os
+        out[i, 3] = oy + (s * f[0] + c * f[1]) * os
+        out[i, 4] = c * nx - s * ny
+        out[i, 5] = s * nx + c * ny
+
+
+@numba.njit(cache=True, inline="always")
+def _wall_local(s, p, wall, i):
+    """(alpha_rel in [0, pi), d_rel) of case i in the particle's standardized frame."""
+    al, do = wall[i, 0], wall[i, 1]
+    d = (do - (p[i, 0] * math.sin(al) - p[i, 1] * math.cos(al))) / s[i]
+    rel = (al - p[i, 2]) % _TWO_PI
+    if rel >= math.pi:  # w(rel - pi) = -w(rel)
+        return rel - math.pi, -d
+    return rel, d
+
+
+@numba.njit(cache=True, nogil=True)
+def pw_prepare(s, p, wall, d_lower, d_upper, lo, gain, tol, x, code):
+    """Standard-frame pw inputs [cos phi, sin phi, |d|] of n particle-wall cases.
+
+    s (n,) sizes (m), p (n, 3) poses, wall (n, 2) = (alpha, d_o); d_lower,
+    d_upper trained distance range (object sizes). Writes x (n, 3) float32
+    and code (n,) int8 as pp_prepare.
+    """
+    for i in range(len(s)):
+        a, d = _wall_local(s, p, wall, i)
+        dist = abs(d)
+        if dist < d_lower * (1.0 - tol):
+            code[i] = FALLBACK
+            continue
+        if dist > d_upper:
+            code[i] = APART
+            continue
+        code[i] = EVALUATE
+        sign = 1.0 if d >= 0.0 else -1.0
+        _scale_into(x, i, 0, sign * math.sin(a), lo, gain)
+        _scale_into(x, i, 1, -sign * math.cos(a), lo, gain)
+        _scale_into(x, i, 2, dist, lo, gain)
+
+
+@numba.njit(cache=True, nogil=True)
+def pw_finish(s, p, wall, rows, y, out_lo, out_half_span, out):
+    """Write the touching cases ``rows`` from scaled outputs y (m, 3) = [px, py, overlap].
+
+    The normal is exact: from the wall's foot point toward the particle.
+    """
+    for j in range(len(rows)):
+        i = rows[j]
+        a, d = _wall_local(s, p, wall, i)
+        px = (y[j, 0] + 1.0) * out_half_span[0] + out_lo[0]
+        py = (y[j, 1] + 1.0) * out_half_span[1] + out_lo[1]
+        ov = (y[j, 2] + 1.0) * out_half_span[2] + out_lo[2]
+        sign = -1.0 if d > 0.0 else (1.0 if d < 0.0 else 0.0)
+        nx, ny = sign * math.sin(a), -sign * math.cos(a)
+        c, sn = math.cos(p[i, 2]), math.sin(p[i, 2])
+        out[i, 0] = 1.0
+        out[i, 1] = max(ov, 0.0) * s[i]
+        out[i, 2] = p[i, 0] + (c * px - sn * py) * s[i]
+        out[i, 3] = p[i, 1] + (sn * px + c * py) * s[i]
+        out[i, 4] = c * nx - sn * ny
+        out[i, 5] = sn * nx + c * ny

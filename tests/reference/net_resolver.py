@@ -1,0 +1,79 @@
+"""Slow NetDEM reference: world pairs through frame.py, features.py and one float64 MLP
+per net, written from the definitions (inference.py's docstring), independent of the
+numba kernels and the stacked nets of ``mldem.ml.inference``.
+
+``reference_pairs`` / ``reference_walls`` return (out (n, 6) in the records.py
+kernel layout, code (n,) 0 apart / 1 nets / 2 fallback, margin (n,) the
+classifier's logit difference z_touch - z_apart, NaN where not evaluated).
+Fallback rows are left zero (the exact resolver fills them in the package).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mldem.geometry.frame import pair_to_world, to_standard_pair, to_standard_wall, wall_to_world
+from mldem.ml import export, features
+
+TOL = 1e-9
+
+
+def _mlp64(net: export.LoadedNet, x: np.ndarray) -> np.ndarray:
+    h = x
+    for W, b in net.layers[:-1]:
+        h = np.tanh(h @ W.T + b)
+    W, b = net.layers[-1]
+    return h @ W.T + b
+
+
+def _evaluate(model: export.LoadedModel, kind: str, inputs: np.ndarray):
+    """(margin (n,), features (n, n_out) raw units) of all nets on raw inputs."""
+    x = model.input_scalers[kind].forward(inputs)
+    n_out = len(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS)
+    feats = np.zeros((len(x), n_out))
+    margin = None
+    for net in model.nets[kind]:
+        z = _mlp64(net, x)
+        if net.name == "status":
+            margin = z[:, 1] - z[:, 0]
+        else:
+            feats[:, net.columns] = net.output_scaler.inverse(z)
+    return margin, feats
+
+
+def reference_pairs(model: export.LoadedModel, s1, p1, s2, p2):
+    n = len(s1)
+    rel, cue, _, frame = to_standard_pair(s1, p1, s2, p2)
+    rng = model.manifest["ranges"]["pp"]
+    dist = np.hypot(cue[:, 0], cue[:, 1])
+    outside = (rel > rng["rel_size"][1] * (1 + TOL)) | (
+        dist < (rng["r_lower"][0] + rng["r_lower"][1] * rel) * (1 - TOL)
+    )
+    far = ~outside & (dist > rng["r_upper"][0] + rng["r_upper"][1] * rel)
+    code = np.where(outside, 2, np.where(far, 0, 1))
+    k = int(model.manifest["symmetry_order"])
+    margin, f = _evaluate(model, "pp", features.pp_inputs(rel, cue[:, 0], cue[:, 1], cue[:, 2], k))
+    if model.manifest["pp"].get("normal_sign") == "chord":
+        f[:, 3:5] = features.pp_normal_chord_rule(f[:, 0:2], f[:, 3:5])
+    normal = f[:, 3:5] / np.hypot(f[:, 3], f[:, 4])[:, None]
+    point, normal, overlap = pair_to_world(frame, f[:, 0:2], normal, np.maximum(f[:, 2], 0.0))
+    return _rows(n, code, margin, overlap, point, normal)
+
+
+def reference_walls(model: export.LoadedModel, s, p, alpha, d_o):
+    n = len(s)
+    a, d, frame = to_standard_wall(s, p, alpha, d_o)
+    lo, hi = model.manifest["ranges"]["pw"]["distance"]
+    outside = np.abs(d) < lo * (1 - TOL)
+    code = np.where(outside, 2, np.where(np.abs(d) > hi, 0, 1))
+    margin, f = _evaluate(model, "pw", features.pw_inputs(a, d))
+    normal = -np.sign(d)[:, None] * np.column_stack([np.sin(a), -np.cos(a)])
+    point, normal, overlap = wall_to_world(frame, f[:, 0:2], normal, np.maximum(f[:, 2], 0.0))
+    return _rows(n, code, margin, overlap, point, normal)
+
+
+def _rows(n, code, margin, overlap, point, normal):
+    touching = (code == 1) & (margin > 0)
+    out = np.zeros((n, 6))
+    out[touching] = np.column_stack([np.ones(n), overlap, point, normal])[touching]
+    return out, code, np.where(code == 1, margin, np.nan)

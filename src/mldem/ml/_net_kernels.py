@@ -27,7 +27,7 @@ def _scale_into(x, row, col, value, lo, gain):
     x[row, col] = (value - lo[col]) * gain[col] - 1.0 if gain[col] > 0.0 else 0.0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, x, code):
     """Standard-frame pp inputs of n world pairs.
 
@@ -57,7 +57,7 @@ def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, x, c
             code[i] = APART
             continue
         code[i] = EVALUATE
-        theta = k * ((ca - oa) % _TWO_PI)
+        theta = k * (ca - oa)  # cos, sin are 2 pi periodic: no reduction to [0, 2 pi)
         _scale_into(x, i, 0, rel, lo, gain)
         _scale_into(x, i, 1, xs, lo, gain)
         _scale_into(x, i, 2, ys, lo, gain)
@@ -65,7 +65,7 @@ def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, x, c
         _scale_into(x, i, 4, math.sin(theta), lo, gain)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def pp_finish(s1, p1, s2, p2, rows, y, out_lo, out_half_span, chord_rule, out):
     """Write the touching pairs ``rows`` (m,) from scaled regressor outputs y (m, 5).
 
@@ -110,7 +110,7 @@ def _wall_local(s, p, wall, i):
     return rel, d
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def pw_prepare(s, p, wall, d_lower, d_upper, lo, gain, tol, x, code):
     """Standard-frame pw inputs [cos phi, sin phi, |d|] of n particle-wall cases.
 
@@ -134,7 +134,7 @@ def pw_prepare(s, p, wall, d_lower, d_upper, lo, gain, tol, x, code):
         _scale_into(x, i, 2, dist, lo, gain)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def pw_finish(s, p, wall, rows, y, out_lo, out_half_span, out):
     """Write the touching cases ``rows`` from scaled outputs y (m, 3) = [px, py, overlap].
 

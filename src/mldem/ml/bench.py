@@ -2,13 +2,15 @@
 
 Both resolvers are timed through their public methods on the same candidate
 pairs (``geometry.sampling_region``), best of ``repeats`` calls after a warm-up
-call (numba compile excluded). No torch.
+call (numba compile excluded), with the same number of numba threads (NetDEM
+runs its blocks on that many Python threads). No torch.
 """
 
 from __future__ import annotations
 
 import time
 
+import numba
 import numpy as np
 
 from ..geometry import GeometricResolver
@@ -39,12 +41,16 @@ def benchmark_rows(
     n_pairs: int = 100_000,
     repeats: int = 3,
     seed: int = 0,
+    threads: tuple[int, ...] | None = None,
 ) -> list[dict]:
-    """One row per (model, pair kind): pairs/s of both resolvers, speed-up, status agreement.
+    """One row per (model, pair kind, thread count): pairs/s of both resolvers, speed-up,
+    status agreement. ``threads`` defaults to (1, all numba threads).
 
     ``models`` are model directories or shipped names; a model that cannot be
     loaded gives a row with an "error" field instead.
     """
+    all_threads = numba.config.NUMBA_NUM_THREADS
+    threads = threads or tuple(sorted({1, all_threads}))
     rows = []
     for name in models:
         try:
@@ -60,23 +66,27 @@ def benchmark_rows(
             "wall": _wall_call(sample_wall_cases(shape, n_pairs, rng)),
         }
         for kind, call in calls.items():
-            t_geo = _best(lambda c=call, r=geo: c(r), repeats)
-            net.reset_counts()
-            t_net = _best(lambda c=call, r=net: c(r), repeats)
-            fallbacks = net.fallback_count / ((repeats + 1) * n_pairs)
             agree = float(np.mean(call(net).touching == call(geo).touching))
-            rows.append(
-                {
-                    "model": name,
-                    "shape": repr(shape),
-                    "kind": kind,
-                    "n_pairs": n_pairs,
-                    "geometric_pairs_per_s": n_pairs / t_geo,
-                    "network_pairs_per_s": n_pairs / t_net,
-                    "speedup": t_geo / t_net,
-                    "status_agreement": agree,
-                    "fallback_fraction": fallbacks,
-                    "dtype": str(net.model.dtype),
-                }
-            )
+            for n_threads in threads:
+                numba.set_num_threads(n_threads)
+                t_geo = _best(lambda c=call, r=geo: c(r), repeats)
+                net.reset_counts()
+                t_net = _best(lambda c=call, r=net: c(r), repeats)
+                fallbacks = net.fallback_count / ((repeats + 1) * n_pairs)
+                rows.append(
+                    {
+                        "model": name,
+                        "shape": repr(shape),
+                        "kind": kind,
+                        "threads": n_threads,
+                        "n_pairs": n_pairs,
+                        "geometric_pairs_per_s": n_pairs / t_geo,
+                        "network_pairs_per_s": n_pairs / t_net,
+                        "speedup": t_geo / t_net,
+                        "status_agreement": agree,
+                        "fallback_fraction": fallbacks,
+                        "dtype": str(net.model.dtype),
+                    }
+                )
+    numba.set_num_threads(all_threads)
     return rows

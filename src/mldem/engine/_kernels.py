@@ -28,6 +28,7 @@ import math
 import numba
 import numpy as np
 
+from ..geometry._ellipse_kernels import _pair_cs, _wall_trig
 from .buffers import (
     ACC_DAMPING,
     ACC_FRICTION,
@@ -252,6 +253,86 @@ def gather_walls(p, shape_id, n_shapes, wb):
     return k
 
 
+@numba.njit(cache=True)
+def narrow_ellipses(p, pb, wb, semi, trig, w):
+    """Narrow phase of a run where every particle is an ellipse and the resolver is the
+    GeometricResolver, in one call: gather_pairs and gather_walls (same rows, same
+    side effects) with the exact ellipse kernels applied row by row, the cosine and
+    sine of each particle's angle computed once (trig (N, 2) scratch); bit for bit
+    what the resolver's particle_particle_into / particle_wall_into give.
+
+    semi (S, 2): semi-axes (a, b) of each shape's unit template; w: (32,) scratch.
+    Returns (active pair rows, wall rows).
+    """
+    n = p.mass.shape[0]
+    for i in range(n):
+        trig[i, 0] = np.cos(p.angle[i])
+        trig[i, 1] = np.sin(p.angle[i])
+    n_shapes = semi.shape[0]
+    k = 0
+    for g in range(pb.group_off.shape[0] - 1):
+        first = k
+        s1 = g // n_shapes
+        s2 = g % n_shapes
+        for c in range(pb.group_off[g], pb.group_off[g + 1]):
+            i = pb.pairs[c, 0]
+            j = pb.pairs[c, 1]
+            dx = p.pos[i, 0] - p.pos[j, 0]
+            dy = p.pos[i, 1] - p.pos[j, 1]
+            r = p.radius[i] + p.radius[j]
+            if dx * dx + dy * dy < r * r:
+                pb.act[k] = c
+                pb.size1[k] = p.size[i]
+                pb.size2[k] = p.size[j]
+                pb.pose1[k, 0] = p.pos[i, 0]
+                pb.pose1[k, 1] = p.pos[i, 1]
+                pb.pose1[k, 2] = p.angle[i]
+                pb.pose2[k, 0] = p.pos[j, 0]
+                pb.pose2[k, 1] = p.pos[j, 1]
+                pb.pose2[k, 2] = p.angle[j]
+                _pair_cs(
+                    semi[s1, 0] * p.size[i], semi[s1, 1] * p.size[i], p.pos[i, 0], p.pos[i, 1],
+                    trig[i, 0], trig[i, 1],
+                    semi[s2, 0] * p.size[j], semi[s2, 1] * p.size[j], p.pos[j, 0], p.pos[j, 1],
+                    trig[j, 0], trig[j, 1],
+                    w, pb.geo, k,
+                )  # fmt: skip
+                k += 1
+            else:
+                pb.hist[c] = 0.0
+        pb.group_cnt[g] = k - first
+    kw = 0
+    n_walls = wb.walls.shape[0]
+    for s in range(n_shapes):
+        first = kw
+        for i in range(n):
+            if p.shape_id[i] != s:
+                continue
+            for q in range(n_walls):
+                if wb.walls[q, W_ACTIVE] < 0.5:
+                    continue
+                if _wall_distance(wb.walls, q, p.pos[i, 0], p.pos[i, 1]) < p.radius[i]:
+                    wb.idx[kw, 0] = i
+                    wb.idx[kw, 1] = q
+                    wb.size[kw] = p.size[i]
+                    wb.pose[kw, 0] = p.pos[i, 0]
+                    wb.pose[kw, 1] = p.pos[i, 1]
+                    wb.pose[kw, 2] = p.angle[i]
+                    alpha = wb.walls[q, W_ALPHA]
+                    wb.line[kw, 0] = alpha
+                    wb.line[kw, 1] = wb.walls[q, W_DO]
+                    _wall_trig(
+                        semi[s, 0] * p.size[i], semi[s, 1] * p.size[i], p.pos[i, 0], p.pos[i, 1],
+                        trig[i, 0], trig[i, 1], np.sin(alpha), -np.cos(alpha), wb.walls[q, W_DO],
+                        wb.geo, kw,
+                    )  # fmt: skip
+                    kw += 1
+                else:
+                    wb.hist[i, q] = 0.0
+        wb.group_cnt[s] = kw - first
+    return k, kw
+
+
 @numba.njit(cache=True, inline="always")
 def _law(law, overlap, vn, vt, m_eff, fs_old, dt, inc):
     """Linear spring with dashpot and Coulomb-capped incremental tangential spring.
@@ -360,9 +441,10 @@ def _add_nc(nc, i, col, fx, fy, rx, ry):
 
 
 @numba.njit(cache=True)
-def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, pair_e):
+def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, strain, strain_t):
     """Sum pair forces, add wall contacts, tethers, gravity and local damping, then
-    finish the step with the second half kick (when prm[PRM_CORRECT]); updates acc."""
+    finish the step with the second half kick (when prm[PRM_CORRECT]); updates acc.
+    strain, strain_t: normal and tangential strain energy of the pair contacts (J/m)."""
     dt = prm[PRM_DT]
     inc = prm[PRM_INC]
     n = p.mass.shape[0]
@@ -401,8 +483,6 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, pair_e):
                     fs = pb.out[k, OUT_FS]
                     _add_nc(p.nc, i, 3, -fs * ny, fs * nx, rix, riy)
                     _add_nc(p.nc, j, 3, fs * ny, -fs * nx, rjx, rjy)
-    strain = pair_e[0]
-    strain_t = pair_e[1]
     fric = 0.0
     damp = 0.0
     wall_work = 0.0
@@ -499,3 +579,10 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, pair_e):
     acc[ACC_DAMPING] += damp
     acc[ACC_WALL_WORK] += wall_work
     acc[ACC_STRAIN] = strain + strain_t
+
+
+@numba.njit(cache=True)
+def forces_serial(p, law, pb, n_act, wb, n_w, tethers, prm, acc):
+    """pair_law_serial then assemble, in one call (the serial force phase of a step)."""
+    e_n, e_t = _pair_rows(p, law, pb, 0, n_act, prm[PRM_DT], prm[PRM_INC])
+    assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, e_n, e_t)

@@ -21,7 +21,8 @@ import numba
 import numpy as np
 
 from ..errors import InputError, require_finite
-from ..shapes import Shape
+from ..geometry.resolver import GeometricResolver
+from ..shapes import Ellipse, Shape
 from . import _kernels
 from .broadphase import candidate_pairs
 from .buffers import (
@@ -374,10 +375,24 @@ class Simulation:
         self._wb = WallBuffers.allocate(self._walls, self._wall_hist, len(self.shapes))
         self._wall_resolvers = [self.resolver.for_pair(s, s) for s in self.shapes]
         self._walls_move = bool(np.any(self._walls[:, [W_VX, W_VY, W_OM]] != 0.0))
+        # ellipses on the exact resolver: one fused narrow-phase kernel (same results)
+        fused = type(self.resolver) is GeometricResolver and all(
+            isinstance(s, Ellipse) for s in self.shapes
+        )
+        self._ellipse_semi = (
+            np.array([[s.a, s.b] for s in self.shapes], dtype=float) if fused else None
+        )
+        self._trig = np.empty((self.state.n, 2))
+        self._scratch = np.empty(32)
 
     # -------------------------------------------------------- narrow phase
     def _narrow_phase(self) -> None:
         st, pb, wb = self.state, self._pb, self._wb
+        if self._ellipse_semi is not None:
+            self._n_act, self._n_w = _kernels.narrow_ellipses(
+                st, pb, wb, self._ellipse_semi, self._trig, self._scratch
+            )
+            return
         self._n_act = n_act = _kernels.gather_pairs(st, pb)
         if n_act:
             off = 0
@@ -409,22 +424,17 @@ class Simulation:
         par = self.parallel
         if par is None:
             par = self._n_act >= PARALLEL_MIN_PAIRS and numba.get_num_threads() > 1
-        args = (self.state, self._law, self._pb, self._n_act, self.dt, prm[PRM_INC])
-        if par:
-            e = _kernels.pair_law_parallel(*args, 8 * numba.get_num_threads())
-        else:
-            e = _kernels.pair_law_serial(*args)
+        st, law, pb, wb = self.state, self._law, self._pb, self._wb
+        if not par:
+            _kernels.forces_serial(
+                st, law, pb, self._n_act, wb, self._n_w, self._tethers, prm, self._acc
+            )
+            return
+        e_n, e_t = _kernels.pair_law_parallel(
+            st, law, pb, self._n_act, self.dt, prm[PRM_INC], 8 * numba.get_num_threads()
+        )
         _kernels.assemble(
-            self.state,
-            self._law,
-            self._pb,
-            self._n_act,
-            self._wb,
-            self._n_w,
-            self._tethers,
-            prm,
-            self._acc,
-            np.array(e),
+            st, law, pb, self._n_act, wb, self._n_w, self._tethers, prm, self._acc, e_n, e_t
         )
 
     def _ensure_ready(self) -> None:

@@ -214,8 +214,28 @@ def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
     reach = max(a1, b1) + max(a2, b2)
     if dx * dx + dy * dy >= reach * reach:
         return
-    c1, s1 = np.cos(t1), np.sin(t1)
-    c2, s2 = np.cos(t2), np.sin(t2)
+    _pair_trig(a1, b1, x1, y1, np.cos(t1), np.sin(t1), a2, b2, x2, y2, np.cos(t2), np.sin(t2),
+               w, out, i)  # fmt: skip
+
+
+@numba.njit(cache=True, fastmath=False)
+def _pair_cs(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, w, out, i):
+    """``_pair`` given the cosines and sines of the angles (the engine computes them once
+    per particle and step); same result, bit for bit."""
+    for k in range(6):
+        out[i, k] = 0.0
+    dx, dy = x2 - x1, y2 - y1
+    reach = max(a1, b1) + max(a2, b2)
+    if dx * dx + dy * dy >= reach * reach:
+        return
+    _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, w, out, i)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, w, out, i):
+    """Contact of one ellipse pair into out[i], given the cosines and sines of the angles;
+    out[i] must be zero and the bounding circles must overlap (see ``_pair``)."""
+    dx, dy = x2 - x1, y2 - y1
     # separating axis along the centre line: h1(u) + h2(-u) < |d| (ellipses are symmetric)
     u1, v1 = a1 * (c1 * dx + s1 * dy), b1 * (-s1 * dx + c1 * dy)
     u2, v2 = a2 * (c2 * dx + s2 * dy), b2 * (-s2 * dx + c2 * dy)
@@ -329,29 +349,35 @@ def _ellipse_ellipse_parallel(semi1, semi2, size1, pose1, size2, pose2, out):
 
 
 @numba.njit(cache=True, fastmath=False)
+def _wall_trig(a, b, x, y, c, s, wx, wy, d_o, out, i):
+    """Contact of one ellipse (world semi-axes a, b; centre; cos c and sin s of its angle)
+    with the wall line p.(wx, wy) = d_o, (wx, wy) = (sin alpha, -cos alpha), into out[i]."""
+    f_centre = x * wx + y * wy - d_o
+    for k in range(6):
+        out[i, k] = 0.0
+    if abs(f_centre) >= max(a, b):
+        return
+    side = 1.0 if f_centre >= 0.0 else -1.0
+    ax, ay = _support_point(c, s, a, b, x, y, -side * wx, -side * wy)
+    f_deep = ax * wx + ay * wy - d_o
+    depth = -side * f_deep
+    if depth <= 0.0:
+        return
+    u = f_deep / (f_deep - f_centre)
+    out[i, 0] = 1.0
+    out[i, 1] = depth
+    out[i, 2] = ax + 0.5 * u * (x - ax)
+    out[i, 3] = ay + 0.5 * u * (y - ay)
+    out[i, 4], out[i, 5] = side * wx, side * wy
+
+
+@numba.njit(cache=True, fastmath=False)
 def _ellipse_wall_rows(semi, size, pose, wall, out, start, stop):
     for i in range(start, stop):
-        a, b = semi[0] * size[i], semi[1] * size[i]
-        x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
-        wx, wy = np.sin(wall[i, 0]), -np.cos(wall[i, 0])
-        f_centre = x * wx + y * wy - wall[i, 1]
-        for k in range(6):
-            out[i, k] = 0.0
-        if abs(f_centre) >= max(a, b):
-            continue
-        side = 1.0 if f_centre >= 0.0 else -1.0
-        c, s = np.cos(th), np.sin(th)
-        ax, ay = _support_point(c, s, a, b, x, y, -side * wx, -side * wy)
-        f_deep = ax * wx + ay * wy - wall[i, 1]
-        depth = -side * f_deep
-        if depth <= 0.0:
-            continue
-        u = f_deep / (f_deep - f_centre)
-        out[i, 0] = 1.0
-        out[i, 1] = depth
-        out[i, 2] = ax + 0.5 * u * (x - ax)
-        out[i, 3] = ay + 0.5 * u * (y - ay)
-        out[i, 4], out[i, 5] = side * wx, side * wy
+        th = pose[i, 2]
+        _wall_trig(semi[0] * size[i], semi[1] * size[i], pose[i, 0], pose[i, 1],
+                   np.cos(th), np.sin(th), np.sin(wall[i, 0]), -np.cos(wall[i, 0]), wall[i, 1],
+                   out, i)  # fmt: skip
 
 
 @numba.njit(parallel=True, cache=True, fastmath=False)

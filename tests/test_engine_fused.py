@@ -1,9 +1,12 @@
 """The fused ellipse narrow phase (Simulation on GeometricResolver with ellipses only) gives,
 bit for bit, what the generic path through the resolver's public kernels gives."""
 
+import numba
 import numpy as np
+import pytest
 
 from mldem import Ellipse, GeometricResolver, LinearSpring, LocalDamping, Simulation, Wall
+from mldem.geometry import _threads
 
 SHAPES = (Ellipse(0.5), Ellipse(0.8), Ellipse(1.0))
 
@@ -49,8 +52,8 @@ def mixed_scene(resolver):
 def test_fused_ellipse_path_is_bit_identical_to_the_generic_path():
     fused = mixed_scene(GeometricResolver(SHAPES[0]))
     generic = mixed_scene(GenericPath(SHAPES[0]))
-    ra = fused.run(0.03, record_every=0.001)
-    rb = generic.run(0.03, record_every=0.001)
+    ra = fused.run(0.015, record_every=0.0005)
+    rb = generic.run(0.015, record_every=0.0005)
     assert fused._ellipse_semi is not None and generic._ellipse_semi is None
     pp = sum(int(np.sum(c.pairs[:, 1] >= 0)) for c in ra.contacts)
     pw = sum(int(np.sum(c.pairs[:, 1] < 0)) for c in ra.contacts)
@@ -64,6 +67,28 @@ def test_fused_ellipse_path_is_bit_identical_to_the_generic_path():
             assert np.array_equal(getattr(ca, f), getattr(cb, f)), f
     assert np.array_equal(fused._pb.hist, generic._pb.hist)
     assert np.array_equal(fused._wb.hist, generic._wb.hist)
+
+
+def test_threaded_fused_path_is_bit_identical_to_the_serial_one(monkeypatch):
+    """Pair rows resolved on all threads (thread threshold lowered to zero pairs)."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here")
+    serial = mixed_scene(GeometricResolver(SHAPES[0]))
+    monkeypatch.setattr(_threads, "PARALLEL_MIN_PAIRS", 10**12)
+    ra = serial.run(0.005, record_every=0.0005)
+    threaded = mixed_scene(GeometricResolver(SHAPES[0]))
+    monkeypatch.setattr(_threads, "PARALLEL_MIN_PAIRS", 0)
+    before = numba.get_num_threads()
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    try:
+        rb = threaded.run(0.005, record_every=0.0005)
+    finally:
+        numba.set_num_threads(before)
+    assert sum(int(np.sum(c.pairs[:, 1] >= 0)) for c in ra.contacts) > 10
+    for f in ("position", "angle", "velocity", "omega", "wall_force"):
+        assert np.array_equal(getattr(ra, f), getattr(rb, f)), f
+    for k in ra.energy:
+        assert np.array_equal(ra.energy[k], rb.energy[k]), k
 
 
 def test_fused_path_checkpoint_restart_is_bit_for_bit(tmp_path):

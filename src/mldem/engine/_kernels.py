@@ -254,26 +254,38 @@ def gather_walls(p, shape_id, n_shapes, wb):
 
 
 @numba.njit(cache=True)
-def narrow_ellipses(p, pb, wb, semi, trig, w):
-    """Narrow phase of a run where every particle is an ellipse and the resolver is the
-    GeometricResolver, in one call: gather_pairs and gather_walls (same rows, same
-    side effects) with the exact ellipse kernels applied row by row, the cosine and
-    sine of each particle's angle computed once (trig (N, 2) scratch); bit for bit
-    what the resolver's particle_particle_into / particle_wall_into give.
-
-    semi (S, 2): semi-axes (a, b) of each shape's unit template; w: (32,) scratch.
-    Returns (active pair rows, wall rows).
-    """
-    n = p.mass.shape[0]
-    for i in range(n):
+def _ellipse_trig(p, trig):
+    """trig[i] = (cos, sin) of particle i's angle."""
+    for i in range(p.mass.shape[0]):
         trig[i, 0] = np.cos(p.angle[i])
         trig[i, 1] = np.sin(p.angle[i])
+
+
+@numba.njit(cache=True, inline="always")
+def _ellipse_pair_row(p, pb, semi, trig, w, k, g):
+    """Exact ellipse contact of active row k (shape group g) into pb.geo[k]."""
     n_shapes = semi.shape[0]
+    s1 = g // n_shapes
+    s2 = g % n_shapes
+    c = pb.act[k]
+    i = pb.pairs[c, 0]
+    j = pb.pairs[c, 1]
+    _pair_cs(
+        semi[s1, 0] * p.size[i], semi[s1, 1] * p.size[i], p.pos[i, 0], p.pos[i, 1],
+        trig[i, 0], trig[i, 1],
+        semi[s2, 0] * p.size[j], semi[s2, 1] * p.size[j], p.pos[j, 0], p.pos[j, 1],
+        trig[j, 0], trig[j, 1],
+        w, pb.geo, k,
+    )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _ellipse_pairs(p, pb, semi, trig, w, resolve):
+    """gather_pairs (same rows and side effects), each active row resolved at once when
+    ``resolve``; returns the number of active rows."""
     k = 0
     for g in range(pb.group_off.shape[0] - 1):
         first = k
-        s1 = g // n_shapes
-        s2 = g % n_shapes
         for c in range(pb.group_off[g], pb.group_off[g + 1]):
             i = pb.pairs[c, 0]
             j = pb.pairs[c, 1]
@@ -290,22 +302,24 @@ def narrow_ellipses(p, pb, wb, semi, trig, w):
                 pb.pose2[k, 0] = p.pos[j, 0]
                 pb.pose2[k, 1] = p.pos[j, 1]
                 pb.pose2[k, 2] = p.angle[j]
-                _pair_cs(
-                    semi[s1, 0] * p.size[i], semi[s1, 1] * p.size[i], p.pos[i, 0], p.pos[i, 1],
-                    trig[i, 0], trig[i, 1],
-                    semi[s2, 0] * p.size[j], semi[s2, 1] * p.size[j], p.pos[j, 0], p.pos[j, 1],
-                    trig[j, 0], trig[j, 1],
-                    w, pb.geo, k,
-                )  # fmt: skip
+                if resolve:
+                    _ellipse_pair_row(p, pb, semi, trig, w, k, g)
                 k += 1
             else:
                 pb.hist[c] = 0.0
         pb.group_cnt[g] = k - first
+    return k
+
+
+@numba.njit(cache=True)
+def _ellipse_walls(p, wb, semi, trig):
+    """gather_walls (same rows and side effects), each row resolved by the exact
+    ellipse-wall kernel; returns the number of rows."""
     kw = 0
     n_walls = wb.walls.shape[0]
-    for s in range(n_shapes):
+    for s in range(semi.shape[0]):
         first = kw
-        for i in range(n):
+        for i in range(p.mass.shape[0]):
             if p.shape_id[i] != s:
                 continue
             for q in range(n_walls):
@@ -330,7 +344,42 @@ def narrow_ellipses(p, pb, wb, semi, trig, w):
                 else:
                     wb.hist[i, q] = 0.0
         wb.group_cnt[s] = kw - first
-    return k, kw
+    return kw
+
+
+@numba.njit(cache=True)
+def narrow_ellipses(p, pb, wb, semi, trig, w):
+    """Narrow phase of a run where every particle is an ellipse and the resolver is the
+    GeometricResolver, in one call: gather_pairs and gather_walls (same rows, same
+    side effects) with the exact ellipse kernels applied row by row, the cosine and
+    sine of each particle's angle computed once (trig (N, 2) scratch); bit for bit
+    what the resolver's particle_particle_into / particle_wall_into give.
+
+    semi (S, 2): semi-axes (a, b) of each shape's unit template; w: (32,) scratch.
+    Returns (active pair rows, wall rows).
+    """
+    _ellipse_trig(p, trig)
+    k = _ellipse_pairs(p, pb, semi, trig, w, True)
+    return k, _ellipse_walls(p, wb, semi, trig)
+
+
+@numba.njit(cache=True, parallel=True)
+def narrow_ellipses_parallel(p, pb, wb, semi, trig, n_chunks):
+    """narrow_ellipses with the pair rows resolved on all threads in n_chunks chunks
+    (each row writes only its own pb.geo row: no races, the same bits)."""
+    _ellipse_trig(p, trig)
+    k = _ellipse_pairs(p, pb, semi, trig, trig[0], False)
+    n_groups = pb.group_cnt.shape[0]
+    ends = np.cumsum(pb.group_cnt)
+    size = (k + n_chunks - 1) // n_chunks
+    for ch in numba.prange(n_chunks):
+        w = np.empty(32)
+        g = 0
+        for row in range(ch * size, min((ch + 1) * size, k)):
+            while g < n_groups - 1 and row >= ends[g]:
+                g += 1
+            _ellipse_pair_row(p, pb, semi, trig, w, row, g)
+    return k, _ellipse_walls(p, wb, semi, trig)
 
 
 @numba.njit(cache=True, inline="always")

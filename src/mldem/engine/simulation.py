@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from ..errors import InputError, require_finite
+from ..geometry._threads import use_threads
 from ..geometry.resolver import GeometricResolver
 from ..shapes import Ellipse, Shape
 from . import _kernels
@@ -389,9 +390,15 @@ class Simulation:
     def _narrow_phase(self) -> None:
         st, pb, wb = self.state, self._pb, self._wb
         if self._ellipse_semi is not None:
-            self._n_act, self._n_w = _kernels.narrow_ellipses(
-                st, pb, wb, self._ellipse_semi, self._trig, self._scratch
-            )
+            # threads on the same rule as the resolver's kernels (geometry/_threads.py)
+            if use_threads(len(pb.pairs)):
+                self._n_act, self._n_w = _kernels.narrow_ellipses_parallel(
+                    st, pb, wb, self._ellipse_semi, self._trig, numba.get_num_threads()
+                )
+            else:
+                self._n_act, self._n_w = _kernels.narrow_ellipses(
+                    st, pb, wb, self._ellipse_semi, self._trig, self._scratch
+                )
             return
         self._n_act = n_act = _kernels.gather_pairs(st, pb)
         if n_act:

@@ -280,86 +280,48 @@ def _ellipse_pair_row(p, pb, semi, trig, w, k, g):
 
 
 @numba.njit(cache=True)
-def _ellipse_pairs(p, pb, semi, trig, w, resolve):
-    """gather_pairs (same rows and side effects), each active row resolved at once when
-    ``resolve``; returns the number of active rows."""
-    k = 0
-    for g in range(pb.group_off.shape[0] - 1):
-        first = k
-        for c in range(pb.group_off[g], pb.group_off[g + 1]):
-            i = pb.pairs[c, 0]
-            j = pb.pairs[c, 1]
-            dx = p.pos[i, 0] - p.pos[j, 0]
-            dy = p.pos[i, 1] - p.pos[j, 1]
-            r = p.radius[i] + p.radius[j]
-            if dx * dx + dy * dy < r * r:
-                pb.act[k] = c
-                pb.size1[k] = p.size[i]
-                pb.size2[k] = p.size[j]
-                pb.pose1[k, 0] = p.pos[i, 0]
-                pb.pose1[k, 1] = p.pos[i, 1]
-                pb.pose1[k, 2] = p.angle[i]
-                pb.pose2[k, 0] = p.pos[j, 0]
-                pb.pose2[k, 1] = p.pos[j, 1]
-                pb.pose2[k, 2] = p.angle[j]
-                if resolve:
-                    _ellipse_pair_row(p, pb, semi, trig, w, k, g)
-                k += 1
-            else:
-                pb.hist[c] = 0.0
-        pb.group_cnt[g] = k - first
-    return k
+def _ellipse_rows(p, pb, semi, trig, w, lo, hi):
+    """_ellipse_pair_row for the active rows lo..hi-1 (shape group from pb.group_cnt)."""
+    g = 0
+    end = pb.group_cnt[0]
+    n_groups = pb.group_cnt.shape[0]
+    for row in range(lo, hi):
+        while g < n_groups - 1 and row >= end:
+            g += 1
+            end += pb.group_cnt[g]
+        _ellipse_pair_row(p, pb, semi, trig, w, row, g)
 
 
 @numba.njit(cache=True)
 def _ellipse_walls(p, wb, semi, trig):
-    """gather_walls (same rows and side effects), each row resolved by the exact
-    ellipse-wall kernel; returns the number of rows."""
-    kw = 0
-    n_walls = wb.walls.shape[0]
-    for s in range(semi.shape[0]):
-        first = kw
-        for i in range(p.mass.shape[0]):
-            if p.shape_id[i] != s:
-                continue
-            for q in range(n_walls):
-                if wb.walls[q, W_ACTIVE] < 0.5:
-                    continue
-                if _wall_distance(wb.walls, q, p.pos[i, 0], p.pos[i, 1]) < p.radius[i]:
-                    wb.idx[kw, 0] = i
-                    wb.idx[kw, 1] = q
-                    wb.size[kw] = p.size[i]
-                    wb.pose[kw, 0] = p.pos[i, 0]
-                    wb.pose[kw, 1] = p.pos[i, 1]
-                    wb.pose[kw, 2] = p.angle[i]
-                    alpha = wb.walls[q, W_ALPHA]
-                    wb.line[kw, 0] = alpha
-                    wb.line[kw, 1] = wb.walls[q, W_DO]
-                    _wall_trig(
-                        semi[s, 0] * p.size[i], semi[s, 1] * p.size[i], p.pos[i, 0], p.pos[i, 1],
-                        trig[i, 0], trig[i, 1], np.sin(alpha), -np.cos(alpha), wb.walls[q, W_DO],
-                        wb.geo, kw,
-                    )  # fmt: skip
-                    kw += 1
-                else:
-                    wb.hist[i, q] = 0.0
-        wb.group_cnt[s] = kw - first
-    return kw
+    """gather_walls, then the exact ellipse-wall kernel on each row; returns the rows."""
+    n_w = gather_walls(p, p.shape_id, semi.shape[0], wb)
+    for k in range(n_w):
+        i = wb.idx[k, 0]
+        s = p.shape_id[i]
+        alpha = wb.line[k, 0]
+        _wall_trig(
+            semi[s, 0] * p.size[i], semi[s, 1] * p.size[i], p.pos[i, 0], p.pos[i, 1],
+            trig[i, 0], trig[i, 1], np.sin(alpha), -np.cos(alpha), wb.line[k, 1], wb.geo, k,
+        )  # fmt: skip
+    return n_w
 
 
 @numba.njit(cache=True)
 def narrow_ellipses(p, pb, wb, semi, trig, w):
     """Narrow phase of a run where every particle is an ellipse and the resolver is the
-    GeometricResolver, in one call: gather_pairs and gather_walls (same rows, same
-    side effects) with the exact ellipse kernels applied row by row, the cosine and
-    sine of each particle's angle computed once (trig (N, 2) scratch); bit for bit
-    what the resolver's particle_particle_into / particle_wall_into give.
+    GeometricResolver, in one call: gather_pairs, then the exact ellipse kernel on each
+    active row, and gather_walls with the ellipse-wall kernel (same rows, same side
+    effects), the cosine and sine of each particle's angle computed once (trig (N, 2)
+    scratch); bit for bit what the resolver's particle_particle_into /
+    particle_wall_into give.
 
     semi (S, 2): semi-axes (a, b) of each shape's unit template; w: (32,) scratch.
     Returns (active pair rows, wall rows).
     """
     _ellipse_trig(p, trig)
-    k = _ellipse_pairs(p, pb, semi, trig, w, True)
+    k = gather_pairs(p, pb)
+    _ellipse_rows(p, pb, semi, trig, w, 0, k)
     return k, _ellipse_walls(p, wb, semi, trig)
 
 
@@ -368,17 +330,10 @@ def narrow_ellipses_parallel(p, pb, wb, semi, trig, n_chunks):
     """narrow_ellipses with the pair rows resolved on all threads in n_chunks chunks
     (each row writes only its own pb.geo row: no races, the same bits)."""
     _ellipse_trig(p, trig)
-    k = _ellipse_pairs(p, pb, semi, trig, trig[0], False)
-    n_groups = pb.group_cnt.shape[0]
-    ends = np.cumsum(pb.group_cnt)
+    k = gather_pairs(p, pb)
     size = (k + n_chunks - 1) // n_chunks
     for ch in numba.prange(n_chunks):
-        w = np.empty(32)
-        g = 0
-        for row in range(ch * size, min((ch + 1) * size, k)):
-            while g < n_groups - 1 and row >= ends[g]:
-                g += 1
-            _ellipse_pair_row(p, pb, semi, trig, w, row, g)
+        _ellipse_rows(p, pb, semi, trig, np.empty(32), ch * size, min((ch + 1) * size, k))
     return k, _ellipse_walls(p, wb, semi, trig)
 
 
@@ -635,3 +590,12 @@ def forces_serial(p, law, pb, n_act, wb, n_w, tethers, prm, acc):
     """pair_law_serial then assemble, in one call (the serial force phase of a step)."""
     e_n, e_t = _pair_rows(p, law, pb, 0, n_act, prm[PRM_DT], prm[PRM_INC])
     assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, e_n, e_t)
+
+
+@numba.njit(cache=True)
+def narrow_forces_ellipses(p, pb, wb, semi, trig, w, law, tethers, prm, acc):
+    """narrow_ellipses then forces_serial in one call (one unboxing of the state and
+    buffers per step); returns (active pair rows, wall rows)."""
+    n_act, n_w = narrow_ellipses(p, pb, wb, semi, trig, w)
+    forces_serial(p, law, pb, n_act, wb, n_w, tethers, prm, acc)
+    return n_act, n_w

@@ -424,13 +424,36 @@ class Simulation:
                     )
                     off += cnt
 
+    def _parallel_law(self, n_act: int) -> bool:
+        par = self.parallel
+        if par is None:
+            return n_act >= PARALLEL_MIN_PAIRS and numba.get_num_threads() > 1
+        return bool(par)
+
+    def _narrow_and_forces(self) -> None:
+        """Narrow phase and forces of a step; one kernel call for serial ellipse runs."""
+        pb = self._pb
+        if (
+            self._ellipse_semi is not None
+            and not use_threads(len(pb.pairs))
+            and not self._parallel_law(len(pb.pairs))
+        ):
+            prm = self._prm
+            prm[PRM_INC] = 1.0
+            prm[PRM_CORRECT] = 1.0
+            self._n_act, self._n_w = _kernels.narrow_forces_ellipses(
+                self.state, pb, self._wb, self._ellipse_semi, self._trig, self._scratch,
+                self._law, self._tethers, prm, self._acc,
+            )  # fmt: skip
+            return
+        self._narrow_phase()
+        self._forces(increment=True, correct=True)
+
     def _forces(self, increment: bool, correct: bool) -> None:
         prm = self._prm
         prm[PRM_INC] = 1.0 if increment else 0.0
         prm[PRM_CORRECT] = 1.0 if correct else 0.0
-        par = self.parallel
-        if par is None:
-            par = self._n_act >= PARALLEL_MIN_PAIRS and numba.get_num_threads() > 1
+        par = self._parallel_law(self._n_act)
         st, law, pb, wb = self.state, self._law, self._pb, self._wb
         if not par:
             _kernels.forces_serial(
@@ -464,8 +487,7 @@ class Simulation:
             move_walls(self._walls, self.dt)
         if 2.0 * disp > self._skin_used:
             self._rebuild()
-        self._narrow_phase()
-        self._forces(increment=True, correct=True)
+        self._narrow_and_forces()
         self.step_count += 1
 
     # ---------------------------------------------------------------- run

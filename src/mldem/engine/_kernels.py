@@ -67,27 +67,37 @@ from .walls import (
 def predict(p, dt, acc):
     """Half kick and drift of all particles, booking the work of p.nc in the kick into
     acc (damping, friction); returns the largest displacement since ref_pos (m)."""
+    p_angle = p.angle
+    p_force = p.force
+    p_inertia = p.inertia
+    p_mass = p.mass
+    p_nc = p.nc
+    p_omega = p.omega
+    p_pos = p.pos
+    p_ref_pos = p.ref_pos
+    p_torque = p.torque
+    p_vel = p.vel
     d2max = 0.0
     w_damp = 0.0
     w_tang = 0.0
-    for i in range(p.mass.shape[0]):
-        im = 1.0 / p.mass[i]
-        vx = p.vel[i, 0] + 0.5 * dt * p.force[i, 0] * im
-        vy = p.vel[i, 1] + 0.5 * dt * p.force[i, 1] * im
-        w = p.omega[i] + 0.5 * dt * p.torque[i] / p.inertia[i]
-        sx = p.vel[i, 0] + vx
-        sy = p.vel[i, 1] + vy
-        sw = p.omega[i] + w
-        w_damp += p.nc[i, 0] * sx + p.nc[i, 1] * sy + p.nc[i, 2] * sw
-        w_tang += p.nc[i, 3] * sx + p.nc[i, 4] * sy + p.nc[i, 5] * sw
-        p.vel[i, 0] = vx
-        p.vel[i, 1] = vy
-        p.pos[i, 0] += dt * vx
-        p.pos[i, 1] += dt * vy
-        p.omega[i] = w
-        p.angle[i] += dt * w
-        dx = p.pos[i, 0] - p.ref_pos[i, 0]
-        dy = p.pos[i, 1] - p.ref_pos[i, 1]
+    for i in range(p_mass.shape[0]):
+        im = 1.0 / p_mass[i]
+        vx = p_vel[i, 0] + 0.5 * dt * p_force[i, 0] * im
+        vy = p_vel[i, 1] + 0.5 * dt * p_force[i, 1] * im
+        w = p_omega[i] + 0.5 * dt * p_torque[i] / p_inertia[i]
+        sx = p_vel[i, 0] + vx
+        sy = p_vel[i, 1] + vy
+        sw = p_omega[i] + w
+        w_damp += p_nc[i, 0] * sx + p_nc[i, 1] * sy + p_nc[i, 2] * sw
+        w_tang += p_nc[i, 3] * sx + p_nc[i, 4] * sy + p_nc[i, 5] * sw
+        p_vel[i, 0] = vx
+        p_vel[i, 1] = vy
+        p_pos[i, 0] += dt * vx
+        p_pos[i, 1] += dt * vy
+        p_omega[i] = w
+        p_angle[i] += dt * w
+        dx = p_pos[i, 0] - p_ref_pos[i, 0]
+        dy = p_pos[i, 1] - p_ref_pos[i, 1]
         d2 = dx * dx + dy * dy
         if d2 > d2max:
             d2max = d2
@@ -100,21 +110,28 @@ def predict(p, dt, acc):
 def half_kick(p, dt):
     """v += dt/2 F/m and omega += dt/2 T/I for all particles (in place); returns the
     work (J/m) of p.nc in this half kick, (dt/2) F.(v_a+v_b)/2: (damping, tangential)."""
+    p_force = p.force
+    p_inertia = p.inertia
+    p_mass = p.mass
+    p_nc = p.nc
+    p_omega = p.omega
+    p_torque = p.torque
+    p_vel = p.vel
     w_damp = 0.0
     w_tang = 0.0
-    for i in range(p.mass.shape[0]):
-        im = 0.5 * dt / p.mass[i]
-        vx = p.vel[i, 0] + im * p.force[i, 0]
-        vy = p.vel[i, 1] + im * p.force[i, 1]
-        w = p.omega[i] + 0.5 * dt * p.torque[i] / p.inertia[i]
-        sx = p.vel[i, 0] + vx
-        sy = p.vel[i, 1] + vy
-        sw = p.omega[i] + w
-        w_damp += p.nc[i, 0] * sx + p.nc[i, 1] * sy + p.nc[i, 2] * sw
-        w_tang += p.nc[i, 3] * sx + p.nc[i, 4] * sy + p.nc[i, 5] * sw
-        p.vel[i, 0] = vx
-        p.vel[i, 1] = vy
-        p.omega[i] = w
+    for i in range(p_mass.shape[0]):
+        im = 0.5 * dt / p_mass[i]
+        vx = p_vel[i, 0] + im * p_force[i, 0]
+        vy = p_vel[i, 1] + im * p_force[i, 1]
+        w = p_omega[i] + 0.5 * dt * p_torque[i] / p_inertia[i]
+        sx = p_vel[i, 0] + vx
+        sy = p_vel[i, 1] + vy
+        sw = p_omega[i] + w
+        w_damp += p_nc[i, 0] * sx + p_nc[i, 1] * sy + p_nc[i, 2] * sw
+        w_tang += p_nc[i, 3] * sx + p_nc[i, 4] * sy + p_nc[i, 5] * sw
+        p_vel[i, 0] = vx
+        p_vel[i, 1] = vy
+        p_omega[i] = w
     return 0.25 * dt * w_damp, 0.25 * dt * w_tang
 
 
@@ -183,29 +200,42 @@ def gather_pairs(p, pb):
     Fills pb.act, size/pose arrays and pb.group_cnt; clears the history of the
     others (they cannot touch). Returns the number of active rows.
     """
+    p_angle = p.angle
+    p_pos = p.pos
+    p_radius = p.radius
+    p_size = p.size
+    pb_act = pb.act
+    pb_group_cnt = pb.group_cnt
+    pb_group_off = pb.group_off
+    pb_hist = pb.hist
+    pb_pairs = pb.pairs
+    pb_pose1 = pb.pose1
+    pb_pose2 = pb.pose2
+    pb_size1 = pb.size1
+    pb_size2 = pb.size2
     k = 0
-    for g in range(pb.group_off.shape[0] - 1):
+    for g in range(pb_group_off.shape[0] - 1):
         first = k
-        for c in range(pb.group_off[g], pb.group_off[g + 1]):
-            i = pb.pairs[c, 0]
-            j = pb.pairs[c, 1]
-            dx = p.pos[i, 0] - p.pos[j, 0]
-            dy = p.pos[i, 1] - p.pos[j, 1]
-            r = p.radius[i] + p.radius[j]
+        for c in range(pb_group_off[g], pb_group_off[g + 1]):
+            i = pb_pairs[c, 0]
+            j = pb_pairs[c, 1]
+            dx = p_pos[i, 0] - p_pos[j, 0]
+            dy = p_pos[i, 1] - p_pos[j, 1]
+            r = p_radius[i] + p_radius[j]
             if dx * dx + dy * dy < r * r:
-                pb.act[k] = c
-                pb.size1[k] = p.size[i]
-                pb.size2[k] = p.size[j]
-                pb.pose1[k, 0] = p.pos[i, 0]
-                pb.pose1[k, 1] = p.pos[i, 1]
-                pb.pose1[k, 2] = p.angle[i]
-                pb.pose2[k, 0] = p.pos[j, 0]
-                pb.pose2[k, 1] = p.pos[j, 1]
-                pb.pose2[k, 2] = p.angle[j]
+                pb_act[k] = c
+                pb_size1[k] = p_size[i]
+                pb_size2[k] = p_size[j]
+                pb_pose1[k, 0] = p_pos[i, 0]
+                pb_pose1[k, 1] = p_pos[i, 1]
+                pb_pose1[k, 2] = p_angle[i]
+                pb_pose2[k, 0] = p_pos[j, 0]
+                pb_pose2[k, 1] = p_pos[j, 1]
+                pb_pose2[k, 2] = p_angle[j]
                 k += 1
             else:
-                pb.hist[c] = 0.0
-        pb.group_cnt[g] = k - first
+                pb_hist[c] = 0.0
+        pb_group_cnt[g] = k - first
     return k
 
 
@@ -227,29 +257,41 @@ def _wall_distance(walls, w, x, y):
 @numba.njit(cache=True)
 def gather_walls(p, shape_id, n_shapes, wb):
     """Particle-wall candidates (bounding circle reaches the wall), grouped by shape."""
+    p_angle = p.angle
+    p_mass = p.mass
+    p_pos = p.pos
+    p_radius = p.radius
+    p_size = p.size
+    wb_group_cnt = wb.group_cnt
+    wb_hist = wb.hist
+    wb_idx = wb.idx
+    wb_line = wb.line
+    wb_pose = wb.pose
+    wb_size = wb.size
+    wb_walls = wb.walls
     k = 0
-    n_walls = wb.walls.shape[0]
+    n_walls = wb_walls.shape[0]
     for s in range(n_shapes):
         first = k
-        for i in range(p.mass.shape[0]):
+        for i in range(p_mass.shape[0]):
             if shape_id[i] != s:
                 continue
             for w in range(n_walls):
-                if wb.walls[w, W_ACTIVE] < 0.5:
+                if wb_walls[w, W_ACTIVE] < 0.5:
                     continue
-                if _wall_distance(wb.walls, w, p.pos[i, 0], p.pos[i, 1]) < p.radius[i]:
-                    wb.idx[k, 0] = i
-                    wb.idx[k, 1] = w
-                    wb.size[k] = p.size[i]
-                    wb.pose[k, 0] = p.pos[i, 0]
-                    wb.pose[k, 1] = p.pos[i, 1]
-                    wb.pose[k, 2] = p.angle[i]
-                    wb.line[k, 0] = wb.walls[w, W_ALPHA]
-                    wb.line[k, 1] = wb.walls[w, W_DO]
+                if _wall_distance(wb_walls, w, p_pos[i, 0], p_pos[i, 1]) < p_radius[i]:
+                    wb_idx[k, 0] = i
+                    wb_idx[k, 1] = w
+                    wb_size[k] = p_size[i]
+                    wb_pose[k, 0] = p_pos[i, 0]
+                    wb_pose[k, 1] = p_pos[i, 1]
+                    wb_pose[k, 2] = p_angle[i]
+                    wb_line[k, 0] = wb_walls[w, W_ALPHA]
+                    wb_line[k, 1] = wb_walls[w, W_DO]
                     k += 1
                 else:
-                    wb.hist[i, w] = 0.0
-        wb.group_cnt[s] = k - first
+                    wb_hist[i, w] = 0.0
+        wb_group_cnt[s] = k - first
     return k
 
 
@@ -261,54 +303,55 @@ def _ellipse_trig(p, trig):
         trig[i, 1] = np.sin(p.angle[i])
 
 
-@numba.njit(cache=True, inline="always")
-def _ellipse_pair_row(p, pb, semi, trig, w, k, g):
-    """Exact ellipse contact of active row k (shape group g) into pb.geo[k]."""
-    n_shapes = semi.shape[0]
-    s1 = g // n_shapes
-    s2 = g % n_shapes
-    c = pb.act[k]
-    i = pb.pairs[c, 0]
-    j = pb.pairs[c, 1]
-    _pair_cs(
-        semi[s1, 0] * p.size[i], semi[s1, 1] * p.size[i], p.pos[i, 0], p.pos[i, 1],
-        trig[i, 0], trig[i, 1],
-        semi[s2, 0] * p.size[j], semi[s2, 1] * p.size[j], p.pos[j, 0], p.pos[j, 1],
-        trig[j, 0], trig[j, 1],
-        w, pb.geo, k,
-    )  # fmt: skip
-
-
 @numba.njit(cache=True)
-def _ellipse_rows(p, pb, semi, trig, w, lo, hi):
-    """_ellipse_pair_row for the active rows lo..hi-1 (shape group from pb.group_cnt)."""
+def _ellipse_rows(p, pb, semi, trig, lo, hi):
+    """Exact ellipse contact of the active rows lo..hi-1 into pb.geo (shape group of a
+    row from pb.group_cnt). Arrays are taken out of the NamedTuples once: attribute
+    access inside a branchy loop costs an atomic reference-count update each."""
+    size, pos, act, pairs, geo, cnt = p.size, p.pos, pb.act, pb.pairs, pb.geo, pb.group_cnt
+    n_shapes = semi.shape[0]
+    n_groups = cnt.shape[0]
     g = 0
-    end = pb.group_cnt[0]
-    n_groups = pb.group_cnt.shape[0]
-    for row in range(lo, hi):
-        while g < n_groups - 1 and row >= end:
+    end = cnt[0]
+    for k in range(lo, hi):
+        while g < n_groups - 1 and k >= end:
             g += 1
-            end += pb.group_cnt[g]
-        _ellipse_pair_row(p, pb, semi, trig, w, row, g)
+            end += cnt[g]
+        s1 = g // n_shapes
+        s2 = g % n_shapes
+        c = act[k]
+        i = pairs[c, 0]
+        j = pairs[c, 1]
+        row = _pair_cs(
+            semi[s1, 0] * size[i], semi[s1, 1] * size[i], pos[i, 0], pos[i, 1],
+            trig[i, 0], trig[i, 1],
+            semi[s2, 0] * size[j], semi[s2, 1] * size[j], pos[j, 0], pos[j, 1],
+            trig[j, 0], trig[j, 1],
+        )  # fmt: skip
+        for q in range(6):
+            geo[k, q] = row[q]
 
 
 @numba.njit(cache=True)
 def _ellipse_walls(p, wb, semi, trig):
     """gather_walls, then the exact ellipse-wall kernel on each row; returns the rows."""
     n_w = gather_walls(p, p.shape_id, semi.shape[0], wb)
+    size, pos, shape_id, idx, line, geo = p.size, p.pos, p.shape_id, wb.idx, wb.line, wb.geo
     for k in range(n_w):
-        i = wb.idx[k, 0]
-        s = p.shape_id[i]
-        alpha = wb.line[k, 0]
-        _wall_trig(
-            semi[s, 0] * p.size[i], semi[s, 1] * p.size[i], p.pos[i, 0], p.pos[i, 1],
-            trig[i, 0], trig[i, 1], np.sin(alpha), -np.cos(alpha), wb.line[k, 1], wb.geo, k,
+        i = idx[k, 0]
+        s = shape_id[i]
+        alpha = line[k, 0]
+        row = _wall_trig(
+            semi[s, 0] * size[i], semi[s, 1] * size[i], pos[i, 0], pos[i, 1],
+            trig[i, 0], trig[i, 1], np.sin(alpha), -np.cos(alpha), line[k, 1],
         )  # fmt: skip
+        for q in range(6):
+            geo[k, q] = row[q]
     return n_w
 
 
 @numba.njit(cache=True)
-def narrow_ellipses(p, pb, wb, semi, trig, w):
+def narrow_ellipses(p, pb, wb, semi, trig):
     """Narrow phase of a run where every particle is an ellipse and the resolver is the
     GeometricResolver, in one call: gather_pairs, then the exact ellipse kernel on each
     active row, and gather_walls with the ellipse-wall kernel (same rows, same side
@@ -316,12 +359,12 @@ def narrow_ellipses(p, pb, wb, semi, trig, w):
     scratch); bit for bit what the resolver's particle_particle_into /
     particle_wall_into give.
 
-    semi (S, 2): semi-axes (a, b) of each shape's unit template; w: (32,) scratch.
+    semi (S, 2): semi-axes (a, b) of each shape's unit template.
     Returns (active pair rows, wall rows).
     """
     _ellipse_trig(p, trig)
     k = gather_pairs(p, pb)
-    _ellipse_rows(p, pb, semi, trig, w, 0, k)
+    _ellipse_rows(p, pb, semi, trig, 0, k)
     return k, _ellipse_walls(p, wb, semi, trig)
 
 
@@ -333,7 +376,7 @@ def narrow_ellipses_parallel(p, pb, wb, semi, trig, n_chunks):
     k = gather_pairs(p, pb)
     size = (k + n_chunks - 1) // n_chunks
     for ch in numba.prange(n_chunks):
-        _ellipse_rows(p, pb, semi, trig, np.empty(32), ch * size, min((ch + 1) * size, k))
+        _ellipse_rows(p, pb, semi, trig, ch * size, min((ch + 1) * size, k))
     return k, _ellipse_walls(p, wb, semi, trig)
 
 
@@ -341,7 +384,9 @@ def narrow_ellipses_parallel(p, pb, wb, semi, trig, n_chunks):
 def _law(law, overlap, vn, vt, m_eff, fs_old, dt, inc):
     """Linear spring with dashpot and Coulomb-capped incremental tangential spring.
 
-    vn, vt: relative velocity of particle 1 w.r.t. 2 at the contact point along
+    law: the law parameters as a tuple (LAW_* layout; a tuple, not the array, so that
+    the call costs no reference counting); vn, vt: relative velocity of particle 1
+    w.r.t. 2 at the contact point along
     the normal (toward 1) and tangent; the overlap rate is -vn. Returns
     (Fn, Fs, normal strain energy, tangential strain energy); Fn along n and Fs
     along t act on particle 1. The dashpot part of Fn is Fn - kn overlap. The
@@ -367,50 +412,61 @@ def _law(law, overlap, vn, vt, m_eff, fs_old, dt, inc):
 def _pair_rows(p, law, pb, lo, hi, dt, inc):
     """Contact law of active pair rows lo..hi-1; writes hist, out and fbuf rows of those
     rows only; returns (normal, tangential) strain energies (J/m)."""
+    lp = (law[0], law[1], law[2], law[3], law[4])
+    p_mass = p.mass
+    p_omega = p.omega
+    p_pos = p.pos
+    p_vel = p.vel
+    pb_act = pb.act
+    pb_fbuf = pb.fbuf
+    pb_geo = pb.geo
+    pb_hist = pb.hist
+    pb_out = pb.out
+    pb_pairs = pb.pairs
     e_n = 0.0
     e_t = 0.0
     for k in range(lo, hi):
-        c = pb.act[k]
-        i = pb.pairs[c, 0]
-        j = pb.pairs[c, 1]
-        overlap = pb.geo[k, 1]
-        if pb.geo[k, 0] < 0.5 or not overlap > 0.0:
-            pb.hist[c] = 0.0
+        c = pb_act[k]
+        i = pb_pairs[c, 0]
+        j = pb_pairs[c, 1]
+        overlap = pb_geo[k, 1]
+        if pb_geo[k, 0] < 0.5 or not overlap > 0.0:
+            pb_hist[c] = 0.0
             for q in range(3):
-                pb.out[k, q] = 0.0
+                pb_out[k, q] = 0.0
             for q in range(4):
-                pb.fbuf[k, q] = 0.0
+                pb_fbuf[k, q] = 0.0
             continue
-        mx = pb.geo[k, 2]
-        my = pb.geo[k, 3]
-        nx = pb.geo[k, 4]
-        ny = pb.geo[k, 5]
+        mx = pb_geo[k, 2]
+        my = pb_geo[k, 3]
+        nx = pb_geo[k, 4]
+        ny = pb_geo[k, 5]
         tx = -ny
         ty = nx
-        rix = mx - p.pos[i, 0]  # r = M - O = -branch
-        riy = my - p.pos[i, 1]
-        rjx = mx - p.pos[j, 0]
-        rjy = my - p.pos[j, 1]
+        rix = mx - p_pos[i, 0]  # r = M - O = -branch
+        riy = my - p_pos[i, 1]
+        rjx = mx - p_pos[j, 0]
+        rjy = my - p_pos[j, 1]
         # exact relative velocity of 1 w.r.t. 2 at M: v + omega x r (omega x r = omega (-ry, rx));
         # its tangential part equals the paper's (v_p - v_q).t - (w_p l_p + w_q l_q) when the
         # branch vectors are parallel to n (disks), and is the correct one otherwise.
-        vrx = (p.vel[i, 0] - p.omega[i] * riy) - (p.vel[j, 0] - p.omega[j] * rjy)
-        vry = (p.vel[i, 1] + p.omega[i] * rix) - (p.vel[j, 1] + p.omega[j] * rjx)
+        vrx = (p_vel[i, 0] - p_omega[i] * riy) - (p_vel[j, 0] - p_omega[j] * rjy)
+        vry = (p_vel[i, 1] + p_omega[i] * rix) - (p_vel[j, 1] + p_omega[j] * rjx)
         vn = vrx * nx + vry * ny
         vt = vrx * tx + vry * ty
-        m_eff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j])
+        m_eff = p_mass[i] * p_mass[j] / (p_mass[i] + p_mass[j])
         # the history is a scalar along t, so it turns with the contact frame
-        fn, fs, sn, st = _law(law, overlap, vn, vt, m_eff, pb.hist[c], dt, inc)
-        pb.hist[c] = fs
+        fn, fs, sn, st = _law(lp, overlap, vn, vt, m_eff, pb_hist[c], dt, inc)
+        pb_hist[c] = fs
         fx = fn * nx + fs * tx
         fy = fn * ny + fs * ty
-        pb.out[k, OUT_TOUCH] = 1.0
-        pb.out[k, OUT_FN] = fn
-        pb.out[k, OUT_FS] = fs
-        pb.fbuf[k, 0] = fx
-        pb.fbuf[k, 1] = fy
-        pb.fbuf[k, 2] = rix * fy - riy * fx
-        pb.fbuf[k, 3] = -(rjx * fy - rjy * fx)
+        pb_out[k, OUT_TOUCH] = 1.0
+        pb_out[k, OUT_FN] = fn
+        pb_out[k, OUT_FS] = fs
+        pb_fbuf[k, 0] = fx
+        pb_fbuf[k, 1] = fy
+        pb_fbuf[k, 2] = rix * fy - riy * fx
+        pb_fbuf[k, 3] = -(rjx * fy - rjy * fx)
         e_n += sn
         e_t += st
     return e_n, e_t
@@ -436,142 +492,165 @@ def pair_law_parallel(p, law, pb, n_act, dt, inc, n_chunks):
     return e0, e1
 
 
-@numba.njit(cache=True, inline="always")
-def _add_nc(nc, i, col, fx, fy, rx, ry):
-    """Add force (fx, fy) acting at arm (rx, ry) from particle i's centroid to nc[i, col:col+3]."""
-    nc[i, col] += fx
-    nc[i, col + 1] += fy
-    nc[i, col + 2] += rx * fy - ry * fx
-
-
 @numba.njit(cache=True)
 def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, strain, strain_t):
     """Sum pair forces, add wall contacts, tethers, gravity and local damping, then
     finish the step with the second half kick (when prm[PRM_CORRECT]); updates acc.
     strain, strain_t: normal and tangential strain energy of the pair contacts (J/m)."""
+    lp = (law[0], law[1], law[2], law[3], law[4])
+    p_force = p.force
+    p_mass = p.mass
+    p_nc = p.nc
+    p_omega = p.omega
+    p_pos = p.pos
+    p_torque = p.torque
+    p_vel = p.vel
+    pb_act = pb.act
+    pb_fbuf = pb.fbuf
+    pb_geo = pb.geo
+    pb_out = pb.out
+    pb_pairs = pb.pairs
+    wb_force = wb.force
+    wb_geo = wb.geo
+    wb_hist = wb.hist
+    wb_idx = wb.idx
+    wb_out = wb.out
+    wb_walls = wb.walls
     dt = prm[PRM_DT]
     inc = prm[PRM_INC]
-    n = p.mass.shape[0]
+    n = p_mass.shape[0]
     kn = law[LAW_KN]
     dashpot = law[LAW_Z] > 0.0
     tangential = law[LAW_KT] > 0.0 and law[LAW_MU] > 0.0
     for i in range(n):
-        p.force[i, 0] = p.mass[i] * prm[PRM_GX]
-        p.force[i, 1] = p.mass[i] * prm[PRM_GY]
-        p.torque[i] = 0.0
+        p_force[i, 0] = p_mass[i] * prm[PRM_GX]
+        p_force[i, 1] = p_mass[i] * prm[PRM_GY]
+        p_torque[i] = 0.0
         for q in range(6):
-            p.nc[i, q] = 0.0
+            p_nc[i, q] = 0.0
     for k in range(n_act):
-        if pb.out[k, OUT_TOUCH] > 0.5:
-            c = pb.act[k]
-            i = pb.pairs[c, 0]
-            j = pb.pairs[c, 1]
-            p.force[i, 0] += pb.fbuf[k, 0]
-            p.force[i, 1] += pb.fbuf[k, 1]
-            p.force[j, 0] -= pb.fbuf[k, 0]
-            p.force[j, 1] -= pb.fbuf[k, 1]
-            p.torque[i] += pb.fbuf[k, 2]
-            p.torque[j] += pb.fbuf[k, 3]
+        if pb_out[k, OUT_TOUCH] > 0.5:
+            c = pb_act[k]
+            i = pb_pairs[c, 0]
+            j = pb_pairs[c, 1]
+            p_force[i, 0] += pb_fbuf[k, 0]
+            p_force[i, 1] += pb_fbuf[k, 1]
+            p_force[j, 0] -= pb_fbuf[k, 0]
+            p_force[j, 1] -= pb_fbuf[k, 1]
+            p_torque[i] += pb_fbuf[k, 2]
+            p_torque[j] += pb_fbuf[k, 3]
             if dashpot or tangential:
-                rix = pb.geo[k, 2] - p.pos[i, 0]
-                riy = pb.geo[k, 3] - p.pos[i, 1]
-                rjx = pb.geo[k, 2] - p.pos[j, 0]
-                rjy = pb.geo[k, 3] - p.pos[j, 1]
-                nx = pb.geo[k, 4]
-                ny = pb.geo[k, 5]
+                rix = pb_geo[k, 2] - p_pos[i, 0]
+                riy = pb_geo[k, 3] - p_pos[i, 1]
+                rjx = pb_geo[k, 2] - p_pos[j, 0]
+                rjy = pb_geo[k, 3] - p_pos[j, 1]
+                nx = pb_geo[k, 4]
+                ny = pb_geo[k, 5]
                 if dashpot:  # dissipative part of the normal force, same lever arms
-                    fd = pb.out[k, OUT_FN] - kn * pb.geo[k, 1]
-                    _add_nc(p.nc, i, 0, fd * nx, fd * ny, rix, riy)
-                    _add_nc(p.nc, j, 0, -fd * nx, -fd * ny, rjx, rjy)
+                    fd = pb_out[k, OUT_FN] - kn * pb_geo[k, 1]
+                    p_nc[i, 0] += fd * nx
+                    p_nc[i, 1] += fd * ny
+                    p_nc[i, 2] += rix * (fd * ny) - riy * (fd * nx)
+                    p_nc[j, 0] += -fd * nx
+                    p_nc[j, 1] += -fd * ny
+                    p_nc[j, 2] += rjx * (-fd * ny) - rjy * (-fd * nx)
                 if tangential:
-                    fs = pb.out[k, OUT_FS]
-                    _add_nc(p.nc, i, 3, -fs * ny, fs * nx, rix, riy)
-                    _add_nc(p.nc, j, 3, fs * ny, -fs * nx, rjx, rjy)
+                    fs = pb_out[k, OUT_FS]
+                    p_nc[i, 3] += -fs * ny
+                    p_nc[i, 4] += fs * nx
+                    p_nc[i, 5] += rix * (fs * nx) - riy * (-fs * ny)
+                    p_nc[j, 3] += fs * ny
+                    p_nc[j, 4] += -fs * nx
+                    p_nc[j, 5] += rjx * (-fs * nx) - rjy * (fs * ny)
     fric = 0.0
     damp = 0.0
     wall_work = 0.0
-    walls = wb.walls
+    walls = wb_walls
     for w in range(walls.shape[0]):
-        wb.force[w, 0] = 0.0
-        wb.force[w, 1] = 0.0
+        wb_force[w, 0] = 0.0
+        wb_force[w, 1] = 0.0
     for k in range(n_w):
-        i = wb.idx[k, 0]
-        w = wb.idx[k, 1]
-        overlap = wb.geo[k, 1]
-        mx = wb.geo[k, 2]
-        my = wb.geo[k, 3]
-        touching = wb.geo[k, 0] > 0.5 and overlap > 0.0
+        i = wb_idx[k, 0]
+        w = wb_idx[k, 1]
+        overlap = wb_geo[k, 1]
+        mx = wb_geo[k, 2]
+        my = wb_geo[k, 3]
+        touching = wb_geo[k, 0] > 0.5 and overlap > 0.0
         if touching and walls[w, W_INF] < 0.5:
             ux = walls[w, W_X1] - walls[w, W_X0]
             uy = walls[w, W_Y1] - walls[w, W_Y0]
             s = ((mx - walls[w, W_X0]) * ux + (my - walls[w, W_Y0]) * uy) / (ux * ux + uy * uy)
             touching = 0.0 <= s <= 1.0
         if not touching:
-            wb.hist[i, w] = 0.0
+            wb_hist[i, w] = 0.0
             for q in range(3):
-                wb.out[k, q] = 0.0
+                wb_out[k, q] = 0.0
             continue
-        nx = wb.geo[k, 4]
-        ny = wb.geo[k, 5]
+        nx = wb_geo[k, 4]
+        ny = wb_geo[k, 5]
         tx = -ny
         ty = nx
-        rx = mx - p.pos[i, 0]
-        ry = my - p.pos[i, 1]
+        rx = mx - p_pos[i, 0]
+        ry = my - p_pos[i, 1]
         om = walls[w, W_OM]
         vwx = walls[w, W_VX] - om * (my - walls[w, W_CY])
         vwy = walls[w, W_VY] + om * (mx - walls[w, W_CX])
-        vrx = p.vel[i, 0] - p.omega[i] * ry - vwx
-        vry = p.vel[i, 1] + p.omega[i] * rx - vwy
+        vrx = p_vel[i, 0] - p_omega[i] * ry - vwx
+        vry = p_vel[i, 1] + p_omega[i] * rx - vwy
         vn = vrx * nx + vry * ny
         vt = vrx * tx + vry * ty
-        fn, fs, sn, st = _law(law, overlap, vn, vt, p.mass[i], wb.hist[i, w], dt, inc)
-        wb.hist[i, w] = fs
+        fn, fs, sn, st = _law(lp, overlap, vn, vt, p_mass[i], wb_hist[i, w], dt, inc)
+        wb_hist[i, w] = fs
         fx = fn * nx + fs * tx
         fy = fn * ny + fs * ty
-        wb.out[k, OUT_TOUCH] = 1.0
-        wb.out[k, OUT_FN] = fn
-        wb.out[k, OUT_FS] = fs
-        p.force[i, 0] += fx
-        p.force[i, 1] += fy
-        p.torque[i] += rx * fy - ry * fx
-        wb.force[w, 0] -= fx
-        wb.force[w, 1] -= fy
+        wb_out[k, OUT_TOUCH] = 1.0
+        wb_out[k, OUT_FN] = fn
+        wb_out[k, OUT_FS] = fs
+        p_force[i, 0] += fx
+        p_force[i, 1] += fy
+        p_torque[i] += rx * fy - ry * fx
+        wb_force[w, 0] -= fx
+        wb_force[w, 1] -= fy
         wall_work += (fx * vwx + fy * vwy) * dt * inc
         # the kicks book -F . v_particle; the dissipation is -F . (v_particle - v_wall)
         if dashpot:
             fd = fn - kn * overlap
-            _add_nc(p.nc, i, 0, fd * nx, fd * ny, rx, ry)
+            p_nc[i, 0] += fd * nx
+            p_nc[i, 1] += fd * ny
+            p_nc[i, 2] += rx * (fd * ny) - ry * (fd * nx)
             damp += fd * (nx * vwx + ny * vwy) * dt * inc
         if tangential:
-            _add_nc(p.nc, i, 3, fs * tx, fs * ty, rx, ry)
+            p_nc[i, 3] += fs * tx
+            p_nc[i, 4] += fs * ty
+            p_nc[i, 5] += rx * (fs * ty) - ry * (fs * tx)
             fric += fs * (tx * vwx + ty * vwy) * dt * inc
         strain += sn
         strain_t += st
     for q in range(tethers.shape[0]):
         i = int(tethers[q, 0])
-        dx = p.pos[i, 0] - tethers[q, 1]
-        dy = p.pos[i, 1] - tethers[q, 2]
+        dx = p_pos[i, 0] - tethers[q, 1]
+        dy = p_pos[i, 1] - tethers[q, 2]
         dist = math.sqrt(dx * dx + dy * dy)
         ext = dist - tethers[q, 3]
         if ext > 0.0:
             f = tethers[q, 4] * ext / dist
-            p.force[i, 0] -= f * dx
-            p.force[i, 1] -= f * dy
+            p_force[i, 0] -= f * dx
+            p_force[i, 1] -= f * dy
             strain += 0.5 * tethers[q, 4] * ext * ext
     alpha = prm[PRM_ALPHA]
     if alpha > 0.0:
         for i in range(n):
             for d in range(2):
-                v = p.vel[i, d]
+                v = p_vel[i, d]
                 if v != 0.0:
-                    fd = -alpha * abs(p.force[i, d]) * math.copysign(1.0, v)
-                    p.force[i, d] += fd
-                    p.nc[i, d] += fd
-            w = p.omega[i]
+                    fd = -alpha * abs(p_force[i, d]) * math.copysign(1.0, v)
+                    p_force[i, d] += fd
+                    p_nc[i, d] += fd
+            w = p_omega[i]
             if w != 0.0:
-                md = -alpha * abs(p.torque[i]) * math.copysign(1.0, w)
-                p.torque[i] += md
-                p.nc[i, 2] += md
+                md = -alpha * abs(p_torque[i]) * math.copysign(1.0, w)
+                p_torque[i] += md
+                p_nc[i, 2] += md
     if prm[PRM_CORRECT] > 0.5:
         w_damp, w_tang = half_kick(p, dt)
         damp -= w_damp
@@ -593,9 +672,9 @@ def forces_serial(p, law, pb, n_act, wb, n_w, tethers, prm, acc):
 
 
 @numba.njit(cache=True)
-def narrow_forces_ellipses(p, pb, wb, semi, trig, w, law, tethers, prm, acc):
+def narrow_forces_ellipses(p, pb, wb, semi, trig, law, tethers, prm, acc):
     """narrow_ellipses then forces_serial in one call (one unboxing of the state and
     buffers per step); returns (active pair rows, wall rows)."""
-    n_act, n_w = narrow_ellipses(p, pb, wb, semi, trig, w)
+    n_act, n_w = narrow_ellipses(p, pb, wb, semi, trig)
     forces_serial(p, law, pb, n_act, wb, n_w, tethers, prm, acc)
     return n_act, n_w

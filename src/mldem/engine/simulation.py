@@ -384,7 +384,6 @@ class Simulation:
             np.array([[s.a, s.b] for s in self.shapes], dtype=float) if fused else None
         )
         self._trig = np.empty((self.state.n, 2))
-        self._scratch = np.empty(32)
 
     # -------------------------------------------------------- narrow phase
     def _narrow_phase(self) -> None:
@@ -397,7 +396,7 @@ class Simulation:
                 )
             else:
                 self._n_act, self._n_w = _kernels.narrow_ellipses(
-                    st, pb, wb, self._ellipse_semi, self._trig, self._scratch
+                    st, pb, wb, self._ellipse_semi, self._trig
                 )
             return
         self._n_act = n_act = _kernels.gather_pairs(st, pb)
@@ -442,8 +441,8 @@ class Simulation:
             prm[PRM_INC] = 1.0
             prm[PRM_CORRECT] = 1.0
             self._n_act, self._n_w = _kernels.narrow_forces_ellipses(
-                self.state, pb, self._wb, self._ellipse_semi, self._trig, self._scratch,
-                self._law, self._tethers, prm, self._acc,
+                self.state, pb, self._wb, self._ellipse_semi, self._trig, self._law,
+                self._tethers, prm, self._acc,
             )  # fmt: skip
             return
         self._narrow_phase()

@@ -33,6 +33,7 @@ from .records import OUT_WIDTH
 _CHUNK = 512  # pairs per parallel task (one scratch array each)
 _R = 0.5 * np.sqrt(2.0)
 _COS8 = (1.0, _R, 0.0, -_R, -1.0, -_R, 0.0, _R)  # cos(j pi / 4); sin(j pi/4) = _COS8[j + 6]
+_NO_CONTACT = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # the row of a pair that does not touch
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -93,12 +94,14 @@ def _start(lo, hi, f_lo, f_hi, d2_lo, d2_hi, left_crit, right_crit):
 
 
 @numba.njit(cache=True, fastmath=False)
-def _quartic_real_roots(p4, p3, p2, p1, p0, w):
-    """Real roots of p4 u^4 + ... + p0 (p4 != 0), ascending, in w[20:24]; returns count.
+def _quartic_roots(p4, p3, p2, p1, p0):
+    """Real roots of p4 u^4 + ... + p0 (p4 != 0), ascending: (count, r0, r1, r2, r3).
 
     Monic quartic f; its real critical points (roots of f', isolated by the roots of
-    f'') in w[16:19], interval ends of f' in w[10:12]. Outside the Cauchy bound
-    1 + max |a_k| the signs are known (f > 0, f' < 0 left, f' > 0 right).
+    f'') and the interval ends of f' are kept in scalars (no scratch array: passing
+    arrays between the kernels costs two atomic reference-count updates per call).
+    Outside the Cauchy bound 1 + max |a_k| the signs are known (f > 0, f' < 0 left,
+    f' > 0 right).
     """
     inv = 1.0 / p4
     a0, a1, a2, a3 = p0 * inv, p1 * inv, p2 * inv, p3 * inv
@@ -108,6 +111,7 @@ def _quartic_real_roots(p4, p3, p2, p1, p0, w):
     qb = 2.0 * b2
     disc = qb * qb - 48.0 * b1
     n_e = 0
+    e_a, e_b = 0.0, 0.0
     if disc > 0.0:
         sq = np.sqrt(disc)
         q = -0.5 * (qb + sq) if qb >= 0.0 else -0.5 * (qb - sq)
@@ -116,37 +120,66 @@ def _quartic_real_roots(p4, p3, p2, p1, p0, w):
             e1, e2 = e2, e1
         for e in (e1, e2):
             if -bound < e < bound:
-                w[10 + n_e] = e
+                if n_e == 0:
+                    e_a = e
+                else:
+                    e_b = e
                 n_e += 1
     # critical points of f: roots of f' between -bound, the roots of f'', bound
     n_crit = 0
+    c_a, c_b, c_c = 0.0, 0.0, 0.0
     lo, flo = -bound, -1.0
     for j in range(n_e + 1):
         hi, fhi = bound, 1.0
         if j < n_e:
-            hi = w[10 + j]
+            hi = e_a if j == 0 else e_b
             fhi, _ = _poly(b0, b1, b2, 4.0, 0.0, hi)
         if (flo < 0.0) != (fhi < 0.0) and flo != 0.0 and fhi != 0.0:
             d2lo, d2hi = 24.0 * lo + 2.0 * b2, 24.0 * hi + 2.0 * b2
             x0 = _start(lo, hi, flo, fhi, d2lo, d2hi, j >= 1, j < n_e)
-            w[16 + n_crit] = _bracket_root(b0, b1, b2, 4.0, 0.0, lo, hi, flo, x0, 1e-10)
+            r = _bracket_root(b0, b1, b2, 4.0, 0.0, lo, hi, flo, x0, 1e-10)
+            if n_crit == 0:
+                c_a = r
+            elif n_crit == 1:
+                c_b = r
+            else:
+                c_c = r
             n_crit += 1
         lo, flo = hi, fhi
     # roots of f between -bound, its critical points, bound
     count = 0
+    r0, r1, r2, r3 = 0.0, 0.0, 0.0, 0.0
     lo, flo = -bound, 1.0
     for j in range(n_crit + 1):
         hi, fhi = bound, 1.0
         if j < n_crit:
-            hi = w[16 + j]
+            hi = c_a if j == 0 else (c_b if j == 1 else c_c)
             fhi, _ = _poly(a0, a1, a2, a3, 1.0, hi)
         if (flo < 0.0) != (fhi < 0.0) and flo != 0.0 and fhi != 0.0:
             d2lo = (12.0 * lo + 2.0 * b2) * lo + b1
             d2hi = (12.0 * hi + 2.0 * b2) * hi + b1
             x0 = _start(lo, hi, flo, fhi, d2lo, d2hi, j >= 1, j < n_crit)
-            w[20 + count] = _bracket_root(a0, a1, a2, a3, 1.0, lo, hi, flo, x0, 1e-10)
+            r = _bracket_root(a0, a1, a2, a3, 1.0, lo, hi, flo, x0, 1e-10)
+            if count == 0:
+                r0 = r
+            elif count == 1:
+                r1 = r
+            elif count == 2:
+                r2 = r
+            else:
+                r3 = r
             count += 1
         lo, flo = hi, fhi
+    return count, r0, r1, r2, r3
+
+
+@numba.njit(cache=True, fastmath=False)
+def _quartic_real_roots(p4, p3, p2, p1, p0, w):
+    """``_quartic_roots`` with the roots written to w[20:24]; returns their count."""
+    count, r0, r1, r2, r3 = _quartic_roots(p4, p3, p2, p1, p0)
+    roots = (r0, r1, r2, r3)
+    for k in range(count):
+        w[20 + k] = roots[k]
     return count
 
 
@@ -190,58 +223,53 @@ def _support_point(c, s, a, b, cx, cy, dx, dy):
 
 
 @numba.njit(cache=True, fastmath=False)
-def _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, out, i):
-    """Containment contact (no boundary intersection, or coincident boundaries) into
-    out[i]: n = unit(O1 - O2) ((1, 0) for coincident centroids), overlap and M from the
-    two support points along n."""
+def _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2):
+    """Containment contact (no boundary intersection, or coincident boundaries) as a row
+    (1, overlap, px, py, nx, ny): n = unit(O1 - O2) ((1, 0) for coincident centroids),
+    overlap and M from the two support points along n."""
     dx, dy = x2 - x1, y2 - y1
     nrm = np.hypot(dx, dy)
     nx, ny = (-dx / nrm, -dy / nrm) if nrm > 0.0 else (1.0, 0.0)
     px2, py2 = _support_point(c2, s2, a2, b2, x2, y2, nx, ny)
     px1, py1 = _support_point(c1, s1, a1, b1, x1, y1, -nx, -ny)
-    out[i, 0] = 1.0
-    out[i, 1] = nx * (px2 - px1) + ny * (py2 - py1)
-    out[i, 2], out[i, 3] = 0.5 * (px1 + px2), 0.5 * (py1 + py2)
-    out[i, 4], out[i, 5] = nx, ny
+    overlap = nx * (px2 - px1) + ny * (py2 - py1)
+    return 1.0, overlap, 0.5 * (px1 + px2), 0.5 * (py1 + py2), nx, ny
 
 
 @numba.njit(cache=True, fastmath=False)
-def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2, w, out, i):
-    """Contact of one ellipse pair (world semi-axes, centres, angles) into out[i]."""
-    for k in range(6):
-        out[i, k] = 0.0
+def _pair(a1, b1, x1, y1, t1, a2, b2, x2, y2, t2):
+    """Contact row (touching, overlap, px, py, nx, ny) of one ellipse pair (world
+    semi-axes, centres, angles)."""
     dx, dy = x2 - x1, y2 - y1
     reach = max(a1, b1) + max(a2, b2)
     if dx * dx + dy * dy >= reach * reach:
-        return
-    _pair_trig(a1, b1, x1, y1, np.cos(t1), np.sin(t1), a2, b2, x2, y2, np.cos(t2), np.sin(t2),
-               w, out, i)  # fmt: skip
+        return _NO_CONTACT
+    return _pair_trig(a1, b1, x1, y1, np.cos(t1), np.sin(t1), a2, b2, x2, y2, np.cos(t2),
+                      np.sin(t2))  # fmt: skip
 
 
 @numba.njit(cache=True, fastmath=False)
-def _pair_cs(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, w, out, i):
+def _pair_cs(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2):
     """``_pair`` given the cosines and sines of the angles (the engine computes them once
     per particle and step); same result, bit for bit."""
-    for k in range(6):
-        out[i, k] = 0.0
     dx, dy = x2 - x1, y2 - y1
     reach = max(a1, b1) + max(a2, b2)
     if dx * dx + dy * dy >= reach * reach:
-        return
-    _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, w, out, i)
+        return _NO_CONTACT
+    return _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2)
 
 
 @numba.njit(cache=True, fastmath=False)
-def _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, w, out, i):
-    """Contact of one ellipse pair into out[i], given the cosines and sines of the angles;
-    out[i] must be zero and the bounding circles must overlap (see ``_pair``)."""
+def _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2):
+    """Contact row (touching, overlap, px, py, nx, ny) of one ellipse pair whose bounding
+    circles overlap, given the cosines and sines of the angles (see ``_pair``)."""
     dx, dy = x2 - x1, y2 - y1
     # separating axis along the centre line: h1(u) + h2(-u) < |d| (ellipses are symmetric)
     u1, v1 = a1 * (c1 * dx + s1 * dy), b1 * (-s1 * dx + c1 * dy)
     u2, v2 = a2 * (c2 * dx + s2 * dy), b2 * (-s2 * dx + c2 * dy)
     h1, h2 = np.sqrt(u1 * u1 + v1 * v1), np.sqrt(u2 * u2 + v2 * v2)
     if h1 + h2 < dx * dx + dy * dy:  # both sides times |d|
-        return
+        return _NO_CONTACT
     # ellipse 2 in the frame of ellipse 1: d' = R1^T d, relative rotation phi
     ddx, ddy = c1 * dx + s1 * dy, -s1 * dx + c1 * dy
     cp, sp = c1 * c2 + s1 * s2, c1 * s2 - s1 * c2
@@ -270,24 +298,25 @@ def _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, w, out, i):
     r1, r2 = k1 * cb + k2 * sb, k2 * cb - k1 * sb
     r3, r4 = k3 * c2b + k4 * s2b, k4 * c2b - k3 * s2b
     if big <= 1e-13 * (A11 + A22):  # Q = 0 on all 8 samples, so everywhere: coincident
-        _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, out, i)
-        return
-    n_roots = _quartic_real_roots(
-        k0 - r1 + r3, 2.0 * r2 - 4.0 * r4, 2.0 * k0 - 6.0 * r3, 2.0 * r2 + 4.0 * r4, k0 + r1 + r3, w
+        return _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2)
+    n_roots, u0, u1, u2, u3 = _quartic_roots(
+        k0 - r1 + r3, 2.0 * r2 - 4.0 * r4, 2.0 * k0 - 6.0 * r3, 2.0 * r2 + 4.0 * r4, k0 + r1 + r3
     )
+    roots = (u0, u1, u2, u3)
     if n_roots < 2:
         if n_roots == 1:
-            return  # tangency: zero overlap
+            return _NO_CONTACT  # tangency: zero overlap
         one_in_two = q_at_t0 < 0.0
         ex, ey = ddx / a1, ddy / b1
         two_in_one = ex * ex + ey * ey < 1.0
         if one_in_two or two_in_one:
-            _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, out, i)
-        return
-    # intersection points, Newton-polished on Q(t), in world coordinates (w[24:32])
+            return _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2)
+        return _NO_CONTACT
+    # intersection points, Newton-polished on Q(t), in world coordinates
+    px0 = py0 = px1 = py1 = px2 = py2 = px3 = py3 = 0.0
     for k in range(n_roots):
         # point on the circle at tau = 2 atan(u) from the base angle, without trigonometry
-        u = w[20 + k]
+        u = roots[k]
         den = 1.0 / (1.0 + u * u)
         cu, su = (1.0 - u * u) * den, 2.0 * u * den
         ct, st = cb * cu - sb * su, sb * cu + cb * su
@@ -299,21 +328,29 @@ def _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, w, out, i):
             cd, sd = 1.0 - 0.5 * dt * dt, dt - dt * dt * dt / 6.0
             ct, st = ct * cd - st * sd, st * cd + ct * sd
         ex, ey = a1 * ct, b1 * st
-        w[24 + 2 * k] = x1 + c1 * ex - s1 * ey
-        w[25 + 2 * k] = y1 + s1 * ex + c1 * ey
+        wx, wy = x1 + c1 * ex - s1 * ey, y1 + s1 * ex + c1 * ey
+        if k == 0:
+            px0, py0 = wx, wy
+        elif k == 1:
+            px1, py1 = wx, wy
+        elif k == 2:
+            px2, py2 = wx, wy
+        else:
+            px3, py3 = wx, wy
+    xs, ys = (px0, px1, px2, px3), (py0, py1, py2, py3)
     best, ia, ib = -1.0, 0, 1
     for p in range(n_roots):
         for q in range(p + 1, n_roots):
-            ddxp = w[24 + 2 * q] - w[24 + 2 * p]
-            ddyp = w[25 + 2 * q] - w[25 + 2 * p]
+            ddxp = xs[q] - xs[p]
+            ddyp = ys[q] - ys[p]
             dd = ddxp * ddxp + ddyp * ddyp
             if dd > best:
                 best, ia, ib = dd, p, q
-    ix1, iy1 = w[24 + 2 * ia], w[25 + 2 * ia]
-    ix2, iy2 = w[24 + 2 * ib], w[25 + 2 * ib]
+    ix1, iy1 = xs[ia], ys[ia]
+    ix2, iy2 = xs[ib], ys[ib]
     chord = np.sqrt(best)
     if chord == 0.0:
-        return
+        return _NO_CONTACT
     tx, ty = (ix2 - ix1) / chord, (iy2 - iy1) / chord
     nx, ny = ty, -tx  # tangent rotated clockwise
     mx, my = 0.5 * (ix1 + ix2), 0.5 * (iy1 + iy2)
@@ -322,21 +359,18 @@ def _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2, w, out, i):
     ra1, rb1, ra2, rb2 = 1.0 / a1, 1.0 / b1, 1.0 / a2, 1.0 / b2
     sn1 = _line_hit(mx, my, nx, ny, c1, s1, ra1, rb1, x1, y1, c2, s2, ra2, rb2, x2, y2)
     sn2 = _line_hit(mx, my, nx, ny, c2, s2, ra2, rb2, x2, y2, c1, s1, ra1, rb1, x1, y1)
-    out[i, 0] = 1.0
-    out[i, 1] = abs(sn1 - sn2)
-    out[i, 2], out[i, 3] = mx, my
-    out[i, 4], out[i, 5] = nx, ny
+    return 1.0, abs(sn1 - sn2), mx, my, nx, ny
 
 
 @numba.njit(cache=True, fastmath=False)
 def _ellipse_ellipse_rows(semi1, semi2, size1, pose1, size2, pose2, out, start, stop):
-    w = np.empty(32)
     for i in range(start, stop):
-        _pair(
+        row = _pair(
             semi1[0] * size1[i], semi1[1] * size1[i], pose1[i, 0], pose1[i, 1], pose1[i, 2],
             semi2[0] * size2[i], semi2[1] * size2[i], pose2[i, 0], pose2[i, 1], pose2[i, 2],
-            w, out, i,
         )  # fmt: skip
+        for k in range(6):
+            out[i, k] = row[k]
 
 
 @numba.njit(parallel=True, cache=True, fastmath=False)
@@ -349,35 +383,32 @@ def _ellipse_ellipse_parallel(semi1, semi2, size1, pose1, size2, pose2, out):
 
 
 @numba.njit(cache=True, fastmath=False)
-def _wall_trig(a, b, x, y, c, s, wx, wy, d_o, out, i):
-    """Contact of one ellipse (world semi-axes a, b; centre; cos c and sin s of its angle)
-    with the wall line p.(wx, wy) = d_o, (wx, wy) = (sin alpha, -cos alpha), into out[i]."""
+def _wall_trig(a, b, x, y, c, s, wx, wy, d_o):
+    """Contact row (touching, overlap, px, py, nx, ny) of one ellipse (world semi-axes
+    a, b; centre; cos c and sin s of its angle) with the wall line p.(wx, wy) = d_o,
+    (wx, wy) = (sin alpha, -cos alpha)."""
     f_centre = x * wx + y * wy - d_o
-    for k in range(6):
-        out[i, k] = 0.0
     if abs(f_centre) >= max(a, b):
-        return
+        return _NO_CONTACT
     side = 1.0 if f_centre >= 0.0 else -1.0
     ax, ay = _support_point(c, s, a, b, x, y, -side * wx, -side * wy)
     f_deep = ax * wx + ay * wy - d_o
     depth = -side * f_deep
     if depth <= 0.0:
-        return
+        return _NO_CONTACT
     u = f_deep / (f_deep - f_centre)
-    out[i, 0] = 1.0
-    out[i, 1] = depth
-    out[i, 2] = ax + 0.5 * u * (x - ax)
-    out[i, 3] = ay + 0.5 * u * (y - ay)
-    out[i, 4], out[i, 5] = side * wx, side * wy
+    return 1.0, depth, ax + 0.5 * u * (x - ax), ay + 0.5 * u * (y - ay), side * wx, side * wy
 
 
 @numba.njit(cache=True, fastmath=False)
 def _ellipse_wall_rows(semi, size, pose, wall, out, start, stop):
     for i in range(start, stop):
         th = pose[i, 2]
-        _wall_trig(semi[0] * size[i], semi[1] * size[i], pose[i, 0], pose[i, 1],
-                   np.cos(th), np.sin(th), np.sin(wall[i, 0]), -np.cos(wall[i, 0]), wall[i, 1],
-                   out, i)  # fmt: skip
+        row = _wall_trig(semi[0] * size[i], semi[1] * size[i], pose[i, 0], pose[i, 1],
+                         np.cos(th), np.sin(th), np.sin(wall[i, 0]), -np.cos(wall[i, 0]),
+                         wall[i, 1])  # fmt: skip
+        for k in range(6):
+            out[i, k] = row[k]
 
 
 @numba.njit(parallel=True, cache=True, fastmath=False)

@@ -301,13 +301,15 @@ def _angle(run: dict) -> str:
 # -- rendering --------------------------------------------------------------------------------
 
 
-def _blocks(results: dict, out: Path, quick: bool, total_s: float) -> list[tuple]:
+def _blocks(
+    results: dict, out: Path, quick: bool, total_s: float, commit: str | None = None
+) -> list[tuple]:
     """The report as blocks: ("h", level, text), ("p", text), ("table", header, rows),
     ("img", relative path, caption)."""
     b: list[tuple] = [
         ("h", 1, "mldem: reproduction of the paper's Section 5" + (" (quick)" if quick else ""))
     ]
-    commit = _git_commit()
+    commit = commit or _git_commit()
     b.append(
         (
             "p",
@@ -525,9 +527,10 @@ def explanations(results: dict) -> list[str]:
 
 
 def _git_commit() -> str:
+    """The checkout's short commit hash, with "-dirty" if it has uncommitted changes."""
     try:
         return subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
+            ["git", "describe", "--always", "--dirty"],
             capture_output=True,
             text=True,
             check=True,
@@ -584,9 +587,11 @@ def to_html(blocks: list[tuple], root: Path) -> str:
     return "\n".join(parts)
 
 
-def write_report(results: dict, out: Path, quick: bool, total_s: float) -> tuple[Path, Path]:
+def write_report(
+    results: dict, out: Path, quick: bool, total_s: float, commit: str | None = None
+) -> tuple[Path, Path]:
     """report.md and report.html under ``out``."""
-    blocks = _blocks(results, out, quick, total_s)
+    blocks = _blocks(results, out, quick, total_s, commit)
     md, page = out / "report.md", out / "report.html"
     md.write_text(to_markdown(blocks) + "\n")
     page.write_text(to_html(blocks, out))
@@ -646,6 +651,7 @@ def paper(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    commit = None if report_only else _git_commit()  # the code that ran, not the code at the end
     ran = {} if report_only else run_all(out, quick, resolver, progress, only)
     total = 0.0 if report_only else time.perf_counter() - start
     results = collect(out, quick)
@@ -661,7 +667,7 @@ def paper(
             default=str,
         )
     )
-    return write_report(results, out, quick, total)
+    return write_report(results, out, quick, total, commit)
 
 
 # -- CLI --------------------------------------------------------------------------------------

@@ -15,10 +15,15 @@ a clock around each phase:
 
 - broad: the Verlet displacement check and list rebuilds;
 - narrow: gathering the candidates whose bounding circles overlap, the
-  resolver calls (particle-particle and particle-wall);
+  resolver calls (particle-particle and particle-wall); for ellipses on the
+  GeometricResolver this is one fused kernel (``Simulation._narrow_phase``);
 - contact_law: the pair law and the assembly of forces, walls, gravity and
   local damping, with the energy bookkeeping;
 - integration: the two half kicks and the drift.
+
+(Simulation.step runs narrow phase and contact law of a serial ellipse run in
+one kernel call; the phase clock calls them separately.) The 1-minute load
+average is recorded before and after each timing: the machine is shared.
 
 Reports coordination (2 x particle-particle contacts / N), contacts per
 particle (all contacts incl. walls / N) and particle-steps/s to
@@ -193,6 +198,7 @@ def timed_steps(sim: mldem.Simulation, steps: int) -> dict:
 
 def bench(sim: mldem.Simulation, steps: int) -> dict:
     rebuilds0 = sim.rebuilds
+    load_before = os.getloadavg()[0]
     w0, p0 = time.perf_counter(), time.process_time()
     for _ in range(steps):
         sim.step()
@@ -217,6 +223,7 @@ def bench(sim: mldem.Simulation, steps: int) -> dict:
         "wall_candidates": int(sim._n_w),
         **contact_counts(sim),
         "rebuilds_while_timed": int(sim.rebuilds - rebuilds0),
+        "load_average_1min_before": load_before,
         "load_average_1min": os.getloadavg()[0],
     }
 

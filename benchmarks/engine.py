@@ -10,8 +10,9 @@ dt = 1e-4 s until the rms speed is below 0.005 m/s (or 15,000 steps). The
 cache holds positions, angles and sizes; loading re-settles 200 untimed steps
 (the tangential history is not cached). Then ``steps`` steps are timed, wall
 clock (time.perf_counter) and CPU (time.process_time, all threads of this
-process), first through Simulation.step, then through a copy of its body with
-a clock around each phase:
+process), first through Simulation.step (in 8 equal blocks: the totals and the
+fastest block, the one least disturbed by other jobs on a shared machine), then
+through a copy of its body with a clock around each phase:
 
 - broad: the Verlet displacement check and list rebuilds;
 - narrow: gathering the candidates whose bounding circles overlap, the
@@ -187,6 +188,7 @@ def timed_steps(sim: mldem.Simulation, steps: int) -> dict:
         t["contact_law"] += c4 - c3
     # the second half kick runs inside the force kernel: time it alone and move it over
     s = sim.state
+    _kernels.half_kick(s, 0.0)  # load it from the cache outside the clock
     c0 = clock()
     for _ in range(steps):
         _kernels.half_kick(s, 0.0)
@@ -199,10 +201,18 @@ def timed_steps(sim: mldem.Simulation, steps: int) -> dict:
 def bench(sim: mldem.Simulation, steps: int) -> dict:
     rebuilds0 = sim.rebuilds
     load_before = os.getloadavg()[0]
-    w0, p0 = time.perf_counter(), time.process_time()
-    for _ in range(steps):
-        sim.step()
-    wall, cpu = time.perf_counter() - w0, time.process_time() - p0
+    blocks = 8  # the best of 8 equal blocks: the least disturbed by other jobs
+    per = max(steps // blocks, 1)
+    best_wall = best_cpu = np.inf
+    wall = cpu = 0.0
+    for _ in range(blocks):
+        w0, p0 = time.perf_counter(), time.process_time()
+        for _ in range(per):
+            sim.step()
+        w, c = time.perf_counter() - w0, time.process_time() - p0
+        wall, cpu = wall + w, cpu + c
+        best_wall, best_cpu = min(best_wall, w / per), min(best_cpu, c / per)
+    steps = blocks * per
     phases = timed_steps(sim, steps)
     total = sum(phases.values())
     n = sim.state.n
@@ -216,6 +226,9 @@ def bench(sim: mldem.Simulation, steps: int) -> dict:
         "particle_steps_per_second_cpu": n * steps / cpu,
         "microseconds_per_particle_step_wall": 1e6 * wall / (n * steps),
         "microseconds_per_particle_step_cpu": 1e6 * cpu / (n * steps),
+        "best_block_steps": per,
+        "particle_steps_per_second_wall_best_block": n / best_wall,
+        "particle_steps_per_second_cpu_best_block": n / best_cpu,
         "phase_share": {k: v / total for k, v in phases.items()},
         "phase_seconds_per_step": {k: v / steps for k, v in phases.items()},
         "active_pairs": int(sim._n_act),
@@ -249,7 +262,8 @@ def main() -> None:
             print(
                 f"N={n:6d} threads={nt}: Z={r['coordination_number']:.2f}, "
                 f"{r['particle_steps_per_second_wall']:11,.0f} particle-steps/s wall, "
-                f"{r['particle_steps_per_second_cpu']:11,.0f} cpu, shares "
+                f"{r['particle_steps_per_second_cpu']:11,.0f} cpu "
+                f"(best block {r['particle_steps_per_second_cpu_best_block']:11,.0f}), shares "
                 + ", ".join(f"{k} {v:.0%}" for k, v in r["phase_share"].items()),
                 flush=True,
             )

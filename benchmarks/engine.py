@@ -28,7 +28,10 @@ average is recorded before and after each timing: the machine is shared.
 
 Reports coordination (2 x particle-particle contacts / N), contacts per
 particle (all contacts incl. walls / N) and particle-steps/s to
-benchmarks/results/engine.json, one entry per (N, thread count).
+benchmarks/results/engine.json, one entry per (N, thread count), and on more
+than one thread a second entry with ``Simulation.parallel = True`` (narrow
+phase and pair law on all threads whatever the size; default: the automatic
+thresholds).
 
     python benchmarks/engine.py                   # N = 500, 5000, 50000, 1 and all threads
     python benchmarks/engine.py --quick           # N = 500 and 5000, fewer steps
@@ -255,21 +258,26 @@ def main() -> None:
         sim, info = packing(n, args.regenerate)
         for nt in threads:
             numba.set_num_threads(nt)
-            sim.step()  # compile the thread-count dependent paths untimed
-            r = bench(sim, steps)
-            r["packing"] = info
-            results.append(r)
-            print(
-                f"N={n:6d} threads={nt}: Z={r['coordination_number']:.2f}, "
-                f"{r['particle_steps_per_second_wall']:11,.0f} particle-steps/s wall, "
-                f"{r['particle_steps_per_second_cpu']:11,.0f} cpu "
-                f"(best block {r['particle_steps_per_second_cpu_best_block']:11,.0f}), shares "
-                + ", ".join(f"{k} {v:.0%}" for k, v in r["phase_share"].items()),
-                flush=True,
-            )
+            for forced in (False, True) if nt > 1 else (False,):
+                sim.parallel = True if forced else None
+                sim.step()  # compile the thread-count dependent paths untimed
+                r = bench(sim, steps)
+                r["parallel_forced"] = forced
+                r["packing"] = info
+                results.append(r)
+                print(
+                    f"N={n:6d} threads={nt}{' parallel=True' if forced else ''}: "
+                    f"Z={r['coordination_number']:.2f}, "
+                    f"{r['particle_steps_per_second_wall']:11,.0f} particle-steps/s wall "
+                    f"(best block {r['particle_steps_per_second_wall_best_block']:11,.0f}), "
+                    f"{r['particle_steps_per_second_cpu']:11,.0f} cpu, shares "
+                    + ", ".join(f"{k} {v:.0%}" for k, v in r["phase_share"].items()),
+                    flush=True,
+                )
+            sim.parallel = None
     ratios = {}
     for nt in threads:
-        rs = [r for r in results if r["numba_threads"] == nt]
+        rs = [r for r in results if r["numba_threads"] == nt and not r["parallel_forced"]]
         for clk in ("wall", "cpu"):
             key = f"microseconds_per_particle_step_{clk}"
             ratios[f"threads={nt},{clk}"] = rs[-1][key] / rs[0][key]

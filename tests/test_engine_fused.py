@@ -21,7 +21,7 @@ class GenericPath:
         return self.inner.for_pair(shape1, shape2)
 
 
-def mixed_scene(resolver):
+def mixed_scene(resolver, parallel=None):
     """Three ellipse shapes (9 shape groups), friction, dashpot, local damping, segment walls
     (one moving and turning), a line wall and a tether; particles start close and fast."""
     rng = np.random.default_rng(5)
@@ -30,6 +30,7 @@ def mixed_scene(resolver):
         dt=2e-5,
         contact=LinearSpring(1e7, 5e6, friction=0.3, damping_ratio=0.1),
         damping=LocalDamping(0.1),
+        parallel=parallel,
     )
     for row, shape in enumerate(SHAPES):
         xy = np.column_stack([0.05 + 0.055 * np.arange(8), np.full(8, 0.05 + 0.055 * row)])
@@ -89,6 +90,29 @@ def test_threaded_fused_path_is_bit_identical_to_the_serial_one(monkeypatch):
         assert np.array_equal(getattr(ra, f), getattr(rb, f)), f
     for k in ra.energy:
         assert np.array_equal(ra.energy[k], rb.energy[k]), k
+
+
+def test_parallel_true_threads_everything_with_the_same_motion(monkeypatch):
+    """parallel=True: narrow phase and pair law on all threads at any size. The motion is
+    bit for bit the serial one (each row is computed alone); the strain energy is summed
+    per chunk, so energies agree to rounding only."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here")
+    monkeypatch.setattr(_threads, "PARALLEL_MIN_PAIRS", 10**12)
+    ra = mixed_scene(GeometricResolver(SHAPES[0])).run(0.005, record_every=0.0005)
+    before = numba.get_num_threads()
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    try:
+        rb = mixed_scene(GeometricResolver(SHAPES[0]), parallel=True).run(
+            0.005, record_every=0.0005
+        )
+    finally:
+        numba.set_num_threads(before)
+    for f in ("position", "angle", "velocity", "omega", "wall_force"):
+        assert np.array_equal(getattr(ra, f), getattr(rb, f)), f
+    e0 = ra.total_energy()[0]
+    for k in ra.energy:
+        assert np.allclose(ra.energy[k], rb.energy[k], rtol=0, atol=1e-12 * e0), k
 
 
 def test_fused_path_checkpoint_restart_is_bit_for_bit(tmp_path):

@@ -102,7 +102,8 @@ class Simulation:
     ``particle_particle`` and ``particle_wall`` (ContactBatch outputs); dt (s);
     gravity (m/s^2); contact: LinearSpring; damping: LocalDamping or None;
     skin: Verlet skin (m), default 0.3 x mean bounding radius; parallel: run the
-    pair contact law on all threads (None: when there are many pairs);
+    pair contact law and (ellipses on the GeometricResolver) the narrow phase on
+    all threads (None: when there are many pairs; docs/engine.md, Speed);
     dt_safety: the largest allowed dt / critical time step.
     """
 
@@ -389,8 +390,9 @@ class Simulation:
     def _narrow_phase(self) -> None:
         st, pb, wb = self.state, self._pb, self._wb
         if self._ellipse_semi is not None:
-            # threads on the same rule as the resolver's kernels (geometry/_threads.py)
-            if use_threads(len(pb.pairs)):
+            # threads on the same rule as the resolver's kernels (geometry/_threads.py), or
+            # always when parallel=True
+            if (self.parallel and numba.get_num_threads() > 1) or use_threads(len(pb.pairs)):
                 self._n_act, self._n_w = _kernels.narrow_ellipses_parallel(
                     st, pb, wb, self._ellipse_semi, self._trig, numba.get_num_threads()
                 )

@@ -6,7 +6,10 @@ walls, rebuild the Verlet list if some particle moved more than skin / 2,
 gather the candidates whose bounding circles overlap, resolve them with one
 resolver call per (shape_i, shape_j) group and one per particle shape for
 walls, then the contact law, tethers, gravity, local damping and the second
-half kick in two kernels.
+half kick. When every particle is an ellipse and the resolver is the
+GeometricResolver, gathering and the exact ellipse kernels run in one fused
+kernel (the same results bit for bit), and a serial step does narrow phase and
+forces in one kernel call.
 """
 
 from __future__ import annotations
@@ -101,9 +104,11 @@ class Simulation:
     resolver: object with ``for_pair(shape1, shape2)`` returning something with
     ``particle_particle`` and ``particle_wall`` (ContactBatch outputs); dt (s);
     gravity (m/s^2); contact: LinearSpring; damping: LocalDamping or None;
-    skin: Verlet skin (m), default 0.3 x mean bounding radius; parallel: run the
-    pair contact law and (ellipses on the GeometricResolver) the narrow phase on
-    all threads (None: when there are many pairs; docs/engine.md, Speed);
+    skin: Verlet skin (m), default 0.3 x mean bounding radius; parallel: True
+    runs the pair contact law and (ellipses on the GeometricResolver) the narrow
+    phase on all threads at any size, None each when there are many pairs, False
+    the law serially (the narrow phase keeps the resolver kernels' rule); see
+    docs/engine.md, Speed;
     dt_safety: the largest allowed dt / critical time step.
     """
 

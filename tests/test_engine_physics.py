@@ -79,6 +79,9 @@ def ellipses_in_box(kn, dt, seed, aspect=0.5):
     rec = sim.run(1.0, record_every=0.005)
     e = rec.total_energy()
     pp = sum(int(np.sum(c.pairs[:, 1] >= 0)) for c in rec.contacts)
+    # the records see a subset of the steps: never more than the every-step peak
+    recorded = max((float(c.normal_force.max()) for c in rec.contacts if len(c)), default=0.0)
+    assert recorded / kn <= peak[0]
     return float(np.max(np.abs(e - e[0])) / e[0]), peak[0] / d, pp
 
 

@@ -100,7 +100,9 @@ class _KindNets:
         self.in_gain = np.asarray(scaler.gain, dtype=float)
         nets = loaded.nets[kind]
         status = next(n for n in nets if n.name == "status")
-        self.status_layers = [(W.T.astype(dtype), b.astype(dtype)) for W, b in status.layers]
+        self.status_layers = [
+            (np.ascontiguousarray(W.T, dtype=dtype), b.astype(dtype)) for W, b in status.layers
+        ]  # C order: BLAS is ~2x faster on these small products than on the transposed view
         groups: dict[tuple, list] = {}
         for n in nets:
             if n.name != "status":

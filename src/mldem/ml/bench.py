@@ -1,9 +1,13 @@
 """NetDEM rows for ``benchmarks/contacts.py``: NetworkResolver vs GeometricResolver pairs/s.
 
-Both resolvers are timed through their public methods on the same candidate
-pairs (``geometry.sampling_region``), best of ``repeats`` calls after a warm-up
-call (numba compile excluded), with the same number of numba threads (NetDEM
-runs its blocks on that many Python threads). No torch.
+Both resolvers are timed on the same candidate pairs
+(``geometry.sampling_region``) through the path the engine takes
+(``particle_particle_into`` / ``particle_wall_into``: validated arrays in, the
+(n, 6) records.py rows out; the public methods add the same input validation
+and ContactBatch construction to both), best of ``repeats`` calls after a
+warm-up call (numba compile excluded), with the same number of numba threads
+(NetDEM runs its blocks on that many Python threads). Status agreement is
+measured through the public methods. No torch.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import numba
 import numpy as np
 
 from ..geometry import GeometricResolver
+from ..geometry.records import OUT_WIDTH
 from ..geometry.sampling_region import sample_pair_cases, sample_wall_cases
 from .inference import NetworkResolver
 
@@ -29,11 +34,24 @@ def _best(fn, repeats: int) -> float:
 
 
 def _pair_call(cases):
-    return lambda r: r.particle_particle(*cases)
+    """(public call, engine-path call) of a resolver on pair cases."""
+    s1, p1, s2, p2 = cases
+    out = np.empty((len(s1), OUT_WIDTH))
+    return (
+        lambda r: r.particle_particle(*cases),
+        lambda r: r.particle_particle_into(s1, p1, s2, p2, out),
+    )
 
 
 def _wall_call(cases):
-    return lambda r: r.particle_wall(*cases)
+    """(public call, engine-path call) of a resolver on wall cases."""
+    size, pose, alpha, d_o = cases
+    wall = np.ascontiguousarray(np.column_stack([alpha, d_o]))
+    out = np.empty((len(size), OUT_WIDTH))
+    return (
+        lambda r: r.particle_wall(*cases),
+        lambda r: r.particle_wall_into(size, pose, wall, out),
+    )
 
 
 def benchmark_rows(
@@ -65,8 +83,8 @@ def benchmark_rows(
             "pair": _pair_call(sample_pair_cases(shape, shape, n_pairs, rng)),
             "wall": _wall_call(sample_wall_cases(shape, n_pairs, rng)),
         }
-        for kind, call in calls.items():
-            agree = float(np.mean(call(net).touching == call(geo).touching))
+        for kind, (public, call) in calls.items():
+            agree = float(np.mean(public(net).touching == public(geo).touching))
             for n_threads in threads:
                 numba.set_num_threads(n_threads)
                 t_geo = _best(lambda c=call, r=geo: c(r), repeats)

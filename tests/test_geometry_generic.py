@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 from reference.cases import sample_pairs, sample_walls
 from reference.shapely_reference import reference_pair, reference_wall
+from shapely.geometry import Point
+from shapely.geometry import Polygon as ShapelyPolygon
 
 from mldem import GeometricResolver
 from mldem.errors import InputError
@@ -263,8 +265,28 @@ def _ellipse_segment_hits(centre, angle, a, b, p, q):
     return [p + t * (q - p) for t in ts if 0.0 <= t <= 1.0]
 
 
-def test_more_than_two_intersections_farthest_pair():
-    # a U-shaped polygon crossed by a long, thin, slightly tilted ellipse through both prongs
+def _segment_hits(p, q, verts):
+    """Intersections of segment p-q with the closed polygon ``verts`` (world)."""
+    hits = []
+    for i in range(len(verts)):
+        a, b = verts[i], verts[(i + 1) % len(verts)]
+        m = np.column_stack([q - p, a - b])
+        if abs(np.linalg.det(m)) < 1e-300:
+            continue
+        t, u = np.linalg.solve(m, a - p)
+        if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+            hits.append(p + t * (q - p))
+    return hits
+
+
+def _inside(point, verts):
+    return ShapelyPolygon(verts).contains(Point(*point))
+
+
+def test_more_than_two_intersections_one_region_per_prong():
+    # a U-shaped polygon crossed by a long, thin, slightly tilted ellipse through both
+    # prongs: two overlap regions of four crossings each; per region the farthest pair
+    # gives M and n, and the region with the larger |N1 N2| is reported
     u_shape = Polygon([(0, 0), (3, 0), (3, 2), (2, 2), (2, 1), (1, 1), (1, 2), (0, 2)])
     bar = Ellipse(0.06)
     size_u, pose_u = 1.0, np.array([0.4, -0.2, 0.0])
@@ -274,23 +296,174 @@ def test_more_than_two_intersections_farthest_pair():
     size_bar = 1.2
     c = GeometricResolver((bar, u_shape)).particle_particle(size_bar, pose_bar, size_u, pose_u)
     a, b = bar.a * size_bar, bar.b * size_bar
+    cb, sb = np.cos(pose_bar[2]), np.sin(pose_bar[2])
+    bar_verts = pose_bar[:2] + (bar.boundary(1 << 14) * size_bar) @ np.array([[cb, sb], [-sb, cb]])
     hits = []
     for i in range(len(verts)):
         hits += _ellipse_segment_hits(pose_bar[:2], pose_bar[2], a, b, verts[i], verts[(i + 1) % 8])
     hits = np.array(hits)
     assert len(hits) == 8  # both sides of both prongs, twice each
-    d = np.hypot(*(hits[:, None, :] - hits[None, :, :]).transpose(2, 0, 1))
-    i, j = np.unravel_index(np.argmax(d), d.shape)
-    mid = 0.5 * (hits[i] + hits[j])
-    t = (hits[j] - hits[i]) / d[i, j]
-    normal = np.array([t[1], -t[0]])
-    normal *= np.sign(normal @ (pose_bar[:2] - pose_u[:2]))  # toward particle 1: n.(O1 - O2) > 0
+    regions = []
+    for prong in (hits[:, 0] < verts[:, 0].mean(), hits[:, 0] > verts[:, 0].mean()):
+        h = hits[prong]
+        assert len(h) == 4
+        d = np.hypot(*(h[:, None, :] - h[None, :, :]).transpose(2, 0, 1))
+        i, j = np.unravel_index(np.argmax(d), d.shape)
+        mid = 0.5 * (h[i] + h[j])
+        t = (h[j] - h[i]) / d[i, j]
+        normal = np.array([t[1], -t[0]])
+        normal *= np.sign(normal @ (pose_bar[:2] - pose_u[:2]))  # n.(O1 - O2) > 0
+        # N1 on the ellipse inside the U, N2 on the U inside the ellipse, nearest to M
+        # (the nearest hit of all when none is inside: here the U's boundary)
+        p, q = mid - 2.0 * normal, mid + 2.0 * normal
+        n1 = _ellipse_segment_hits(pose_bar[:2], pose_bar[2], a, b, p, q)
+        n2 = _segment_hits(p, q, verts)
+        n1 = [x for x in n1 if _inside(x, verts)] or n1
+        n2 = [x for x in n2 if _inside(x, bar_verts)] or n2
+        n1 = min(n1, key=lambda x: np.hypot(*(x - mid)))
+        n2 = min(n2, key=lambda x: np.hypot(*(x - mid)))
+        regions.append((np.hypot(*(n1 - n2)), mid, normal))
+    overlap, mid, normal = max(regions, key=lambda r: r[0])
+    assert abs(regions[0][0] - regions[1][0]) > 1e-4  # the choice is not a tie
     assert c is not None
     np.testing.assert_allclose(c.point, mid, atol=1e-10)
     np.testing.assert_allclose(c.normal, normal, atol=1e-10)
+    # N1 is found on the 16384-gon inside-test of the ellipse: error ~ its sagitta
+    assert abs(c.overlap - overlap) < 1e-6
     ref = reference_pair(bar, size_bar, pose_bar, u_shape, size_u, pose_u, N_REF)
     assert ref["n_intersections"] == len(hits)
     assert abs(c.overlap - ref["overlap"]) < 1e-5
+    np.testing.assert_allclose(ref["point"], mid, atol=1e-5)
+
+
+def _comb_case(depth_b):
+    """Comb (two teeth, tips at raw heights 0.3 and 0; size 1) above a wide bar whose top
+    edge cuts the longer tooth B by depth_b (world units) and the shorter tooth A less."""
+    comb = Polygon([(0, 1), (1, 1), (1, 0.3), (2, 0.3), (2, 1), (3, 1), (3, 0), (4, 0),
+                    (4, 1), (5, 1), (5, 2), (0, 2)])  # fmt: skip
+    bar = Polygon([(0, 0), (7, 0), (7, 1), (0, 1)])
+    pose_c = np.array([0.1, 0.7, 0.0])
+    v = comb.vertices + pose_c[:2]  # world vertices of the comb (size 1)
+    tip_a, tip_b = v[2, 1], v[6, 1]
+    assert 0.0 < tip_a - tip_b < depth_b  # the bar's top cuts both teeth, B deeper
+    top = tip_b + depth_b
+    size_b = 1.5 * np.ptp(v[:, 0]) / np.ptp(bar.vertices[:, 0])  # wider than the comb
+    pose_b = np.array([v[:, 0].mean(), top - size_b * bar.vertices[:, 1].max(), 0.0])
+    return comb, pose_c, bar, size_b, pose_b, v, top
+
+
+def test_two_overlap_regions_report_the_deeper_tooth():
+    # hand-built non-convex case: each tooth tip inside the bar is one rectangular overlap
+    # region; its crossings are the tooth's two sides at the bar's top edge, so M = the
+    # tooth's middle at the top edge, n = +y (toward the comb), overlap = that tooth's depth
+    for depth_b in (0.15, 0.25):
+        comb, pose_c, bar, size_b, pose_b, v, top = _comb_case(depth_b)
+        assert v[-1, 1] > top  # the bar stays below the comb's base
+        geo = GeometricResolver((comb, bar))
+        c = geo.particle_particle(1.0, pose_c, size_b, pose_b)
+        assert c is not None
+        mid_b = np.array([0.5 * (v[6, 0] + v[7, 0]), top])  # tooth B spans vertices 6-7
+        np.testing.assert_allclose(c.overlap, depth_b, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(c.point, mid_b, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(c.normal, [0.0, 1.0], rtol=0, atol=1e-14)
+        ref = reference_pair(comb, 1.0, pose_c, bar, size_b, pose_b, 64)
+        assert ref["n_intersections"] == 4
+        assert ref["overlap"] == pytest.approx(depth_b, abs=1e-12)
+        np.testing.assert_allclose(ref["point"], mid_b, atol=1e-12)
+        # swapping the particles reports the same region, n reversed
+        s = GeometricResolver((bar, comb)).particle_particle(size_b, pose_b, 1.0, pose_c)
+        np.testing.assert_allclose(s.overlap, depth_b, atol=1e-12)
+        np.testing.assert_allclose(s.normal, [0.0, -1.0], atol=1e-14)
+        # the rule for all crossings at once would take the chord across both teeth
+        out = np.zeros((1, 6))
+        packed = [_generic_kernels.pack_shape(x) for x in (comb, bar)]
+        _generic_kernels.pair(*packed, np.ones(1), pose_c[None], np.array([size_b]),
+                              pose_b[None], out, regions=False)  # fmt: skip
+        assert out[0, 2] < v[6, 0] - 0.1  # M between the teeth, not on tooth B
+
+
+def _circle_jumps(packed, r, theta, n, regions):
+    """The cue slides around grain-1 at distance r, rotation theta: steps (index k between
+    cue k and k + 1) where the overlap changes by more than 20 step lengths."""
+    phi = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    cue = np.column_stack([r * np.cos(phi), r * np.sin(phi), np.full(n, theta)])
+    out = np.zeros((n, 6))
+    one = np.ones(n)
+    _generic_kernels.pair(packed, packed, one, np.zeros((n, 3)), one, cue, out, regions=regions)
+    touching = out[:, 0] > 0.5
+    both = touching[1:] & touching[:-1]
+    rate = np.where(both, np.abs(np.diff(out[:, 1])), 0.0) / (2.0 * np.pi * r / n)
+    return cue, rate
+
+
+def _smallest_region(outline, pose):
+    """Area of the smallest overlap region of grain-1 at the origin and at pose (shapely)."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    other = ShapelyPolygon(outline @ np.array([[c, s], [-s, c]]) + pose[:2])
+    inter = ShapelyPolygon(outline).intersection(other)
+    areas = [g.area for g in getattr(inter, "geoms", [inter]) if g.area > 0]
+    return len(areas), min(areas)
+
+
+def test_region_births_keep_the_overlap_continuous():
+    """Grain-1 cue sliding around a grain-1 object (r = 0.96, theta = 1.7, 200,000 steps).
+
+    Bound: on the smooth parts the overlap changes by at most 6.5 step lengths per step
+    (nine circles of scripts/rough_contacts.py sweep); every step above 20 step lengths
+    was checked to be a discontinuity (refined 1000x, one sub-step keeps > 92 % of the
+    change). At a region birth or death (the smallest region below 1e-7 size^2, where
+    the previous rule jumps) the per-region rule must stay below 20; what still jumps
+    is a region splitting or two merging (both pieces of finite area), documented.
+    """
+    packed = _generic_kernels.pack_shape(GRAIN)
+    outline = GRAIN.boundary(8192)
+    cue, old = _circle_jumps(packed, 0.96, 1.7, 200_000, regions=False)
+    _, new = _circle_jumps(packed, 0.96, 1.7, 200_000, regions=True)
+    births = 0
+    for k in np.flatnonzero((old > 20) | (new > 20)):
+        (na, sa), (nb, sb) = (
+            _smallest_region(outline, cue[k]),
+            _smallest_region(outline, cue[k + 1]),
+        )
+        if na != nb and min(sa, sb) < 1e-7:  # a region born or vanishing over this step
+            births += 1
+            assert new[k] < 20, (k, old[k], new[k])
+        if new[k] > 20:  # what still jumps: a split or merge of regions of finite area
+            assert na != nb and min(sa, sb) > 1e-6, (k, na, nb, sa, sb)
+    assert births >= 5  # the path really crosses region births (measured: 7)
+
+
+CONVEX_PAIRS = {
+    "pentagon-pentagon": (CONVEX, CONVEX),
+    "pentagon-square": (CONVEX, Polygon.regular(4)),
+    "ellipse-pentagon": (ELLIPSE, CONVEX),
+    "ellipse-ellipse": (Ellipse(0.3), Ellipse(0.3)),
+}
+
+
+@pytest.mark.parametrize("name", list(CONVEX_PAIRS))
+def test_convex_pairs_unchanged_by_the_region_rule(name):
+    # convex shapes overlap in one convex region: the per-region rule must give the
+    # farthest pair over all crossings, bit for bit; half the cases are near-concentric
+    # with the cue turned (>= 4 crossings: two congruent ellipses or pentagons sharing a
+    # centre cross 4 or 10 times), half from the sampling region
+    shape1, shape2 = CONVEX_PAIRS[name]
+    rng = np.random.default_rng(31)
+    n = 1500
+    s1, p1, s2, p2 = sample_pairs(shape1, shape2, 2 * n, rng)
+    s1[:n], s2[:n] = 1.0, 1.0
+    p2[:n, :2] = p1[:n, :2] + rng.uniform(-0.02, 0.02, (n, 2))
+    p2[:n, 2] = p1[:n, 2] + rng.uniform(0.2, 1.0, n) * rng.choice([-1, 1], n)
+    packed = [_generic_kernels.pack_shape(x) for x in (shape1, shape2)]
+    rows = {}
+    for regions in (True, False):
+        rows[regions] = np.zeros((2 * n, 6))
+        _generic_kernels.pair(*packed, s1, p1, s2, p2, rows[regions], regions=regions)
+    np.testing.assert_array_equal(rows[True], rows[False])
+    assert rows[True][:n, 0].all() and rows[True][n:, 0].sum() > 200
+    many = [reference_pair(shape1, 1.0, p1[i], shape2, 1.0, p2[i], 1024)["n_intersections"]
+            for i in range(20)]  # fmt: skip
+    assert np.mean(np.array(many) >= 4) >= 0.5, many  # the multi-crossing path is exercised
 
 
 @pytest.mark.parametrize(

@@ -7,7 +7,11 @@ literally, using shapely for ring/ring and line/ring intersections.
 
 Rules shared with every kernel (see docs/contact-geometry.md):
 
-- more than two boundary intersections: I1, I2 = the pair farthest apart;
+- more than two boundary intersections (ours; the paper defines one overlap region):
+  the intersection of the two polygons is split into its connected components
+  (overlap regions); each region's crossings are the ring/ring intersection points
+  on its boundary; per region I1, I2 = its pair farthest apart, n, M and |N1 N2|
+  as for a single region; the region with the largest |N1 N2| is reported;
 - fewer than two intersections and neither particle contains the other: no contact;
 - containment (no boundary intersection, one particle inside the other):
   n = unit(O1 - O2) (x axis if O1 == O2), overlap = max_{p in P2} n.p -
@@ -113,20 +117,59 @@ def reference_pair(
         low1 = _extreme_point(b1, -normal, shape1.family != "polygon")
         overlap = normal @ top2 - normal @ low1
         return _features(overlap, 0.5 * (top2 + low1), normal, 0, i1=None, i2=None)
+    half = 4.0 * (size1 * shape1.bounding_radius + size2 * shape2.bounding_radius)
+    best = None
+    for group in _region_crossings(poly1, poly2, pts, min(size1, size2)):
+        feat = _chord_features(group, ring1, ring2, poly1, poly2, o1, o2, half)
+        if feat is not None and (best is None or feat["overlap"] > best["overlap"]):
+            best = feat
+    if best is None:
+        return None
+    return _features(
+        best["overlap"], best["point"], best["normal"], len(pts), i1=best["i1"], i2=best["i2"]
+    )
+
+
+def overlap_regions(poly1, poly2) -> list:
+    """Connected components (shapely Polygons of positive area) of poly1 & poly2."""
+    inter = poly1.intersection(poly2)
+    parts = getattr(inter, "geoms", [inter])
+    return [g for g in parts if g.geom_type == "Polygon" and g.area > 0.0]
+
+
+def _region_crossings(poly1, poly2, pts, scale) -> list[np.ndarray]:
+    """The boundary intersections ``pts`` grouped by the overlap region they bound.
+
+    A point belongs to a region when it lies on the region's boundary (distance below
+    1e-9 of the size). Without any region of positive area (tangency) all points form
+    one group.
+    """
+    groups = []
+    for region in overlap_regions(poly1, poly2):
+        dist = shapely.distance(region.boundary, shapely.points(pts))
+        on = pts[dist <= 1e-9 * scale]
+        if len(on) >= 2:
+            groups.append(on)
+    return groups if groups else [pts]
+
+
+def _chord_features(pts, ring1, ring2, poly1, poly2, o1, o2, half) -> dict | None:
+    """Single-region Appendix A features from that region's crossings ``pts`` (k, 2)."""
     diff = pts[:, None, :] - pts[None, :, :]
     dist = np.hypot(diff[..., 0], diff[..., 1])
     i, j = np.unravel_index(int(np.argmax(dist)), dist.shape)
+    if dist[i, j] <= 0.0:
+        return None
     i1, i2 = pts[i], pts[j]
     tangent = _unit(i2 - i1)
     normal = np.array([tangent[1], -tangent[0]])  # tangent rotated clockwise
     mid = 0.5 * (i1 + i2)
     if normal @ (o1 - o2) < 0.0:  # toward particle 1
         normal = -normal
-    half = 4.0 * (size1 * shape1.bounding_radius + size2 * shape2.bounding_radius)
     n1 = _line_hit(ring1, poly2, mid, normal, half)
     n2 = _line_hit(ring2, poly1, mid, normal, half)
     overlap = float(np.hypot(*(n1 - n2)))
-    return _features(overlap, mid, normal, len(pts), i1=i1, i2=i2)
+    return dict(overlap=overlap, point=mid, normal=normal, i1=i1, i2=i2)
 
 
 def reference_wall(shape, size, pose, alpha, d_o, n_vertices: int = 4096) -> dict | None:

@@ -54,6 +54,10 @@ _N_TABLE = 4096  # Fourier table nodes over the pseudo-angle u in [0, 4); a powe
 _BLOCK = 32  # table intervals per block of the local speed bound
 _N_STEPS = 1024  # walk step h: 1/_N_STEPS of a full turn of the boundary parameter
 _MAX_CROSS = 32  # boundary intersections kept per pair
+# columns of the crossings scratch: world-local point, parameter along boundary 1 and 2,
+# region label (union-find parent), sort slot
+_CX, _CY, _PAR1, _PAR2, _LABEL, _ORDER = range(6)
+_CROSS_W = 6
 _ROOT_TOL = 1e-14  # parameter tolerance of the root refinement (unit frame)
 _DIP_TOL = 1e-11  # bracket width at which a dip search gives up (unit frame parameter)
 # Fourier row: cubic coefficients of R on the interval (t in [0, 1]), node point, support
@@ -799,9 +803,112 @@ def _containment(s1, s2, f1, f2, row):
     row[4], row[5] = nx, ny
 
 
+# --------------------------------------------------------------------------- overlap regions
 @numba.njit(cache=True)
-def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known):
-    """Features of one pair into row (6,), world coordinates; scratch buffers given."""
+def _boundary_param(sp, x, y):
+    """Parameter of a boundary point (unit frame) increasing anticlockwise along the
+    boundary: Fourier pseudo-angle in [0, 4) (star-shaped), ellipse angle t in [0, 2 pi),
+    polygon edge index + fraction along the nearest edge in [0, n)."""
+    kind = sp[_KIND]
+    if kind == FOURIER:
+        return _pseudo_angle(x, y)
+    if kind == ELLIPSE:
+        t = np.arctan2(y / sp[_B], x / sp[_A])
+        return t + 2.0 * np.pi if t < 0.0 else t
+    n = int(sp[_NTAB])
+    best, par = np.inf, 0.0
+    for i in range(n):
+        o = _row(sp, i)
+        wx, wy = x - sp[o + _VX], y - sp[o + _VY]
+        length = sp[o + _LEN]
+        t = min(max(wx * sp[o + _EX] + wy * sp[o + _EY], 0.0), length)
+        dx, dy = wx - t * sp[o + _EX], wy - t * sp[o + _EY]
+        d2 = dx * dx + dy * dy
+        if d2 < best:
+            best, par = d2, i + t / length
+    return par
+
+
+@numba.njit(cache=True)
+def _param_point(sp, s):
+    """Unit-frame boundary point at parameter s of :func:`_boundary_param` (any real)."""
+    kind = sp[_KIND]
+    if kind != POLYGON:
+        return _point(sp, 0, s)
+    n = int(sp[_NTAB])
+    fl = np.floor(s)
+    i = int(fl) % n
+    return _point(sp, i, (s - fl) * sp[_row(sp, i) + _LEN])
+
+
+@numba.njit(cache=True, inline="always")
+def _find(cross, k):
+    """Root of crossing k in the union-find forest stored in cross[:, _LABEL]."""
+    while cross[k, _LABEL] != k:
+        k = int(cross[k, _LABEL])
+    return k
+
+
+@numba.njit(cache=True)
+def _join_arcs(sa, sb, fa, fb, cross, ncross, col):
+    """Join crossings consecutive along sa's boundary whose arc between them lies inside sb.
+
+    fa, fb = (cx, cy, cos, sin, size) of each particle (world-local); col = the column of
+    cross holding the parameter along sa's boundary.
+    """
+    full = 4.0 if sa[_KIND] == FOURIER else (2.0 * np.pi if sa[_KIND] == ELLIPSE else sa[_NTAB])
+    for k in range(ncross):  # insertion sort of the crossing indices by parameter
+        j = k
+        while j > 0 and cross[int(cross[j - 1, _ORDER]), col] > cross[k, col]:
+            cross[j, _ORDER] = cross[j - 1, _ORDER]
+            j -= 1
+        cross[j, _ORDER] = k
+    for k in range(ncross):
+        a = int(cross[k, _ORDER])
+        b = int(cross[k + 1, _ORDER]) if k + 1 < ncross else int(cross[0, _ORDER])
+        pa, pb = cross[a, col], cross[b, col]
+        if k + 1 == ncross:
+            pb += full
+        px, py = _param_point(sa, 0.5 * (pa + pb))
+        wx, wy = _from_unit(px, py, fa[0], fa[1], fa[2], fa[3], fa[4])
+        qx, qy = _to_unit(wx, wy, fb[0], fb[1], fb[2], fb[3], fb[4])
+        if _gauge(sb, qx, qy) < 0.0:
+            ra, rb = _find(cross, a), _find(cross, b)
+            if ra < rb:
+                cross[rb, _LABEL] = ra
+            elif rb < ra:
+                cross[ra, _LABEL] = rb
+
+
+@numba.njit(cache=True)
+def _group_regions(s1, s2, f1, f2, cross, ncross):
+    """Label each crossing (world-local, cross[:, :2]) with its overlap region.
+
+    A region's boundary alternates arcs of boundary 1 inside particle 2 and arcs of
+    boundary 2 inside particle 1, each joining two crossings consecutive along its
+    boundary; joining those (arc midpoint tested by the gauge) gives the regions as
+    connected components. cross[k, _LABEL] = the smallest crossing index of k's region.
+    """
+    for k in range(ncross):
+        x1, y1 = _to_unit(cross[k, 0], cross[k, 1], f1[0], f1[1], f1[2], f1[3], f1[4])
+        cross[k, _PAR1] = _boundary_param(s1, x1, y1)
+        x2, y2 = _to_unit(cross[k, 0], cross[k, 1], f2[0], f2[1], f2[2], f2[3], f2[4])
+        cross[k, _PAR2] = _boundary_param(s2, x2, y2)
+        cross[k, _LABEL] = k
+    _join_arcs(s1, s2, f1, f2, cross, ncross, _PAR1)
+    _join_arcs(s2, s1, f2, f1, cross, ncross, _PAR2)
+    for k in range(ncross):
+        cross[k, _LABEL] = _find(cross, k)
+
+
+@numba.njit(cache=True)
+def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known, regions):
+    """Features of one pair into row (6,), world coordinates; scratch buffers given.
+
+    regions True: more than two crossings are grouped into overlap regions and the
+    region with the largest overlap is reported; False: the farthest pair over all
+    crossings (the rule before the regions; kept for comparisons).
+    """
     for k in range(6):
         row[k] = 0.0
     ox, oy = pose1[0], pose1[1]  # local origin: centroid of particle 1 (precision)
@@ -868,27 +975,53 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known):
             row[2] += ox
             row[3] += oy
         return
-    # farthest pair of crossings
+    if regions and ncross > 2:
+        _group_regions(s1, s2, f1, f2, cross, ncross)
+    else:
+        for k in range(ncross):
+            cross[k, _LABEL] = 0.0
+    best = -1.0
+    for lab in range(ncross):
+        if cross[lab, _LABEL] != lab:
+            continue  # not a region's label
+        ok, ov, mx, my, nx, ny = _region_features(s1, s2, f1, f2, cross, ncross, lab, roots)
+        if ok and ov > best:
+            best = ov
+            row[0] = 1.0
+            row[1] = ov
+            row[2], row[3] = mx + ox, my + oy
+            row[4], row[5] = nx, ny
+
+
+@numba.njit(cache=True)
+def _region_features(s1, s2, f1, f2, cross, ncross, lab, roots):
+    """Appendix A features of the crossings labelled ``lab`` (world-local, origin O1).
+
+    Farthest pair I1 I2, n = chord rotated clockwise toward particle 1, M = midpoint,
+    overlap = |N1 N2|. Returns (ok, overlap, mx, my, nx, ny); ok False for a degenerate
+    chord (fewer than two distinct crossings).
+    """
     bi, bj, bd = 0, 1, -1.0
     for i in range(ncross):
+        if cross[i, _LABEL] != lab:
+            continue
         for j in range(i + 1, ncross):
+            if cross[j, _LABEL] != lab:
+                continue
             d = (cross[i, 0] - cross[j, 0]) ** 2 + (cross[i, 1] - cross[j, 1]) ** 2
             if d > bd:
                 bi, bj, bd = i, j, d
     if bd <= 0.0:
-        return
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0
     d = np.sqrt(bd)
     tx, ty = (cross[bj, 0] - cross[bi, 0]) / d, (cross[bj, 1] - cross[bi, 1]) / d
     nx, ny = ty, -tx  # tangent rotated clockwise
     mx, my = 0.5 * (cross[bi, 0] + cross[bj, 0]), 0.5 * (cross[bi, 1] + cross[bj, 1])
-    if nx * x2 + ny * y2 > 0.0:  # toward particle 1 (the origin): n.(O1 - O2) > 0
+    if nx * f2[0] + ny * f2[1] > 0.0:  # toward particle 1 (the origin): n.(O1 - O2) > 0
         nx, ny = -nx, -ny
     ax, ay = _line_hit(s1, s2, f1, f2, mx, my, nx, ny, -1.0, roots)
     bx, by = _line_hit(s2, s1, f2, f1, mx, my, nx, ny, 1.0, roots)
-    row[0] = 1.0
-    row[1] = np.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
-    row[2], row[3] = mx + ox, my + oy
-    row[4], row[5] = nx, ny
+    return True, np.sqrt((ax - bx) ** 2 + (ay - by) ** 2), mx, my, nx, ny
 
 
 def _chunks(n: int) -> np.ndarray:
@@ -897,33 +1030,37 @@ def _chunks(n: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _pair_rows(s1, s2, size1, pose1, size2, pose2, out, start, stop):
+def _pair_rows(s1, s2, size1, pose1, size2, pose2, out, start, stop, regions):
     roots = np.empty(2 * _MAX_CROSS)
-    cross = np.empty((2 * _MAX_CROSS, 2))
+    cross = np.empty((2 * _MAX_CROSS, _CROSS_W))
     known = np.empty((_MAX_CROSS, 2))
     for i in range(start, stop):
-        _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots, cross, known)
+        _pair_one(
+            s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots, cross, known, regions
+        )
 
 
 @numba.njit(cache=True, parallel=True)
-def _pair_parallel(s1, s2, size1, pose1, size2, pose2, out, bounds):
+def _pair_parallel(s1, s2, size1, pose1, size2, pose2, out, bounds, regions):
     for c in prange(len(bounds) - 1):
-        _pair_rows(s1, s2, size1, pose1, size2, pose2, out, bounds[c], bounds[c + 1])
+        _pair_rows(s1, s2, size1, pose1, size2, pose2, out, bounds[c], bounds[c + 1], regions)
 
 
-def pair(data1, data2, size1, pose1, size2, pose2, out) -> None:
+def pair(data1, data2, size1, pose1, size2, pose2, out, regions: bool = True) -> None:
     """Particle-particle features of n pairs into out (n, 6) (see records.py).
 
     data1, data2 from :func:`pack_shape` (one float64 array each); size (n,), pose (n, 3)
-    float64 contiguous.
+    float64 contiguous. ``regions`` False applies the farthest pair over all crossings
+    instead of the per-region rule (docs/contact-geometry.md; for comparisons only).
     """
     n = len(size1)
     if n == 0:
         return
+    regions = bool(regions)
     if use_threads(n):
-        _pair_parallel(data1, data2, size1, pose1, size2, pose2, out, _chunks(n))
+        _pair_parallel(data1, data2, size1, pose1, size2, pose2, out, _chunks(n), regions)
     else:
-        _pair_rows(data1, data2, size1, pose1, size2, pose2, out, 0, n)
+        _pair_rows(data1, data2, size1, pose1, size2, pose2, out, 0, n, regions)
 
 
 # --------------------------------------------------------------------------- walls

@@ -220,3 +220,27 @@ def test_collect_merges_a_separate_netdem_run_and_skips_the_other_mode(tmp_path)
     md, _ = report.write_report(got, tmp_path, quick=False, total_s=0.0)
     text = md.read_text()
     assert "repose/a.png" in text and "repose_net/b.png" in text
+
+
+def test_irregular_rows_and_explanation_use_both_stages():
+    """The irregular experiment's numbers reach the comparison table and the explanations,
+    with the stresses in kPa and the expanded coordination in brackets."""
+    from mldem.experiments import report
+
+    pack = {
+        label: {"mean_coordination": c, "mean_coordination_expanded_1pct": e,
+                "final_relative_kinetic_energy": k, "packing_fraction": f,
+                "bed_surface_m": [1.0, top]}
+        for label, c, e, k, f, top in (("GeoDEM", 3.6, 3.8, 0.004, 0.81, 1.345),
+                                       ("NetDEM", 1.8, 4.2, 0.41, 0.86, 1.252))
+    }  # fmt: skip
+    comp = {"GeoDEM": {"peak_axial_stress_Pa": 312e3}, "NetDEM": {"peak_axial_stress_Pa": 83e3}}
+    results = {"irregular": {"packing": {"runs": pack}, "compression": {"runs": comp}}}
+    rows = {r[0]: r for r in report.comparison_rows(results)}
+    assert rows["irregular packing: mean coordination (1 % expanded)"][2:4] == [
+        "3.6 (3.8)",
+        "1.8 (4.2)",
+    ]
+    assert rows["irregular compression: peak axial stress (kPa)"][2:4] == ["312", "83"]
+    text = " ".join(report.explanations(results))
+    assert "83 kPa against GeoDEM's 312 kPa" in text and "1.252 m vs 1.345 m" in text

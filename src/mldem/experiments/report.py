@@ -183,81 +183,40 @@ def comparison_rows(results: dict) -> list[list[str]]:
             ]
         )
     pk = _runs(results.get("packing", {}))
-    g, n = pk.get("GeoDEM", {}), pk.get("NetDEM", {})
-    rows.append(
-        [
-            "packing: mean coordination",
-            "NetDEM mostly 1-2, GeoDEM mostly 4-5",
-            _fmt(g.get("mean_coordination")),
-            _fmt(n.get("mean_coordination")),
-            "Fig. 19",
-        ]
-    )
-    rows.append(
-        [
-            "packing: mean coordination, 1 % expanded",
-            "NetDEM close to GeoDEM",
-            _fmt(g.get("mean_coordination_expanded_1pct")),
-            _fmt(n.get("mean_coordination_expanded_1pct")),
-            "Fig. 19C",
-        ]
-    )
-    rows.append(
-        [
-            "packing: final kinetic / contact potential",
-            "GeoDEM -> minimal, NetDEM plateau",
-            _fmt(g.get("final_relative_kinetic_energy")),
-            _fmt(n.get("final_relative_kinetic_energy")),
-            "Fig. 20",
-        ]
-    )
-    rows.append(
-        [
-            "packing fraction (bulk region)",
-            "not given (similar heights)",
-            _fmt(g.get("packing_fraction")),
-            _fmt(n.get("packing_fraction")),
-            "",
-        ]
-    )
-    rows.append(
-        [
-            "initial overlaps removed",
-            "not given",
-            _fmt(g.get("initial_overlaps_removed")),
-            _fmt(n.get("initial_overlaps_removed")),
-            "rotations redrawn",
-        ]
-    )
+    rows += [
+        _row("packing: mean coordination", "NetDEM mostly 1-2, GeoDEM mostly 4-5", pk,
+             "mean_coordination", "Fig. 19"),
+        _row("packing: mean coordination, 1 % expanded", "NetDEM close to GeoDEM", pk,
+             "mean_coordination_expanded_1pct", "Fig. 19C"),
+        _row("packing: final kinetic / contact potential", "GeoDEM -> minimal, NetDEM plateau",
+             pk, "final_relative_kinetic_energy", "Fig. 20"),
+        _row("packing fraction (bulk region)", "not given (similar heights)", pk,
+             "packing_fraction"),
+        _row("initial overlaps removed", "not given", pk, "initial_overlaps_removed",
+             "rotations redrawn"),
+    ]  # fmt: skip
     cp = _runs(results.get("compression", {}))
-    g, n = cp.get("GeoDEM", {}), cp.get("NetDEM", {})
-    rows.append(
-        [
-            "compression: peak axial stress (kPa)",
-            "NetDEM ~20 % from GeoDEM",
-            _fmt(_kpa(g.get("peak_axial_stress_Pa"))),
-            _fmt(_kpa(n.get("peak_axial_stress_Pa"))),
-            "Fig. 24",
-        ]
-    )
-    rows.append(
-        [
-            "compression: lateral / axial, last quarter",
-            "not given",
-            _fmt(g.get("lateral_over_axial_last_quarter")),
-            _fmt(n.get("lateral_over_axial_last_quarter")),
-            "K0",
-        ]
-    )
-    rows.append(
-        [
-            "compression: max normal force (N/m)",
-            "mostly 0-5e4",
-            _fmt(g.get("max_normal_force_N_per_m")),
-            _fmt(n.get("max_normal_force_N_per_m")),
-            "Fig. 23",
-        ]
-    )
+    rows += [
+        _row("compression: peak axial stress (kPa)", "NetDEM ~20 % from GeoDEM", cp,
+             "peak_axial_stress_Pa", "Fig. 24", _kpa),
+        _row("compression: lateral / axial, last quarter", "not given", cp,
+             "lateral_over_axial_last_quarter", "K0"),
+        _row("compression: max normal force (N/m)", "mostly 0-5e4", cp,
+             "max_normal_force_N_per_m", "Fig. 23"),
+    ]  # fmt: skip
+    irr = results.get("irregular", {})
+    ip, ic = _runs(irr, "packing"), _runs(irr, "compression")
+    if ip or ic:
+        rows += [
+            _row("irregular packing: mean coordination (1 % expanded)", "figures only", ip,
+                 ("mean_coordination", "mean_coordination_expanded_1pct"), "Fig. 28"),
+            _row("irregular packing: final kinetic / contact potential", "figures only", ip,
+                 "final_relative_kinetic_energy", "Fig. 28"),
+            _row("irregular packing fraction (bulk region)", "figures only", ip,
+                 "packing_fraction"),
+            _row("irregular compression: peak axial stress (kPa)", "figures only", ic,
+                 "peak_axial_stress_Pa", "Fig. 30", _kpa),
+        ]  # fmt: skip
     rp = results.get("repose", {})
     r = _runs(rp)
     g, n = r.get("GeoDEM", {}), r.get("NetDEM", {})
@@ -281,6 +240,21 @@ def comparison_rows(results: dict) -> list[list[str]]:
         ]
     )
     return rows
+
+
+def _row(quantity: str, paper: str, runs: dict, key, comment: str = "", convert=None) -> list:
+    """[quantity, paper, GeoDEM, NetDEM, comment] from ``runs[label][key]``; a tuple of
+    keys gives "a (b)"; ``convert`` maps each value first (e.g. Pa -> kPa)."""
+
+    def cell(label: str) -> str:
+        run = runs.get(label, {})
+        keys = key if isinstance(key, tuple) else (key,)
+        vals = [run.get(k) for k in keys]
+        vals = [convert(v) if convert and v is not None else v for v in vals]
+        text = [_fmt(v) for v in vals]
+        return text[0] if len(text) == 1 else f"{text[0]} ({text[1]})"
+
+    return [quantity, paper, cell("GeoDEM"), cell("NetDEM"), comment]
 
 
 def _bed_top(packing_runs: dict, label: str) -> str:
@@ -510,6 +484,31 @@ def explanations(results: dict) -> list[str]:
             f"{cp['NetDEM'].get('netdem_fallbacks', 0)} pair evaluations exactly because they "
             "were compressed past the trained range."
         )
+    irr = results.get("irregular", {})
+    ip, ic = _runs(irr, "packing"), _runs(irr, "compression")
+    if "GeoDEM" in ip and "NetDEM" in ip:
+        g, n = ip["GeoDEM"], ip["NetDEM"]
+        txt = (
+            "Irregular grains (Figs. 28-30; the paper gives figures only): after 5 s the "
+            f"GeoDEM bed has kinetic / contact energy {g['final_relative_kinetic_energy']:.3g}, "
+            f"NetDEM's {n['final_relative_kinetic_energy']:.3g}. Rough outlines can overlap in "
+            "several regions; GeoDEM reports the deepest region's features (ours, "
+            "docs/contact-geometry.md), without which the features jump when a region is "
+            "born and the bed keeps itself moving (docs/experiments.md, 'Why the irregular "
+            "bed does not come to rest'). The grain-1 nets are far less accurate than the "
+            "ellipse ones (models/README.md) and were trained on the earlier rule, so NetDEM's "
+            f"bed stays agitated and packs denser (packing fraction {n['packing_fraction']:.3f} "
+            f"vs {g['packing_fraction']:.3f})."
+        )
+        if "GeoDEM" in ic and "NetDEM" in ic:
+            ga, na = ic["GeoDEM"]["peak_axial_stress_Pa"], ic["NetDEM"]["peak_axial_stress_Pa"]
+            txt += (
+                f" Its compression peaks at {na / 1e3:.0f} kPa against GeoDEM's "
+                f"{ga / 1e3:.0f} kPa: both lids start at the same height and move the same "
+                f"distance, so the denser, lower NetDEM bed (top {_bed_top(ip, 'NetDEM')} m vs "
+                f"{_bed_top(ip, 'GeoDEM')} m) is reached later and strained less."
+            )
+        out.append(txt)
     speed = []
     for name, runs in table2_rows(results):
         g = runs.get("GeoDEM", {})

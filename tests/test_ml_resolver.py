@@ -56,12 +56,15 @@ def _pp_in(raw):
     return features.pp_inputs(raw[:, 0], raw[:, 1], raw[:, 2], raw[:, 3], 2)
 
 
-def _world_pairs(rng, n):
+def _world_pairs(rng, n, ratio=(0.55, 1.8), distance=(0.75, 1.35)):
+    """Random world pairs: size ratio s2/s1 and centroid distance / mean size drawn
+    uniformly from the given ranges (defaults: both orders of object and cue, inside
+    r_max = 2, around contact)."""
     s1 = rng.uniform(0.02, 0.05, n)
-    s2 = s1 * rng.uniform(0.55, 1.8, n)  # both orders of object/cue, inside r_max = 2
+    s2 = s1 * rng.uniform(*ratio, n)
     p1 = np.column_stack([rng.uniform(-1, 1, (n, 2)), rng.uniform(-7, 7, n)])
     ang = rng.uniform(0, 2 * np.pi, n)
-    r = 0.5 * (s1 + s2) * rng.uniform(0.75, 1.35, n)
+    r = 0.5 * (s1 + s2) * rng.uniform(*distance, n)
     p2 = np.column_stack([p1[:, 0] + r * np.cos(ang), p1[:, 1] + r * np.sin(ang),
                           rng.uniform(-7, 7, n)])  # fmt: skip
     return s1, p1, s2, p2
@@ -233,14 +236,7 @@ def test_inference_needs_no_torch(tiny):
 def _mixed_world_pairs(rng, n):
     """World pairs spread over all three codes: apart, nets, and fallback (ratio > r_max
     or centroids closer than r_lower)."""
-    s1 = rng.uniform(0.02, 0.05, n)
-    s2 = s1 * rng.uniform(0.4, 2.6, n)
-    p1 = np.column_stack([rng.uniform(-1, 1, (n, 2)), rng.uniform(-7, 7, n)])
-    ang = rng.uniform(0, 2 * np.pi, n)
-    r = 0.5 * (s1 + s2) * rng.uniform(0.2, 1.6, n)
-    p2 = np.column_stack([p1[:, 0] + r * np.cos(ang), p1[:, 1] + r * np.sin(ang),
-                          rng.uniform(-7, 7, n)])  # fmt: skip
-    return s1, p1, s2, p2
+    return _world_pairs(rng, n, ratio=(0.4, 2.6), distance=(0.2, 1.6))
 
 
 def _check_against_reference(got, ref, code, margin, s, atol_rel, exact_rows):

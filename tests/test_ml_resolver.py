@@ -31,23 +31,32 @@ def tiny(tmp_path_factory):
 
 
 def test_exported_weights_reproduce_torch(tiny):
+    """The exported weights, through the reference MLP and through the inference code's
+    stacked float32 nets, reproduce torch's outputs."""
     from mldem.ml import export
     from mldem.ml.nets import NetSpec, forward
+    from tests.reference.net_resolver import mlp
 
     out, ds, _ = tiny
     loaded = export.load_model(out)
-    x = loaded.input_scalers["pp"].forward(_pp_in(ds.pp_raw[:50]))
+    x = loaded.input_scalers["pp"].forward(_pp_in(ds.pp_raw[:500]))
+    stacked = NetworkModel(loaded, dtype=np.float32).nets["pp"]
+    y32 = stacked.regress(x.astype(np.float32))
     for net in loaded.nets["pp"]:
         widths = [net.layers[0][0].shape[1]] + [W.shape[0] for W, _ in net.layers]
         spec = NetSpec(widths[0], widths[-1], tuple(widths[1:-1]), net.output)
         theta = torch.cat([torch.as_tensor(a).reshape(-1) for W, b in net.layers for a in (W, b)])
         ref = forward(spec, theta, torch.as_tensor(x)).numpy()
-        from mldem.ml.inference import _mlp
-
-        np.testing.assert_allclose(_mlp(net.layers, x, net.output == "softmax"), ref, atol=1e-12)
+        np.testing.assert_allclose(mlp(net.layers, x, net.output == "softmax"), ref, atol=1e-12)
         layers32 = [(W.astype(np.float32), b.astype(np.float32)) for W, b in net.layers]
-        got32 = _mlp(layers32, x.astype(np.float32), net.output == "softmax")
+        got32 = mlp(layers32, x.astype(np.float32), net.output == "softmax")
         np.testing.assert_allclose(got32, ref, atol=2e-5)
+        if net.output == "softmax":
+            clear = np.abs(ref[:, 1] - 0.5) > 1e-4
+            touching = stacked.touching(x.astype(np.float32))
+            np.testing.assert_array_equal(touching[clear], ref[clear, 1] > 0.5)
+        else:
+            np.testing.assert_allclose(y32[:, net.columns], ref, atol=2e-5)
 
 
 def _pp_in(raw):

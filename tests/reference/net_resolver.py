@@ -18,12 +18,18 @@ from mldem.ml import export, features
 TOL = 1e-9
 
 
-def _mlp64(net: export.LoadedNet, x: np.ndarray) -> np.ndarray:
+def mlp(layers, x: np.ndarray, softmax: bool = False) -> np.ndarray:
+    """One tanh MLP [(W (out, in), b)] on scaled inputs x (n, in), in the dtype of x and
+    the layers; softmax probabilities for a classifier, else the linear outputs."""
     h = x
-    for W, b in net.layers[:-1]:
+    for W, b in layers[:-1]:
         h = np.tanh(h @ W.T + b)
-    W, b = net.layers[-1]
-    return h @ W.T + b
+    W, b = layers[-1]
+    z = h @ W.T + b
+    if softmax:
+        e = np.exp(z - z.max(axis=1, keepdims=True))
+        return e / e.sum(axis=1, keepdims=True)
+    return z
 
 
 def _evaluate(model: export.LoadedModel, kind: str, inputs: np.ndarray):
@@ -33,7 +39,7 @@ def _evaluate(model: export.LoadedModel, kind: str, inputs: np.ndarray):
     feats = np.zeros((len(x), n_out))
     margin = None
     for net in model.nets[kind]:
-        z = _mlp64(net, x)
+        z = mlp(net.layers, x)
         if net.name == "status":
             margin = z[:, 1] - z[:, 0]
         else:

@@ -41,20 +41,6 @@ _RANGE_TOL = 1e-9  # relative slack on the trained ranges
 BLOCK_ROWS = 2048  # cases per pass through the nets: activations stay in cache
 
 
-def _mlp(layers, x: np.ndarray, softmax: bool) -> np.ndarray:
-    """Forward pass of one tanh MLP on scaled inputs (n, n_in) in the dtype of x."""
-    h = x
-    for W, b in layers[:-1]:
-        h = np.tanh(h @ W.T + b)
-    W, b = layers[-1]
-    z = h @ W.T + b
-    if softmax:
-        z = z - z.max(axis=1, keepdims=True)
-        e = np.exp(z)
-        return e / e.sum(axis=1, keepdims=True)
-    return z
-
-
 class _NetStack:
     """Nets of equal widths evaluated together: one batched matmul per layer for all of them.
 

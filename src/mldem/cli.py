@@ -19,6 +19,7 @@ import typer
 from typer.core import TyperGroup
 
 from .errors import MldemError
+from .jsonenc import to_json_or_repr
 
 SUBCOMMAND_MODULES = ("mldem.ml.cli", "mldem.experiments.cli", "mldem.demo")
 
@@ -56,18 +57,8 @@ def version() -> None:
     typer.echo(f"mldem {__version__}")
 
 
-def _json_default(obj):
-    import numpy as np
-
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return repr(obj)
-
-
 def _write_json(path: Path, data) -> None:
-    path.write_text(json.dumps(data, indent=2, default=_json_default, sort_keys=True) + "\n")
+    path.write_text(json.dumps(data, indent=2, default=to_json_or_repr, sort_keys=True) + "\n")
 
 
 def _summary(record, deck_path: Path, wall_s: float, steps: int, outputs: list[str]) -> dict:

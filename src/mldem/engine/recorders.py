@@ -33,6 +33,7 @@ import meshio
 import numpy as np
 
 from ..errors import InputError
+from ..jsonenc import to_json_or_repr
 
 FORMAT_NAME = "mldem-record"
 FORMAT_VERSION = 1
@@ -55,17 +56,6 @@ CONTACT_UNITS = {
     "shear_force": "N/m",
 }
 ENERGY_UNITS = "J/m"
-
-
-def _json_default(obj):
-    """JSON encoder fallback for numpy values and other objects in a run config."""
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    return repr(obj)
 
 
 def _dataset(group: h5py.Group, name: str, data, units: str) -> h5py.Dataset:
@@ -95,7 +85,7 @@ def write_hdf5(record, path: str | Path, attrs: dict[str, str] | None = None) ->
         f.attrs["format"] = FORMAT_NAME
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["mldem_version"] = __version__
-        f.attrs["config"] = json.dumps(record.config or {}, default=_json_default, sort_keys=True)
+        f.attrs["config"] = json.dumps(record.config or {}, default=to_json_or_repr, sort_keys=True)
         for key, value in (attrs or {}).items():
             if key in f.attrs:
                 raise InputError(f"write_hdf5 attrs: {key!r} is a reserved attribute name")

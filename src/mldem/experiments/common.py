@@ -23,6 +23,7 @@ import numpy as np
 from ..deck import Deck, build_simulation, load_deck
 from ..errors import InputError
 from ..geometry import GeometricResolver
+from ..jsonenc import to_json
 from ..shapes import Shape
 
 Resolver = Literal["geo", "net", "both"]
@@ -212,20 +213,10 @@ def output_dir(experiment: str, out: str | Path | None = None) -> Path:
     return folder
 
 
-def _json_default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serializable: {obj!r}")
-
-
 def write_summary(folder: Path, data: dict[str, Any]) -> Path:
     """Write ``data`` to ``folder/summary.json`` (sorted keys, numpy values as numbers)."""
     path = Path(folder) / "summary.json"
-    path.write_text(json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n")
+    path.write_text(json.dumps(data, indent=2, sort_keys=True, default=to_json) + "\n")
     return path
 
 

@@ -30,6 +30,20 @@ def tiny(tmp_path_factory):
     return out, ds, compute_metrics(model, ds)
 
 
+@pytest.fixture(scope="module")
+def tiny_gap(tmp_path_factory):
+    """As ``tiny``, trained with the radial_gap input and centre-line rule."""
+    from mldem.ml.train import TrainConfig, train_model
+
+    torch.set_num_threads(1)
+    out = tmp_path_factory.mktemp("model") / "tiny_gap"
+    ds = make_dataset(SHAPE, SamplingConfig(n_pp=3000, n_pw=1500, seed=7))
+    cfg = TrainConfig(max_epochs=20, hidden=(12, 12), radial_gap=True)
+    train_model(ds, cfg, out, progress=False)
+    model = NetworkModel.load(out, dtype=np.float64)
+    return out, ds, compute_metrics(model, ds)
+
+
 def test_exported_weights_reproduce_torch(tiny):
     """The exported weights, through the reference MLP and through the inference code's
     stacked float32 nets, reproduce torch's outputs."""
@@ -264,14 +278,16 @@ def _check_against_reference(got, ref, code, margin, s, atol_rel, exact_rows):
     np.testing.assert_allclose(got[fb], exact_rows[fb], atol=1e-12)
 
 
+@pytest.mark.parametrize("model", ["tiny", "tiny_gap"])
 @pytest.mark.parametrize("dtype, atol", [(np.float64, 1e-10), (np.float32, 2e-4)])
-def test_fast_path_matches_the_slow_reference(tiny, dtype, atol):
-    """The numba + stacked-net path against one float64 MLP per net through frame.py."""
+def test_fast_path_matches_the_slow_reference(request, model, dtype, atol):
+    """The numba + stacked-net path against one float64 MLP per net through frame.py,
+    for a model of the paper's inputs and one with the radial_gap input and rule."""
     from mldem.geometry.records import OUT_WIDTH
     from mldem.ml import export
     from tests.reference.net_resolver import reference_pairs, reference_walls
 
-    out, _, _ = tiny
+    out, _, _ = request.getfixturevalue(model)
     loaded = export.load_model(out)
     net = NetworkResolver.load(out, dtype=dtype)
     geo = GeometricResolver(SHAPE)
@@ -284,6 +300,8 @@ def test_fast_path_matches_the_slow_reference(tiny, dtype, atol):
     geo.particle_particle_into(s1, p1, s2, p2, exact)
     assert net.fallback_count == int((code == 2).sum())
     assert net.evaluated_count == int((code == 1).sum())
+    if model == "tiny_gap":  # the rule decides a good share of the evaluated pairs
+        assert 0.2 < np.mean(np.isinf(margin[code == 1])) < 0.8
     _check_against_reference(got, ref, code, margin, np.minimum(s1, s2), atol, exact)
 
     n = 3000
@@ -317,3 +335,39 @@ def test_fast_path_re_signs_legacy_chord_rule_normals(tiny, tmp_path):
     ref, code, _ = reference_pairs(export.load_model(legacy), s1, p1, s2, p2)
     t = got.touching & (code == 1)
     np.testing.assert_allclose(got.normal[t], ref[t, 4:6], atol=1e-10)
+
+
+def test_radial_gap_model_touches_wherever_the_gap_is_negative(tiny_gap):
+    """Pairs whose boundaries cross on the line of centres are touching whatever the
+    classifier says, and the classifier trained only on the pairs the rule leaves open."""
+    from mldem.ml import features
+
+    out, ds, metrics = tiny_gap
+    model = NetworkModel.load(out, dtype=np.float64)
+    manifest = model.manifest
+    assert manifest["pp"]["inputs"] == list(features.PP_INPUTS_WITH_GAP)
+    raw, status, _ = ds.split("pp", "test")
+    gap = features.pp_model_inputs(raw, 2, model.radial_table)[:, -1]
+    pred, feats = model.predict_pp_raw(raw)
+    assert np.all(pred[gap < 0]) and np.all(np.isfinite(feats[gap < 0]))
+    assert np.all(status[gap < 0])  # the rule agrees with the exact labels
+    train_raw, _, _ = ds.split("pp", "train")
+    train_gap = features.pp_model_inputs(train_raw, 2, model.radial_table)[:, -1]
+    assert manifest["training"]["nets"]["pp/status"]["rows"] == int((train_gap >= 0).sum())
+    assert metrics["pp"]["test"]["status_accuracy_percent"] > 90.0
+
+
+def test_models_with_other_pp_inputs_are_refused(tiny, tiny_gap, tmp_path):
+    """A manifest whose inputs do not match its nets, or are unknown, does not load."""
+    bad = tmp_path / "bad"
+    shutil.copytree(tiny_gap[0], bad)
+    manifest = json.loads((tiny[0] / "manifest.json").read_text())
+    gap_manifest = json.loads((tiny_gap[0] / "manifest.json").read_text())
+    gap_manifest["pp"]["inputs"] = manifest["pp"]["inputs"]
+    (bad / "manifest.json").write_text(json.dumps(gap_manifest))
+    with pytest.raises(InputError, match="columns|does not take"):
+        NetworkResolver.load(bad)
+    gap_manifest["pp"]["inputs"] = [*manifest["pp"]["inputs"], "curvature"]
+    (bad / "manifest.json").write_text(json.dumps(gap_manifest))
+    with pytest.raises(InputError, match="none of"):
+        NetworkResolver.load(bad)

@@ -2,9 +2,10 @@
 
 ``pp_prepare`` / ``pw_prepare`` move each world case to the standardized frame
 (``geometry.frame``), classify it (0 = apart beyond the bounding circles,
-1 = evaluate the nets, 2 = outside the trained ranges: exact fallback) and
-write the mapminmax-scaled net inputs (``features.pp_inputs`` / ``pw_inputs``)
-for class 1 rows. ``pp_finish`` / ``pw_finish`` un-scale the regressors'
+1 = evaluate the nets, 2 = outside the trained ranges: exact fallback,
+3 = touching by the centre-line rule, regressors only) and write the
+mapminmax-scaled net inputs (``features.pp_model_inputs`` / ``pw_inputs``)
+for class 1 and 3 rows. ``pp_finish`` / ``pw_finish`` un-scale the regressors'
 outputs of the touching rows and write them, back in world coordinates, into
 the kernel-layout (n, 6) array of records.py. Same arithmetic as the numpy
 reference path (``frame.py`` + ``features.py``), one pass, no temporaries.
@@ -17,7 +18,7 @@ import math
 import numba
 import numpy as np
 
-APART, EVALUATE, FALLBACK = 0, 1, 2
+APART, EVALUATE, FALLBACK, TOUCHING = 0, 1, 2, 3
 _TWO_PI = 2.0 * math.pi
 
 
@@ -27,16 +28,29 @@ def _scale_into(x, row, col, value, lo, gain):
     x[row, col] = (value - lo[col]) * gain[col] - 1.0 if gain[col] > 0.0 else 0.0
 
 
+@numba.njit(cache=True, inline="always")
+def _radial(table, phi):
+    """features.radial_lookup: periodic linear interpolation of the radial table at phi."""
+    n = len(table) - 1
+    u = (phi % _TWO_PI) * (n / _TWO_PI)
+    i = min(int(u), n - 1)
+    f = u - i
+    return table[i] + f * (table[i + 1] - table[i])
+
+
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, x, code):
+def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, table, x, code):
     """Standard-frame pp inputs of n world pairs.
 
     s1, s2 (n,) sizes (m); p1, p2 (n, 3) poses; k rotation symmetry order;
     rel_max trained size-ratio bound; r_lower, r_upper (2,) = (c0, c1) of
-    c0 + c1 rel (object sizes); lo, gain (5,) input scaler; tol relative
-    slack on the ranges. Writes x (n, 5) float32 scaled inputs and code (n,)
-    int8 (APART / EVALUATE / FALLBACK).
+    c0 + c1 rel (object sizes); lo, gain (n_in,) input scaler; tol relative
+    slack on the ranges; table the features.radial_table when the model takes
+    the radial_gap input (x has 6 columns), else empty. Writes x (n, n_in)
+    float32 scaled inputs and code (n,) int8 (APART / EVALUATE / FALLBACK /
+    TOUCHING where the gap is negative).
     """
+    use_gap = len(table) > 0
     for i in range(len(s1)):
         if s2[i] < s1[i]:  # the smaller particle is the object
             os, ox, oy, oa = s2[i], p2[i, 0], p2[i, 1], p2[i, 2]
@@ -57,6 +71,12 @@ def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, x, c
             code[i] = APART
             continue
         code[i] = EVALUATE
+        if use_gap:
+            phi = math.atan2(ys, xs)
+            gap = dist - _radial(table, phi) - rel * _radial(table, phi + math.pi - (ca - oa))
+            _scale_into(x, i, 5, gap, lo, gain)
+            if gap < 0.0:
+                code[i] = TOUCHING
         theta = k * (ca - oa)  # cos, sin are 2 pi periodic: no reduction to [0, 2 pi)
         _scale_into(x, i, 0, rel, lo, gain)
         _scale_into(x, i, 1, xs, lo, gain)

@@ -96,6 +96,13 @@ def register(app: typer.Typer) -> None:
         max_train_classifier: Annotated[
             int | None, typer.Option(help="cap on training rows of the status nets")
         ] = None,
+        radial_gap: Annotated[
+            bool,
+            typer.Option(
+                help="pp centre-line gap input; pairs with a negative gap touch by rule "
+                "(star-shaped templates; models/README.md)"
+            ),
+        ] = False,
         only: Annotated[
             str,
             typer.Option(help="retrain only these nets (e.g. pp/status,pw/status), keep the rest"),
@@ -136,6 +143,7 @@ def register(app: typer.Typer) -> None:
             classifier_optimizer=classifier_optimizer,
             classifier_loss=classifier_loss,
             max_train_classifier=max_train_classifier,
+            radial_gap=radial_gap,
             seed=seed,
             threads=threads,
         )

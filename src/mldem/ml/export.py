@@ -11,6 +11,7 @@ holds ``<kind>/<net>/W<i>`` (out, in) and ``<kind>/<net>/b<i>`` (out,) float64.
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,9 +42,11 @@ def save_model(
     training: dict,
     name: str,
     metrics: dict | None = None,
+    pp_inputs: tuple[str, ...] = features.PP_INPUTS,
 ) -> Path:
     """Write a model directory. ``nets`` maps "<kind>/<net>" to dicts with spec, layers,
-    columns, output_scaler, and "<kind>/input_scaler" to a scaler dict."""
+    columns, output_scaler, and "<kind>/input_scaler" to a scaler dict; ``pp_inputs`` is
+    features.PP_INPUTS or PP_INPUTS_WITH_GAP."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, np.ndarray] = {}
@@ -62,7 +65,7 @@ def save_model(
     }
     for kind in KINDS:
         entry = {
-            "inputs": list(features.PP_INPUTS if kind == "pp" else features.PW_INPUTS),
+            "inputs": list(pp_inputs if kind == "pp" else features.PW_INPUTS),
             "outputs": list(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS),
             "input_scaler": nets[f"{kind}/input_scaler"],
             "nets": [],
@@ -111,6 +114,13 @@ class LoadedModel:
     input_scalers: dict[str, features.MinMaxScaler]
     nets: dict[str, list[LoadedNet]]
 
+    @functools.cached_property
+    def radial_table(self) -> np.ndarray | None:
+        """features.radial_table of the shape when the pp nets take the radial_gap input."""
+        if features.RADIAL_GAP not in self.manifest["pp"]["inputs"]:
+            return None
+        return features.radial_table(self.shape)
+
 
 def _fail(path: Path, why: str):
     raise InputError(f"model at {str(path)!r} is corrupt or incompatible: {why}")
@@ -147,12 +157,19 @@ def load_model(path: str | Path) -> LoadedModel:
         try:
             entry = manifest[kind]
             scalers[kind] = features.MinMaxScaler.from_dict(entry["input_scaler"])
-            expected = list(features.PP_INPUTS if kind == "pp" else features.PW_INPUTS)
-            if entry["inputs"] != expected:
-                _fail(
-                    path, f"{kind} inputs {entry['inputs']} differ from this version's {expected}"
-                )
+            known = (
+                [list(features.PP_INPUTS), list(features.PP_INPUTS_WITH_GAP)]
+                if kind == "pp"
+                else [list(features.PW_INPUTS)]
+            )
+            if entry["inputs"] not in known:
+                _fail(path, f"{kind} inputs {entry['inputs']} are none of this version's {known}")
+            if len(scalers[kind].lo) != len(entry["inputs"]):
+                _fail(path, f"{kind} input scaler does not have {len(entry['inputs'])} columns")
             nets[kind] = [_load_net(path, kind, spec, arrays) for spec in entry["nets"]]
+            for net in nets[kind]:
+                if net.layers[0][0].shape[1] != len(entry["inputs"]):
+                    _fail(path, f"{kind}/{net.name} does not take the {kind} inputs")
         except (KeyError, TypeError) as exc:
             _fail(path, f"{kind} section of manifest incomplete (missing {exc})")
         names = [n.name for n in nets[kind]]

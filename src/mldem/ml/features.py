@@ -7,6 +7,15 @@ with zero rotation and unit size; the cue has relative size ``rel`` in
 symmetry order of the cue template (2 for ellipses, which are pi-symmetric,
 else 1), so that the input is continuous in the rotation.
 
+Optional centre-line input (``radial_gap``, a model trained with
+``TrainConfig.radial_gap``): g = d - r(phi) - rel r(phi + pi - theta), the gap
+between the two boundaries along the line of centres (d = |(x, y)|, phi its
+polar angle, r the template's centroid-to-boundary distance, read from a
+periodic table of ``RADIAL_TABLE_SIZE`` samples with linear interpolation).
+For star-shaped templates g < 0 means the boundaries cross on the segment
+between the centroids, so the particles touch: such models decide those pairs
+by this rule, and their classifier is trained and run only where g >= 0.
+
 Particle-wall: the particle is at the origin with zero rotation and unit size,
 the wall is the line x sin(alpha) - y cos(alpha) = d. The input is
 ``[cos(phi), sin(phi), |d|]`` where phi is the polar angle of the wall's foot
@@ -34,6 +43,9 @@ from ..shapes import Ellipse, Shape
 
 PP_INPUTS = ("rel_size", "x", "y", "cos_k_theta", "sin_k_theta")
 PW_INPUTS = ("cos_phi", "sin_phi", "distance")
+RADIAL_GAP = "radial_gap"
+PP_INPUTS_WITH_GAP = (*PP_INPUTS, RADIAL_GAP)
+RADIAL_TABLE_SIZE = 4096
 PP_OUTPUTS = ("point_x", "point_y", "overlap", "normal_x", "normal_y")
 PW_OUTPUTS = ("point_x", "point_y", "overlap")
 
@@ -47,6 +59,46 @@ def pp_inputs(rel, x, y, theta, k: int) -> np.ndarray:
     """Net inputs (n, 5) from cue relative size, centroid and rotation (rad), arrays (n,)."""
     kt = k * np.asarray(theta, dtype=float)
     return np.column_stack([rel, x, y, np.cos(kt), np.sin(kt)]).astype(float)
+
+
+def radial_table(shape: Shape, n: int = RADIAL_TABLE_SIZE) -> np.ndarray:
+    """r(phi) of the unit-size template at phi = 2 pi i / n, i = 0..n (n + 1 values, the last
+    repeating the first); InputError for templates that are not star-shaped."""
+    if not shape.is_star_shaped:
+        raise InputError(f"the radial_gap input needs a star-shaped template, {shape!r} is not")
+    r = np.asarray(shape.radial(np.arange(n + 1) * (2.0 * np.pi / n)), dtype=float)
+    r[-1] = r[0]
+    return r
+
+
+def radial_lookup(table: np.ndarray, phi) -> np.ndarray:
+    """Periodic linear interpolation of ``radial_table`` at polar angles phi (rad)."""
+    n = len(table) - 1
+    u = np.mod(np.asarray(phi, dtype=float), 2.0 * np.pi) * (n / (2.0 * np.pi))
+    i = np.minimum(u.astype(np.int64), n - 1)
+    f = u - i
+    return table[i] + f * (table[i + 1] - table[i])
+
+
+def radial_gap(table: np.ndarray, rel, x, y, theta) -> np.ndarray:
+    """Centre-line gap (n,) d - r(phi) - rel r(phi + pi - theta), object sizes (docstring)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    phi = np.arctan2(y, x)
+    return (
+        np.hypot(x, y)
+        - radial_lookup(table, phi)
+        - np.asarray(rel) * radial_lookup(table, phi + np.pi - np.asarray(theta))
+    )
+
+
+def pp_model_inputs(raw: np.ndarray, k: int, table: np.ndarray | None = None) -> np.ndarray:
+    """A model's pp inputs from raw (n, 4) [rel, x, y, theta]: :func:`pp_inputs`, plus the
+    ``radial_gap`` column when the model's ``table`` (:func:`radial_table`) is given."""
+    raw = np.asarray(raw, dtype=float)
+    x = pp_inputs(raw[:, 0], raw[:, 1], raw[:, 2], raw[:, 3], k)
+    if table is None:
+        return x
+    return np.column_stack([x, radial_gap(table, *raw.T)])
 
 
 PP_NORMAL_SIGN_RULES = ("chord", "centroid")

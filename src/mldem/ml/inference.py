@@ -9,9 +9,11 @@ and normal, and the results are moved back. Inputs outside the trained ranges
 closer than d_lower) go to the GeometricResolver and are counted in
 ``fallback_count``, or raise InputError in strict mode. Pairs farther apart
 than the sum of bounding radii are reported apart without evaluating nets.
-The classifier alone decides the status; a predicted overlap below zero on a
-pair it calls touching is clipped to 0, and the predicted normal is
-normalized to unit length.
+The classifier decides the status; for a model trained with the radial_gap
+input (``features`` docstring) a pair whose boundaries cross on the line of
+centres is touching by that rule and the classifier runs only on the others.
+A predicted overlap below zero on a touching pair is clipped to 0, and the
+predicted normal is normalized to unit length.
 
 Speed: the frame changes run in numba kernels (``_net_kernels``), the
 regressors of equal widths are evaluated together (one batched float32 matmul
@@ -134,6 +136,8 @@ class NetworkModel:
         self.dtype = np.dtype(dtype)
         self.nets = {kind: _KindNets(loaded, kind, self.dtype) for kind in export.KINDS}
         self.chord_rule = self.manifest["pp"].get("normal_sign") == "chord"
+        self.radial_table = loaded.radial_table  # None unless the pp nets take radial_gap
+        self.n_inputs = {kind: len(self.manifest[kind]["inputs"]) for kind in export.KINDS}
 
     @classmethod
     def load(cls, path: str | Path, dtype=np.float32) -> NetworkModel:
@@ -142,13 +146,16 @@ class NetworkModel:
     def predict(self, kind: str, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Status (n,) bool and features (n, m) (NaN where apart) for raw inputs (n, n_in).
 
-        ``inputs`` as built by features.pp_inputs / pw_inputs. Regressors run
-        only on the rows the classifier calls touching.
+        ``inputs`` as built by features.pp_model_inputs / pw_inputs. Regressors run
+        only on the rows called touching: by the classifier, or by a negative
+        radial_gap (last pp input) for models that take it.
         """
         nets = self.nets[kind]
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
         feats = np.full((len(x), nets.n_out), np.nan)
         status = nets.touching(x)
+        if kind == "pp" and self.radial_table is not None:
+            status |= np.asarray(inputs)[:, -1] < 0.0
         idx = np.flatnonzero(status)
         if len(idx):
             y = nets.regress(x[idx]).astype(float)
@@ -160,9 +167,7 @@ class NetworkModel:
 
     def predict_pp_raw(self, raw: np.ndarray):
         """Predict from raw standardized descriptors (n, 4) [rel, x, y, theta]."""
-        return self.predict(
-            "pp", features.pp_inputs(raw[:, 0], raw[:, 1], raw[:, 2], raw[:, 3], self.symmetry)
-        )
+        return self.predict("pp", features.pp_model_inputs(raw, self.symmetry, self.radial_table))
 
     def predict_pw_raw(self, raw: np.ndarray):
         """Predict from raw standardized descriptors (n, 2) [alpha, d]."""
@@ -277,12 +282,14 @@ class NetworkResolver:
         nets = m.nets["pp"]
         bounds = (float(rng["rel_size"][1]), np.asarray(rng["r_lower"], float),
                   np.asarray(rng["r_upper"], float))  # fmt: skip
+        table = m.radial_table if m.radial_table is not None else np.empty(0)
 
         def block(sl, x, code):
             args = (size1[sl], pose1[sl], size2[sl], pose2[sl])
             _net_kernels.pp_prepare(
-                *args, float(m.symmetry), *bounds, nets.in_lo, nets.in_gain, _RANGE_TOL, x, code
-            )
+                *args, float(m.symmetry), *bounds, nets.in_lo, nets.in_gain, _RANGE_TOL, table,
+                x, code,
+            )  # fmt: skip
             o = out[sl]
             rows, y, evaluated = _nets_on_block(nets, x, code, o)
             if len(rows):
@@ -291,7 +298,7 @@ class NetworkResolver:
                 )
             return evaluated
 
-        j = self._run_blocks(len(size1), len(features.PP_INPUTS), block, "particle-particle pairs")
+        j = self._run_blocks(len(size1), m.n_inputs["pp"], block, "particle-particle pairs")
         if len(j):
             exact = np.empty((len(j), OUT_WIDTH))
             self._geo.particle_particle_into(size1[j], pose1[j], size2[j], pose2[j], exact)
@@ -313,7 +320,7 @@ class NetworkResolver:
                 _net_kernels.pw_finish(*args, rows, y, nets.out_lo, nets.out_half_span, o)
             return evaluated
 
-        j = self._run_blocks(len(size), len(features.PW_INPUTS), block, "particle-wall pairs")
+        j = self._run_blocks(len(size), self.model.n_inputs["pw"], block, "particle-wall pairs")
         if len(j):
             exact = np.empty((len(j), OUT_WIDTH))
             self._geo.particle_wall_into(size[j], pose[j], np.ascontiguousarray(wall[j]), exact)
@@ -339,12 +346,15 @@ class NetworkResolver:
 
 
 def _nets_on_block(nets: _KindNets, x: np.ndarray, code: np.ndarray, out: np.ndarray):
-    """Zero ``out`` and classify the block's EVALUATE rows: (touching rows, their scaled
-    regressor outputs, number of rows evaluated)."""
+    """Zero ``out`` and classify the block's EVALUATE rows: (touching rows, with the rows
+    TOUCHING by rule, their scaled regressor outputs, number of rows evaluated)."""
     out[:] = 0.0
     ev = np.flatnonzero(code == _net_kernels.EVALUATE)
     rows = ev[nets.touching(x[ev])] if len(ev) else ev
-    return rows, (nets.regress(x[rows]) if len(rows) else None), len(ev)
+    ruled = np.flatnonzero(code == _net_kernels.TOUCHING)
+    if len(ruled):
+        rows = np.union1d(rows, ruled)
+    return rows, (nets.regress(x[rows]) if len(rows) else None), len(ev) + len(ruled)
 
 
 @functools.cache

@@ -56,6 +56,7 @@ class TrainConfig:
     classifier_loss: str = "mse"  # "mse" (softmax MSE) or "ce" (cross-entropy; not with LM)
     classifier_optimizer: str | None = None  # None: same as ``optimizer``
     max_train_classifier: int | None = None  # None: same as ``max_train``
+    radial_gap: bool = False  # pp centre-line gap input and contact rule (features docstring)
     seed: int = 0
     threads: int | None = None
 
@@ -332,7 +333,15 @@ def train_model(
     out = Path(out)
     shape = dataset.shape
     k = features.symmetry_order(shape)
+    table = features.radial_table(shape) if cfg.radial_gap else None
     old = _previous_model(out, dataset) if only else None
+    pp_inputs = features.PP_INPUTS_WITH_GAP if cfg.radial_gap else features.PP_INPUTS
+    kept_pp = [n for n in _net_names("pp", cfg) if old is not None and n not in only]
+    if kept_pp and old.manifest["pp"]["inputs"] != list(pp_inputs):
+        raise InputError(
+            f"the kept nets {kept_pp} take the pp inputs {old.manifest['pp']['inputs']}, "
+            f"this training {list(pp_inputs)}; retrain all pp nets"
+        )
     normal_sign = _plan_normal_sign(dataset, cfg, old, only)
     log_file = open(log_path, "a") if log_path else None  # noqa: SIM115
     nets: dict[str, dict] = {}
@@ -342,14 +351,16 @@ def train_model(
         for kind in ("pp", "pw"):
             raw, status, targets = dataset.split(kind, "train")
             x_raw = (
-                features.pp_inputs(raw[:, 0], raw[:, 1], raw[:, 2], raw[:, 3], k)
+                features.pp_model_inputs(raw, k, table)
                 if kind == "pp"
                 else features.pw_inputs(raw[:, 0], raw[:, 1])
             )
             xs = features.MinMaxScaler.fit(x_raw)
             x = xs.forward(x_raw)
-            jobs = [("status", None, x, _one_hot(status))]
             touch = status.astype(bool)
+            # with the centre-line rule the classifier only sees the pairs the rule leaves open
+            open_rows = x_raw[:, -1] >= 0.0 if (kind == "pp" and table is not None) else slice(None)
+            jobs = [("status", None, x[open_rows], _one_hot(status[open_rows]))]
             if kind == "pp":  # continuous normal targets (features module docstring)
                 targets = features.pp_training_targets(raw, targets)
             for fname, cols in _net_plan(kind, cfg):
@@ -423,8 +434,9 @@ def train_model(
     if old is not None and "accuracy_vs_size_pw" in old.manifest.get("metrics", {}):
         kept_metrics["accuracy_vs_size_pw"] = old.manifest["metrics"]["accuracy_vs_size_pw"]
     export.save_model(
-        out, shape, k, nets, ranges, training, name=name or out.name, metrics=kept_metrics
-    )
+        out, shape, k, nets, ranges, training, name=name or out.name, metrics=kept_metrics,
+        pp_inputs=pp_inputs,
+    )  # fmt: skip
     if normal_sign is not None:
         manifest_path = out / "manifest.json"
         manifest = json.loads(manifest_path.read_text())
@@ -448,6 +460,11 @@ def _resumed_from(old, net_name: str, summary: dict) -> dict:
     if prev.get("stop") == "validation" and prev.get("rows_used") == summary[net_name]["rows_used"]:
         print(f"note: {net_name} had stopped by validation on the same rows; resuming replays it")
     return info
+
+
+def _net_names(kind: str, cfg: TrainConfig) -> list[str]:
+    """All nets of one kind: "<kind>/status" and the regressors."""
+    return [f"{kind}/status"] + [f"{kind}/{n}" for n, _ in _net_plan(kind, cfg)]
 
 
 def _normal_nets(cfg: TrainConfig) -> set[str]:

@@ -354,7 +354,12 @@ def test_radial_gap_model_touches_wherever_the_gap_is_negative(tiny_gap):
     train_raw, _, _ = ds.split("pp", "train")
     train_gap = features.pp_model_inputs(train_raw, 2, model.radial_table)[:, -1]
     assert manifest["training"]["nets"]["pp/status"]["rows"] == int((train_gap >= 0).sum())
-    assert metrics["pp"]["test"]["status_accuracy_percent"] > 90.0
+    test = metrics["pp"]["test"]
+    assert test["status_accuracy_percent"] > 90.0
+    assert test["decided_by_rule_percent"] == pytest.approx(100.0 * np.mean(gap < 0))
+    open_rows = gap >= 0
+    open_acc = 100.0 * np.mean(pred[open_rows] == status[open_rows])
+    assert test["classifier_accuracy_percent_where_open"] == pytest.approx(open_acc)
 
 
 def test_models_with_other_pp_inputs_are_refused(tiny, tiny_gap, tmp_path):

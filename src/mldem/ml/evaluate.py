@@ -63,9 +63,22 @@ def compute_metrics(model: NetworkModel, dataset: Dataset) -> dict:
     for kind in ("pp", "pw"):
         out[kind] = {}
         for part in ("train", "test"):
-            _, s, t, ps, pt = predict_split(model, dataset, kind, part)
+            raw, s, t, ps, pt = predict_split(model, dataset, kind, part)
             out[kind][part] = split_metrics(s, t, ps, pt, kind)
+            if kind == "pp" and model.radial_table is not None:
+                out[kind][part].update(_rule_metrics(model, raw, s, ps))
     return out
+
+
+def _rule_metrics(model: NetworkModel, raw, status, pstatus) -> dict:
+    """Share of pairs the centre-line rule decides, and the classifier's accuracy on the rest."""
+    ruled = features.pp_model_inputs(raw, model.symmetry, model.radial_table)[:, -1] < 0.0
+    return {
+        "decided_by_rule_percent": float(100.0 * ruled.mean()),
+        "classifier_accuracy_percent_where_open": float(
+            100.0 * np.mean(status[~ruled] == pstatus[~ruled])
+        ),
+    }
 
 
 def dataset_for(model: NetworkModel, data: str | Path | None, progress: bool = True) -> Dataset:

@@ -57,7 +57,7 @@ class _NetStack:
             for i in range(len(nets[0].layers))
         ]
         self.b = [
-            np.stack([n.layers[i][1] for n in nets])[:, None, :].astype(dtype)
+            _BiasTile(np.stack([n.layers[i][1] for n in nets])[:, None, :].astype(dtype))
             for i in range(len(nets[0].layers))
         ]
         self.columns = np.concatenate([np.asarray(n.columns, dtype=np.int64) for n in nets])
@@ -71,11 +71,25 @@ class _NetStack:
         h = x
         for W, b in zip(self.W[:-1], self.b[:-1], strict=True):
             h = np.matmul(h, W)
-            h += b
+            h += b(len(x))
             np.tanh(h, out=h)
         z = np.matmul(h, self.W[-1])
-        z += self.b[-1]
+        z += self.b[-1](len(x))
         return np.concatenate(list(z), axis=1) if len(z) > 1 else z[0]
+
+
+class _BiasTile:
+    """A bias b (..., 1, w) and its copy repeated over BLOCK_ROWS rows: adding a contiguous
+    tile is about 4x faster than numpy's broadcast over rows of 15 values (measured)."""
+
+    def __init__(self, b: np.ndarray):
+        self.b = b
+        shape = (*b.shape[:-2], BLOCK_ROWS, b.shape[-1])
+        self.tile = np.ascontiguousarray(np.broadcast_to(b, shape))
+
+    def __call__(self, rows: int) -> np.ndarray:
+        """The bias to add to an (..., rows, w) array."""
+        return self.tile[..., :rows, :] if rows <= BLOCK_ROWS else self.b
 
 
 class _KindNets:
@@ -89,7 +103,8 @@ class _KindNets:
         nets = loaded.nets[kind]
         status = next(n for n in nets if n.name == "status")
         self.status_layers = [
-            (np.ascontiguousarray(W.T, dtype=dtype), b.astype(dtype)) for W, b in status.layers
+            (np.ascontiguousarray(W.T, dtype=dtype), _BiasTile(b[None, :].astype(dtype)))
+            for W, b in status.layers
         ]  # C order: BLAS is ~2x faster on these small products than on the transposed view
         groups: dict[tuple, list] = {}
         for n in nets:
@@ -107,10 +122,11 @@ class _KindNets:
         h = x
         for W, b in self.status_layers[:-1]:
             h = h @ W
-            h += b
+            h += b(len(x))
             np.tanh(h, out=h)
         W, b = self.status_layers[-1]
-        z = h @ W + b
+        z = h @ W
+        z += b(len(x))
         return z[:, 1] > z[:, 0]
 
     def regress(self, x: np.ndarray) -> np.ndarray:
@@ -350,11 +366,12 @@ def _nets_on_block(nets: _KindNets, x: np.ndarray, code: np.ndarray, out: np.nda
     TOUCHING by rule, their scaled regressor outputs, number of rows evaluated)."""
     out[:] = 0.0
     ev = np.flatnonzero(code == _net_kernels.EVALUATE)
-    rows = ev[nets.touching(x[ev])] if len(ev) else ev
-    ruled = np.flatnonzero(code == _net_kernels.TOUCHING)
-    if len(ruled):
-        rows = np.union1d(rows, ruled)
-    return rows, (nets.regress(x[rows]) if len(rows) else None), len(ev) + len(ruled)
+    touching = code == _net_kernels.TOUCHING
+    n_evaluated = len(ev) + int(np.count_nonzero(touching))
+    if len(ev):
+        touching[ev] = nets.touching(x[ev])
+    rows = np.flatnonzero(touching)
+    return rows, (nets.regress(x[rows]) if len(rows) else None), n_evaluated
 
 
 @functools.cache

@@ -162,7 +162,7 @@ def main() -> None:
     parser.add_argument(
         "--models",
         nargs="*",
-        default=["ellipse-0.5", "grain-1"],
+        default=["ellipse-0.5", "ellipse-0.5-gap", "grain-1", "grain-1-gap"],
         help="NetDEM models to time against GeoDEM on the same pairs (none: skip)",
     )
     args = parser.parse_args()
@@ -200,7 +200,7 @@ def main() -> None:
     if args.models:
         from mldem.ml.bench import benchmark_rows
 
-        netdem = benchmark_rows(tuple(args.models), n_pairs=n_gen, repeats=repeats)
+        netdem = benchmark_rows(tuple(args.models), n_pairs=n_gen, repeats=3 * repeats)
         for row in netdem:
             print(row, flush=True)
     result = dict(

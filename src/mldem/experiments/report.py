@@ -496,8 +496,7 @@ def explanations(results: dict) -> list[str]:
             "docs/contact-geometry.md), without which the features jump when a region is "
             "born and the bed keeps itself moving (docs/experiments.md, 'Rough grains: why "
             "the irregular bed did not come to rest'). The grain-1 nets are far less accurate "
-            "than the ellipse ones (models/README.md) and were trained on the earlier rule, so "
-            "NetDEM's "
+            "than the ellipse ones (models/README.md), so NetDEM's "
             f"bed stays agitated and packs denser (packing fraction {n['packing_fraction']:.3f} "
             f"vs {g['packing_fraction']:.3f})."
         )

@@ -4,10 +4,10 @@ Both resolvers are timed on the same candidate pairs
 (``geometry.sampling_region``) through the path the engine takes
 (``particle_particle_into`` / ``particle_wall_into``: validated arrays in, the
 (n, 6) records.py rows out; the public methods add the same input validation
-and ContactBatch construction to both), best of ``repeats`` calls after a
-warm-up call (numba compile excluded), with the same number of numba threads
-(NetDEM runs its blocks on that many Python threads). Status agreement is
-measured through the public methods. No torch.
+and ContactBatch construction to both), best of ``repeats`` rounds that call
+the two in turn, after a warm-up round (numba compile excluded), with the
+same number of numba threads (NetDEM runs its blocks on that many Python
+threads). Status agreement is measured through the public methods. No torch.
 """
 
 from __future__ import annotations
@@ -23,13 +23,17 @@ from ..geometry.sampling_region import sample_pair_cases, sample_wall_cases
 from .inference import NetworkResolver
 
 
-def _best(fn, repeats: int) -> float:
-    fn()
-    best = np.inf
-    for _ in range(repeats):
-        t = time.perf_counter()
+def _best_alternating(fns, repeats: int) -> list[float]:
+    """Best wall time of each function over ``repeats`` rounds that call them in turn
+    (after one warm-up round): on a shared machine, load changes hit both alike."""
+    for fn in fns:
         fn()
-        best = min(best, time.perf_counter() - t)
+    best = [np.inf] * len(fns)
+    for _ in range(repeats):
+        for i, fn in enumerate(fns):
+            t = time.perf_counter()
+            fn()
+            best[i] = min(best[i], time.perf_counter() - t)
     return best
 
 
@@ -87,9 +91,10 @@ def benchmark_rows(
             agree = float(np.mean(public(net).touching == public(geo).touching))
             for n_threads in threads:
                 numba.set_num_threads(n_threads)
-                t_geo = _best(lambda c=call, r=geo: c(r), repeats)
                 net.reset_counts()
-                t_net = _best(lambda c=call, r=net: c(r), repeats)
+                t_geo, t_net = _best_alternating(
+                    [lambda c=call, r=geo: c(r), lambda c=call, r=net: c(r)], repeats
+                )
                 fallbacks = net.fallback_count / ((repeats + 1) * n_pairs)
                 rows.append(
                     {

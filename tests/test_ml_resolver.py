@@ -32,13 +32,13 @@ def tiny(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def tiny_gap(tmp_path_factory):
-    """As ``tiny``, trained with the radial_gap input and centre-line rule."""
+    """As ``tiny``, trained with the centre-line inputs and rules."""
     from mldem.ml.train import TrainConfig, train_model
 
     torch.set_num_threads(1)
     out = tmp_path_factory.mktemp("model") / "tiny_gap"
     ds = make_dataset(SHAPE, SamplingConfig(n_pp=3000, n_pw=1500, seed=7))
-    cfg = TrainConfig(max_epochs=20, hidden=(12, 12), radial_gap=True)
+    cfg = TrainConfig(max_epochs=20, hidden=(12, 12), centre_line=True)
     train_model(ds, cfg, out, progress=False)
     model = NetworkModel.load(out, dtype=np.float64)
     return out, ds, compute_metrics(model, ds)
@@ -282,7 +282,7 @@ def _check_against_reference(got, ref, code, margin, s, atol_rel, exact_rows):
 @pytest.mark.parametrize("dtype, atol", [(np.float64, 1e-10), (np.float32, 2e-4)])
 def test_fast_path_matches_the_slow_reference(request, model, dtype, atol):
     """The numba + stacked-net path against one float64 MLP per net through frame.py,
-    for a model of the paper's inputs and one with the radial_gap input and rule."""
+    for a model of the paper's inputs and one with the centre-line inputs and rules."""
     from mldem.geometry.records import OUT_WIDTH
     from mldem.ml import export
     from tests.reference.net_resolver import reference_pairs, reference_walls
@@ -337,29 +337,37 @@ def test_fast_path_re_signs_legacy_chord_rule_normals(tiny, tmp_path):
     np.testing.assert_allclose(got.normal[t], ref[t, 4:6], atol=1e-10)
 
 
-def test_radial_gap_model_touches_wherever_the_gap_is_negative(tiny_gap):
-    """Pairs whose boundaries cross on the line of centres are touching whatever the
-    classifier says, and the classifier trained only on the pairs the rule leaves open."""
+def test_centre_line_model_follows_its_rules(tiny_gap):
+    """Pairs whose outlines cross on the line of centres are touching, pairs whose
+    projections on it are disjoint apart, whatever the classifier says; the classifier
+    trained only on the band in between."""
     from mldem.ml import features
 
     out, ds, metrics = tiny_gap
     model = NetworkModel.load(out, dtype=np.float64)
     manifest = model.manifest
-    assert manifest["pp"]["inputs"] == list(features.PP_INPUTS_WITH_GAP)
+    assert manifest["pp"]["inputs"] == list(features.PP_INPUTS_CENTRE_LINE)
     raw, status, _ = ds.split("pp", "test")
-    gap = features.pp_model_inputs(raw, 2, model.radial_table)[:, -1]
+    inputs = features.pp_model_inputs(raw, 2, model.centre_line_tables)
+    touching, apart = features.centre_line_rules(inputs)
+    assert touching.sum() > 100 and apart.sum() > 100 and not np.any(touching & apart)
     pred, feats = model.predict_pp_raw(raw)
-    assert np.all(pred[gap < 0]) and np.all(np.isfinite(feats[gap < 0]))
-    assert np.all(status[gap < 0])  # the rule agrees with the exact labels
+    assert np.all(pred[touching]) and np.all(np.isfinite(feats[touching]))
+    assert not np.any(pred[apart]) and np.all(np.isnan(feats[apart]))
+    assert np.all(status[touching]) and not np.any(status[apart])  # the exact labels agree
     train_raw, _, _ = ds.split("pp", "train")
-    train_gap = features.pp_model_inputs(train_raw, 2, model.radial_table)[:, -1]
-    assert manifest["training"]["nets"]["pp/status"]["rows"] == int((train_gap >= 0).sum())
+    t_touching, t_apart = features.centre_line_rules(
+        features.pp_model_inputs(train_raw, 2, model.centre_line_tables)
+    )
+    band_rows = int((~(t_touching | t_apart)).sum())
+    assert manifest["training"]["nets"]["pp/status"]["rows"] == band_rows
     test = metrics["pp"]["test"]
     assert test["status_accuracy_percent"] > 90.0
-    assert test["decided_by_rule_percent"] == pytest.approx(100.0 * np.mean(gap < 0))
-    open_rows = gap >= 0
-    open_acc = 100.0 * np.mean(pred[open_rows] == status[open_rows])
-    assert test["classifier_accuracy_percent_where_open"] == pytest.approx(open_acc)
+    assert test["ruled_touching_percent"] == pytest.approx(100.0 * np.mean(touching))
+    assert test["ruled_apart_percent"] == pytest.approx(100.0 * np.mean(apart))
+    band = ~(touching | apart)
+    band_acc = 100.0 * np.mean(pred[band] == status[band])
+    assert test["classifier_accuracy_percent_in_band"] == pytest.approx(band_acc)
 
 
 def test_models_with_other_pp_inputs_are_refused(tiny, tiny_gap, tmp_path):

@@ -5,7 +5,8 @@ numba kernels and the stacked nets of ``mldem.ml.inference``.
 ``reference_pairs`` / ``reference_walls`` return (out (n, 6) in the records.py
 kernel layout, code (n,) 0 apart / 1 nets / 2 fallback, margin (n,) the
 classifier's logit difference z_touch - z_apart, +inf where a model with the
-radial_gap input decides by its rule (gap < 0), NaN where not evaluated).
+centre-line inputs calls the pair touching by its rule (radial gap < 0), NaN
+where not evaluated; its hull-gap rule makes a pair apart, code 0).
 Fallback rows are left zero (the exact resolver fills them in the package).
 """
 
@@ -60,10 +61,12 @@ def reference_pairs(model: export.LoadedModel, s1, p1, s2, p2):
     code = np.where(outside, 2, np.where(far, 0, 1))
     k = int(model.manifest["symmetry_order"])
     raw = np.column_stack([rel, cue])
-    margin, f = _evaluate(model, "pp", features.pp_model_inputs(raw, k, model.radial_table))
-    if model.radial_table is not None:  # centre-line rule: a negative gap touches, no classifier
-        gap = features.radial_gap(model.radial_table, rel, cue[:, 0], cue[:, 1], cue[:, 2])
-        margin = np.where(gap < 0.0, np.inf, margin)
+    tables = model.centre_line_tables
+    margin, f = _evaluate(model, "pp", features.pp_model_inputs(raw, k, tables))
+    if tables is not None:  # centre-line rules: no classifier where the gaps decide
+        gaps = features.centre_line_gaps(tables, rel, cue[:, 0], cue[:, 1], cue[:, 2])
+        margin = np.where(gaps[:, 0] < 0.0, np.inf, margin)
+        code = np.where((code == 1) & (gaps[:, 1] > 0.0), 0, code)
     if model.manifest["pp"].get("normal_sign") == "chord":
         f[:, 3:5] = features.pp_normal_chord_rule(f[:, 0:2], f[:, 3:5])
     normal = f[:, 3:5] / np.hypot(f[:, 3], f[:, 4])[:, None]

@@ -3,9 +3,10 @@
 ``pp_prepare`` / ``pw_prepare`` move each world case to the standardized frame
 (``geometry.frame``), classify it (0 = apart beyond the bounding circles,
 1 = evaluate the nets, 2 = outside the trained ranges: exact fallback,
-3 = touching by the centre-line rule, regressors only) and write the
-mapminmax-scaled net inputs (``features.pp_model_inputs`` / ``pw_inputs``)
-for class 1 and 3 rows. ``pp_finish`` / ``pw_finish`` un-scale the regressors'
+3 = touching by the centre-line rule, regressors only; a model with the
+centre-line inputs also calls apart the pairs its hull gap separates) and
+write the mapminmax-scaled net inputs (``features.pp_model_inputs`` /
+``pw_inputs``) for class 1 and 3 rows. ``pp_finish`` / ``pw_finish`` un-scale the regressors'
 outputs of the touching rows and write them, back in world coordinates, into
 the kernel-layout (n, 6) array of records.py. Same arithmetic as the numpy
 reference path (``frame.py`` + ``features.py``), one pass, no temporaries.
@@ -29,29 +30,35 @@ def _scale_into(x, row, col, value, lo, gain):
 
 
 @numba.njit(cache=True, inline="always")
-def _radial(table, phi):
-    """features.radial_lookup: periodic linear interpolation of the radial table at phi."""
-    n = len(table) - 1
+def _table_position(n, phi):
+    """(index, fraction) of angle phi in a periodic table of n intervals over [0, 2 pi]."""
     turns = phi * (1.0 / _TWO_PI)
     u = (turns - math.floor(turns)) * n  # floor, not %: 20x cheaper here
     i = min(int(u), n - 1)
-    f = u - i
-    return table[i] + f * (table[i + 1] - table[i])
+    return i, u - i
+
+
+@numba.njit(cache=True, inline="always")
+def _lookup(tables, row, i, f):
+    """features.periodic_lookup of one table row at position (i, f)."""
+    return tables[row, i] + f * (tables[row, i + 1] - tables[row, i])
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, table, x, code):
+def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, tables, x, code):
     """Standard-frame pp inputs of n world pairs.
 
     s1, s2 (n,) sizes (m); p1, p2 (n, 3) poses; k rotation symmetry order;
     rel_max trained size-ratio bound; r_lower, r_upper (2,) = (c0, c1) of
     c0 + c1 rel (object sizes); lo, gain (n_in,) input scaler; tol relative
-    slack on the ranges; table the features.radial_table when the model takes
-    the radial_gap input (x has 6 columns), else empty. Writes x (n, n_in)
-    float32 scaled inputs and code (n,) int8 (APART / EVALUATE / FALLBACK /
-    TOUCHING where the gap is negative).
+    slack on the ranges; tables the (2, m + 1) features.centre_line_tables when
+    the model takes the gap inputs (x has 7 columns), else (0, m). Writes x
+    (n, n_in) float32 scaled inputs and code (n,) int8 (APART / EVALUATE /
+    FALLBACK / TOUCHING where the radial gap is negative; APART where the hull
+    gap is positive).
     """
-    use_gap = len(table) > 0
+    use_gaps = tables.shape[0] > 0
+    m = tables.shape[1] - 1
     for i in range(len(s1)):
         if s2[i] < s1[i]:  # the smaller particle is the object
             os, ox, oy, oa = s2[i], p2[i, 0], p2[i, 1], p2[i, 2]
@@ -72,11 +79,18 @@ def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, tabl
             code[i] = APART
             continue
         code[i] = EVALUATE
-        if use_gap:
+        if use_gaps:
             phi = math.atan2(ys, xs)
-            gap = dist - _radial(table, phi) - rel * _radial(table, phi + math.pi - (ca - oa))
-            _scale_into(x, i, 5, gap, lo, gain)
-            code[i] = TOUCHING if gap < 0.0 else EVALUATE
+            j1, f1 = _table_position(m, phi)
+            j2, f2 = _table_position(m, phi + math.pi - (ca - oa))
+            hull_gap = dist - _lookup(tables, 1, j1, f1) - rel * _lookup(tables, 1, j2, f2)
+            if hull_gap > 0.0:
+                code[i] = APART
+                continue
+            radial_gap = dist - _lookup(tables, 0, j1, f1) - rel * _lookup(tables, 0, j2, f2)
+            _scale_into(x, i, 5, radial_gap, lo, gain)
+            _scale_into(x, i, 6, hull_gap, lo, gain)
+            code[i] = TOUCHING if radial_gap < 0.0 else EVALUATE
         theta = k * (ca - oa)  # cos, sin are 2 pi periodic: no reduction to [0, 2 pi)
         _scale_into(x, i, 0, rel, lo, gain)
         _scale_into(x, i, 1, xs, lo, gain)

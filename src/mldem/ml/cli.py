@@ -96,11 +96,11 @@ def register(app: typer.Typer) -> None:
         max_train_classifier: Annotated[
             int | None, typer.Option(help="cap on training rows of the status nets")
         ] = None,
-        radial_gap: Annotated[
+        centre_line: Annotated[
             bool,
             typer.Option(
-                help="pp centre-line gap input; pairs with a negative gap touch by rule "
-                "(star-shaped templates; models/README.md)"
+                help="pp centre-line gap inputs; the gaps decide touching / apart where they "
+                "can (star-shaped templates; models/README.md)"
             ),
         ] = False,
         only: Annotated[
@@ -143,7 +143,7 @@ def register(app: typer.Typer) -> None:
             classifier_optimizer=classifier_optimizer,
             classifier_loss=classifier_loss,
             max_train_classifier=max_train_classifier,
-            radial_gap=radial_gap,
+            centre_line=centre_line,
             seed=seed,
             threads=threads,
         )

@@ -65,18 +65,21 @@ def compute_metrics(model: NetworkModel, dataset: Dataset) -> dict:
         for part in ("train", "test"):
             raw, s, t, ps, pt = predict_split(model, dataset, kind, part)
             out[kind][part] = split_metrics(s, t, ps, pt, kind)
-            if kind == "pp" and model.radial_table is not None:
+            if kind == "pp" and model.centre_line_tables is not None:
                 out[kind][part].update(_rule_metrics(model, raw, s, ps))
     return out
 
 
 def _rule_metrics(model: NetworkModel, raw, status, pstatus) -> dict:
-    """Share of pairs the centre-line rule decides, and the classifier's accuracy on the rest."""
-    ruled = features.pp_model_inputs(raw, model.symmetry, model.radial_table)[:, -1] < 0.0
+    """Shares of pairs the centre-line rules decide, and the classifier's accuracy on the rest."""
+    inputs = features.pp_model_inputs(raw, model.symmetry, model.centre_line_tables)
+    ruled_touching, ruled_apart = features.centre_line_rules(inputs)
+    band = ~(ruled_touching | ruled_apart)
     return {
-        "decided_by_rule_percent": float(100.0 * ruled.mean()),
-        "classifier_accuracy_percent_where_open": float(
-            100.0 * np.mean(status[~ruled] == pstatus[~ruled])
+        "ruled_touching_percent": float(100.0 * ruled_touching.mean()),
+        "ruled_apart_percent": float(100.0 * ruled_apart.mean()),
+        "classifier_accuracy_percent_in_band": float(
+            100.0 * np.mean(status[band] == pstatus[band])
         ),
     }
 

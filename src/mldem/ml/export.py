@@ -46,7 +46,7 @@ def save_model(
 ) -> Path:
     """Write a model directory. ``nets`` maps "<kind>/<net>" to dicts with spec, layers,
     columns, output_scaler, and "<kind>/input_scaler" to a scaler dict; ``pp_inputs`` is
-    features.PP_INPUTS or PP_INPUTS_WITH_GAP."""
+    features.PP_INPUTS or PP_INPUTS_CENTRE_LINE."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, np.ndarray] = {}
@@ -115,11 +115,11 @@ class LoadedModel:
     nets: dict[str, list[LoadedNet]]
 
     @functools.cached_property
-    def radial_table(self) -> np.ndarray | None:
-        """features.radial_table of the shape when the pp nets take the radial_gap input."""
+    def centre_line_tables(self) -> np.ndarray | None:
+        """features.centre_line_tables of the shape when the pp nets take the gap inputs."""
         if features.RADIAL_GAP not in self.manifest["pp"]["inputs"]:
             return None
-        return features.radial_table(self.shape)
+        return features.centre_line_tables(self.shape)
 
 
 def _fail(path: Path, why: str):
@@ -158,7 +158,7 @@ def load_model(path: str | Path) -> LoadedModel:
             entry = manifest[kind]
             scalers[kind] = features.MinMaxScaler.from_dict(entry["input_scaler"])
             known = (
-                [list(features.PP_INPUTS), list(features.PP_INPUTS_WITH_GAP)]
+                [list(features.PP_INPUTS), list(features.PP_INPUTS_CENTRE_LINE)]
                 if kind == "pp"
                 else [list(features.PW_INPUTS)]
             )

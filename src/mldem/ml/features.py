@@ -7,14 +7,24 @@ with zero rotation and unit size; the cue has relative size ``rel`` in
 symmetry order of the cue template (2 for ellipses, which are pi-symmetric,
 else 1), so that the input is continuous in the rotation.
 
-Optional centre-line input (``radial_gap``, a model trained with
-``TrainConfig.radial_gap``): g = d - r(phi) - rel r(phi + pi - theta), the gap
-between the two boundaries along the line of centres (d = |(x, y)|, phi its
-polar angle, r the template's centroid-to-boundary distance, read from a
-periodic table of ``RADIAL_TABLE_SIZE`` samples with linear interpolation).
-For star-shaped templates g < 0 means the boundaries cross on the segment
-between the centroids, so the particles touch: such models decide those pairs
-by this rule, and their classifier is trained and run only where g >= 0.
+Optional centre-line inputs (a model trained with ``TrainConfig.centre_line``):
+with d = |(x, y)|, phi its polar angle and u the unit vector from the object
+to the cue,
+
+- ``radial_gap`` g_r = d - r(phi) - rel r(phi + pi - theta), the gap between
+  the two outlines along the line of centres (r the template's
+  centroid-to-boundary distance). For star-shaped templates g_r < 0 means the
+  outlines cross on the segment between the centroids: the particles touch.
+- ``hull_gap`` g_h = d - h(phi) - rel h(phi + pi - theta), with h the
+  template's support function: the gap between the particles' projections
+  on the line of centres. g_h > 0 separates their convex hulls on that axis:
+  the particles are apart. h >= r, so g_h <= g_r.
+
+Such models decide both cases by these rules, and train and run the
+classifier only in the band g_r >= 0 >= g_h. r and h are read from periodic
+tables of ``CENTRE_LINE_TABLE_SIZE`` samples with linear interpolation
+(:func:`centre_line_tables`), so the rules are exact up to the tables'
+interpolation error (about 1e-6 of the size for smooth templates).
 
 Particle-wall: the particle is at the origin with zero rotation and unit size,
 the wall is the line x sin(alpha) - y cos(alpha) = d. The input is
@@ -43,9 +53,9 @@ from ..shapes import Ellipse, Shape
 
 PP_INPUTS = ("rel_size", "x", "y", "cos_k_theta", "sin_k_theta")
 PW_INPUTS = ("cos_phi", "sin_phi", "distance")
-RADIAL_GAP = "radial_gap"
-PP_INPUTS_WITH_GAP = (*PP_INPUTS, RADIAL_GAP)
-RADIAL_TABLE_SIZE = 4096
+RADIAL_GAP, HULL_GAP = "radial_gap", "hull_gap"
+PP_INPUTS_CENTRE_LINE = (*PP_INPUTS, RADIAL_GAP, HULL_GAP)
+CENTRE_LINE_TABLE_SIZE = 4096
 PP_OUTPUTS = ("point_x", "point_y", "overlap", "normal_x", "normal_y")
 PW_OUTPUTS = ("point_x", "point_y", "overlap")
 
@@ -61,18 +71,21 @@ def pp_inputs(rel, x, y, theta, k: int) -> np.ndarray:
     return np.column_stack([rel, x, y, np.cos(kt), np.sin(kt)]).astype(float)
 
 
-def radial_table(shape: Shape, n: int = RADIAL_TABLE_SIZE) -> np.ndarray:
-    """r(phi) of the unit-size template at phi = 2 pi i / n, i = 0..n (n + 1 values, the last
-    repeating the first); InputError for templates that are not star-shaped."""
+def centre_line_tables(shape: Shape, n: int = CENTRE_LINE_TABLE_SIZE) -> np.ndarray:
+    """(2, n + 1): r(phi) and h(phi) of the unit-size template at phi = 2 pi i / n,
+    i = 0..n (the last column repeats the first); InputError unless star-shaped."""
     if not shape.is_star_shaped:
-        raise InputError(f"the radial_gap input needs a star-shaped template, {shape!r} is not")
-    r = np.asarray(shape.radial(np.arange(n + 1) * (2.0 * np.pi / n)), dtype=float)
-    r[-1] = r[0]
-    return r
+        raise InputError(f"the centre-line inputs need a star-shaped template, {shape!r} is not")
+    phi = np.arange(n + 1) * (2.0 * np.pi / n)
+    r = np.asarray(shape.radial(phi), dtype=float)
+    h = np.asarray(shape.support(np.column_stack([np.cos(phi), np.sin(phi)]))[0], dtype=float)
+    tables = np.vstack([r, h])
+    tables[:, -1] = tables[:, 0]
+    return tables
 
 
-def radial_lookup(table: np.ndarray, phi) -> np.ndarray:
-    """Periodic linear interpolation of ``radial_table`` at polar angles phi (rad)."""
+def periodic_lookup(table: np.ndarray, phi) -> np.ndarray:
+    """Linear interpolation of one table row (n + 1,) over [0, 2 pi] at angles phi (rad)."""
     n = len(table) - 1
     u = np.mod(np.asarray(phi, dtype=float), 2.0 * np.pi) * (n / (2.0 * np.pi))
     i = np.minimum(u.astype(np.int64), n - 1)
@@ -80,25 +93,31 @@ def radial_lookup(table: np.ndarray, phi) -> np.ndarray:
     return table[i] + f * (table[i + 1] - table[i])
 
 
-def radial_gap(table: np.ndarray, rel, x, y, theta) -> np.ndarray:
-    """Centre-line gap (n,) d - r(phi) - rel r(phi + pi - theta), object sizes (docstring)."""
+def centre_line_gaps(tables: np.ndarray, rel, x, y, theta) -> np.ndarray:
+    """(n, 2) [radial_gap, hull_gap] in object sizes (module docstring)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     phi = np.arctan2(y, x)
-    return (
-        np.hypot(x, y)
-        - radial_lookup(table, phi)
-        - np.asarray(rel) * radial_lookup(table, phi + np.pi - np.asarray(theta))
+    back = phi + np.pi - np.asarray(theta, dtype=float)
+    d, rel = np.hypot(x, y), np.asarray(rel, dtype=float)
+    return np.column_stack(
+        [d - periodic_lookup(t, phi) - rel * periodic_lookup(t, back) for t in tables]
     )
 
 
-def pp_model_inputs(raw: np.ndarray, k: int, table: np.ndarray | None = None) -> np.ndarray:
+def pp_model_inputs(raw: np.ndarray, k: int, tables: np.ndarray | None = None) -> np.ndarray:
     """A model's pp inputs from raw (n, 4) [rel, x, y, theta]: :func:`pp_inputs`, plus the
-    ``radial_gap`` column when the model's ``table`` (:func:`radial_table`) is given."""
+    two centre-line gaps when the model's ``tables`` (:func:`centre_line_tables`) are given."""
     raw = np.asarray(raw, dtype=float)
     x = pp_inputs(raw[:, 0], raw[:, 1], raw[:, 2], raw[:, 3], k)
-    if table is None:
+    if tables is None:
         return x
-    return np.column_stack([x, radial_gap(table, *raw.T)])
+    return np.column_stack([x, centre_line_gaps(tables, *raw.T)])
+
+
+def centre_line_rules(inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(touching, apart) (n,) bool decided by the gaps, the last two columns of ``inputs``."""
+    inputs = np.asarray(inputs)
+    return inputs[:, -2] < 0.0, inputs[:, -1] > 0.0
 
 
 PP_NORMAL_SIGN_RULES = ("chord", "centroid")

@@ -9,9 +9,10 @@ and normal, and the results are moved back. Inputs outside the trained ranges
 closer than d_lower) go to the GeometricResolver and are counted in
 ``fallback_count``, or raise InputError in strict mode. Pairs farther apart
 than the sum of bounding radii are reported apart without evaluating nets.
-The classifier decides the status; for a model trained with the radial_gap
-input (``features`` docstring) a pair whose boundaries cross on the line of
-centres is touching by that rule and the classifier runs only on the others.
+The classifier decides the status; for a model trained with the centre-line
+inputs (``features`` docstring) a pair whose outlines cross on the line of
+centres is touching, one whose projections on it are disjoint is apart, by
+rule, and the classifier runs only on the others.
 A predicted overlap below zero on a touching pair is clipped to 0, and the
 predicted normal is normalized to unit length.
 
@@ -152,7 +153,7 @@ class NetworkModel:
         self.dtype = np.dtype(dtype)
         self.nets = {kind: _KindNets(loaded, kind, self.dtype) for kind in export.KINDS}
         self.chord_rule = self.manifest["pp"].get("normal_sign") == "chord"
-        self.radial_table = loaded.radial_table  # None unless the pp nets take radial_gap
+        self.centre_line_tables = loaded.centre_line_tables  # None: paper inputs
         self.n_inputs = {kind: len(self.manifest[kind]["inputs"]) for kind in export.KINDS}
 
     @classmethod
@@ -163,15 +164,16 @@ class NetworkModel:
         """Status (n,) bool and features (n, m) (NaN where apart) for raw inputs (n, n_in).
 
         ``inputs`` as built by features.pp_model_inputs / pw_inputs. Regressors run
-        only on the rows called touching: by the classifier, or by a negative
-        radial_gap (last pp input) for models that take it.
+        only on the rows called touching: by the classifier, or by the
+        centre-line rules (features.centre_line_rules) for models that have them.
         """
         nets = self.nets[kind]
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
         feats = np.full((len(x), nets.n_out), np.nan)
         status = nets.touching(x)
-        if kind == "pp" and self.radial_table is not None:
-            status |= np.asarray(inputs)[:, -1] < 0.0
+        if kind == "pp" and self.centre_line_tables is not None:
+            ruled_touching, ruled_apart = features.centre_line_rules(inputs)
+            status = (status | ruled_touching) & ~ruled_apart
         idx = np.flatnonzero(status)
         if len(idx):
             y = nets.regress(x[idx]).astype(float)
@@ -183,7 +185,9 @@ class NetworkModel:
 
     def predict_pp_raw(self, raw: np.ndarray):
         """Predict from raw standardized descriptors (n, 4) [rel, x, y, theta]."""
-        return self.predict("pp", features.pp_model_inputs(raw, self.symmetry, self.radial_table))
+        return self.predict(
+            "pp", features.pp_model_inputs(raw, self.symmetry, self.centre_line_tables)
+        )
 
     def predict_pw_raw(self, raw: np.ndarray):
         """Predict from raw standardized descriptors (n, 2) [alpha, d]."""
@@ -298,12 +302,12 @@ class NetworkResolver:
         nets = m.nets["pp"]
         bounds = (float(rng["rel_size"][1]), np.asarray(rng["r_lower"], float),
                   np.asarray(rng["r_upper"], float))  # fmt: skip
-        table = m.radial_table if m.radial_table is not None else np.empty(0)
+        tables = m.centre_line_tables if m.centre_line_tables is not None else np.empty((0, 2))
 
         def block(sl, x, code):
             args = (size1[sl], pose1[sl], size2[sl], pose2[sl])
             _net_kernels.pp_prepare(
-                *args, float(m.symmetry), *bounds, nets.in_lo, nets.in_gain, _RANGE_TOL, table,
+                *args, float(m.symmetry), *bounds, nets.in_lo, nets.in_gain, _RANGE_TOL, tables,
                 x, code,
             )  # fmt: skip
             o = out[sl]

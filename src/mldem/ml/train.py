@@ -56,7 +56,7 @@ class TrainConfig:
     classifier_loss: str = "mse"  # "mse" (softmax MSE) or "ce" (cross-entropy; not with LM)
     classifier_optimizer: str | None = None  # None: same as ``optimizer``
     max_train_classifier: int | None = None  # None: same as ``max_train``
-    radial_gap: bool = False  # pp centre-line gap input and contact rule (features docstring)
+    centre_line: bool = False  # pp centre-line gap inputs and rules (features docstring)
     seed: int = 0
     threads: int | None = None
 
@@ -333,9 +333,9 @@ def train_model(
     out = Path(out)
     shape = dataset.shape
     k = features.symmetry_order(shape)
-    table = features.radial_table(shape) if cfg.radial_gap else None
+    tables = features.centre_line_tables(shape) if cfg.centre_line else None
     old = _previous_model(out, dataset) if only else None
-    pp_inputs = features.PP_INPUTS_WITH_GAP if cfg.radial_gap else features.PP_INPUTS
+    pp_inputs = features.PP_INPUTS_CENTRE_LINE if cfg.centre_line else features.PP_INPUTS
     kept_pp = [n for n in _net_names("pp", cfg) if old is not None and n not in only]
     if kept_pp and old.manifest["pp"]["inputs"] != list(pp_inputs):
         raise InputError(
@@ -351,15 +351,18 @@ def train_model(
         for kind in ("pp", "pw"):
             raw, status, targets = dataset.split(kind, "train")
             x_raw = (
-                features.pp_model_inputs(raw, k, table)
+                features.pp_model_inputs(raw, k, tables)
                 if kind == "pp"
                 else features.pw_inputs(raw[:, 0], raw[:, 1])
             )
             xs = features.MinMaxScaler.fit(x_raw)
             x = xs.forward(x_raw)
             touch = status.astype(bool)
-            # with the centre-line rule the classifier only sees the pairs the rule leaves open
-            open_rows = x_raw[:, -1] >= 0.0 if (kind == "pp" and table is not None) else slice(None)
+            # with the centre-line rules the classifier only sees the pairs they leave open
+            open_rows = slice(None)
+            if kind == "pp" and tables is not None:
+                ruled_touching, ruled_apart = features.centre_line_rules(x_raw)
+                open_rows = ~(ruled_touching | ruled_apart)
             jobs = [("status", None, x[open_rows], _one_hot(status[open_rows]))]
             if kind == "pp":  # continuous normal targets (features module docstring)
                 targets = features.pp_training_targets(raw, targets)

@@ -1,0 +1,119 @@
+"""Where a NetDEM particle-particle call spends its time, per candidate pair.
+
+Run: ``.venv/bin/python benchmarks/netdem_profile.py [--models M ...]``. Writes
+benchmarks/results/netdem_profile.json. For each model, one block of
+``inference.BLOCK_ROWS`` candidate pairs from ``geometry.sampling_region``
+(seed 0) goes through the pieces of ``NetworkResolver.particle_particle_into``
+one at a time, each timed as the best of ``repeats`` calls on one numba thread:
+
+- prepare: the numba kernel that moves the pairs to the standardized frame and
+  scales the inputs (with the radial gap and its rule for ``-gap`` models);
+- classifier: the status net on the rows it has to decide;
+- regressors: the stacked regressors on the touching rows;
+- block: all the net work of a block (zeroing the output rows, classifier,
+  touching-row mask, regressors);
+- total: the whole call, including the frame change back to world.
+
+Times are ns per candidate pair of the block. The 1-minute load average is
+recorded: the machine may be shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.sampling_region import sample_pair_cases
+from mldem.ml import NetworkResolver, _net_kernels
+from mldem.ml.inference import _RANGE_TOL, BLOCK_ROWS, _nets_on_block
+
+RESULTS = Path(__file__).resolve().parent / "results" / "netdem_profile.json"
+
+
+def _best(fn, repeats: int) -> float:
+    fn()
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def profile(name: str, repeats: int) -> dict:
+    """ns per candidate pair of each piece for one model (module docstring)."""
+    resolver = NetworkResolver.load(name)
+    model = resolver.model
+    nets, ranges = model.nets["pp"], model.ranges["pp"]
+    n = BLOCK_ROWS
+    s1, p1, s2, p2 = sample_pair_cases(model.shape, model.shape, n, np.random.default_rng(0))
+    bounds = (
+        float(ranges["rel_size"][1]),
+        np.asarray(ranges["r_lower"], float),
+        np.asarray(ranges["r_upper"], float),
+    )
+    table = model.radial_table if model.radial_table is not None else np.empty(0)
+    x = np.empty((n, model.n_inputs["pp"]), dtype=model.dtype)
+    code = np.empty(n, dtype=np.int8)
+    out = np.empty((n, OUT_WIDTH))
+
+    def prepare():
+        _net_kernels.pp_prepare(
+            s1, p1, s2, p2, float(model.symmetry), *bounds, nets.in_lo, nets.in_gain,
+            _RANGE_TOL, table, x, code,
+        )  # fmt: skip
+
+    prepare()
+    evaluate = np.flatnonzero(code == _net_kernels.EVALUATE)
+    rows, _, _ = _nets_on_block(nets, x, code, out)
+    times = {
+        "prepare": _best(prepare, repeats),
+        "classifier": _best(lambda: nets.touching(x[evaluate]), repeats),
+        "block": _best(lambda: _nets_on_block(nets, x, code, out), repeats),
+        "regressors": _best(lambda: nets.regress(x[rows]), repeats),
+        "total": _best(lambda: resolver.particle_particle_into(s1, p1, s2, p2, out), repeats),
+    }
+    return {
+        "model": name,
+        "pairs": n,
+        "classified": int(len(evaluate)),
+        "touching_by_rule": int(np.sum(code == _net_kernels.TOUCHING)),
+        "touching": int(len(rows)),
+        "ns_per_pair": {k: 1e9 * v / n for k, v in times.items()},
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--models", nargs="+", default=["ellipse-0.5", "ellipse-0.5-gap", "grain-1", "grain-1-gap"]
+    )
+    parser.add_argument("--repeats", type=int, default=40)
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args()
+    numba.set_num_threads(1)
+    load_before = os.getloadavg()[0]
+    rows = []
+    for name in args.models:
+        rows.append(profile(name, args.repeats))
+        print(json.dumps(rows[-1]), flush=True)
+    result = {
+        "load_average_1min": [load_before, os.getloadavg()[0]],
+        "numba_threads": 1,
+        "repeats": args.repeats,
+        "rows": rows,
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -7,7 +7,7 @@ benchmarks/results/netdem_profile.json. For each model, one block of
 one at a time, each timed as the best of ``repeats`` calls on one numba thread:
 
 - prepare: the numba kernel that moves the pairs to the standardized frame and
-  scales the inputs (with the radial gap and its rule for ``-gap`` models);
+  scales the inputs (with the centre-line gaps and rules for ``-gap`` models);
 - classifier: the status net on the rows it has to decide;
 - regressors: the stacked regressors on the touching rows;
 - block: all the net work of a block (zeroing the output rows, classifier,
@@ -59,7 +59,8 @@ def profile(name: str, repeats: int) -> dict:
         np.asarray(ranges["r_lower"], float),
         np.asarray(ranges["r_upper"], float),
     )
-    table = model.radial_table if model.radial_table is not None else np.empty(0)
+    tables = model.centre_line_tables
+    tables = tables if tables is not None else np.empty((0, 2))
     x = np.empty((n, model.n_inputs["pp"]), dtype=model.dtype)
     code = np.empty(n, dtype=np.int8)
     out = np.empty((n, OUT_WIDTH))
@@ -67,7 +68,7 @@ def profile(name: str, repeats: int) -> dict:
     def prepare():
         _net_kernels.pp_prepare(
             s1, p1, s2, p2, float(model.symmetry), *bounds, nets.in_lo, nets.in_gain,
-            _RANGE_TOL, table, x, code,
+            _RANGE_TOL, tables, x, code,
         )  # fmt: skip
 
     prepare()

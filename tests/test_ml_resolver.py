@@ -32,13 +32,14 @@ def tiny(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def tiny_gap(tmp_path_factory):
-    """As ``tiny``, trained with the centre-line inputs and rules."""
+    """As ``tiny``, trained with the centre-line inputs and rules, and a classifier of
+    other widths than the regressors'."""
     from mldem.ml.train import TrainConfig, train_model
 
     torch.set_num_threads(1)
     out = tmp_path_factory.mktemp("model") / "tiny_gap"
     ds = make_dataset(SHAPE, SamplingConfig(n_pp=3000, n_pw=1500, seed=7))
-    cfg = TrainConfig(max_epochs=20, hidden=(12, 12), centre_line=True)
+    cfg = TrainConfig(max_epochs=20, hidden=(12, 12), centre_line=True, classifier_hidden=(14, 14))
     train_model(ds, cfg, out, progress=False)
     model = NetworkModel.load(out, dtype=np.float64)
     return out, ds, compute_metrics(model, ds)
@@ -347,6 +348,8 @@ def test_centre_line_model_follows_its_rules(tiny_gap):
     model = NetworkModel.load(out, dtype=np.float64)
     manifest = model.manifest
     assert manifest["pp"]["inputs"] == list(features.PP_INPUTS_CENTRE_LINE)
+    widths = {net["name"]: net["widths"] for net in manifest["pp"]["nets"]}
+    assert widths["status"] == [7, 14, 14, 2] and widths["overlap"] == [7, 12, 12, 1]
     raw, status, _ = ds.split("pp", "test")
     inputs = features.pp_model_inputs(raw, 2, model.centre_line_tables)
     touching, apart = features.centre_line_rules(inputs)

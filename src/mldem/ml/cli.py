@@ -75,6 +75,9 @@ def register(app: typer.Typer) -> None:
         seed: Annotated[int, typer.Option(help="random seed (data and training)")] = 0,
         optimizer: Annotated[str, typer.Option(help="lm, adam or lbfgs")] = "lm",
         hidden: Annotated[str, typer.Option(help="hidden layer widths")] = "15,15,15",
+        classifier_hidden: Annotated[
+            str, typer.Option(help="hidden layer widths of the status nets (default: --hidden)")
+        ] = "",
         shared_regressor: Annotated[
             bool, typer.Option(help="one multi-output regressor per kind")
         ] = False,
@@ -134,6 +137,7 @@ def register(app: typer.Typer) -> None:
         cfg = TrainConfig(
             optimizer=optimizer,
             hidden=tuple(_sizes(hidden)),
+            classifier_hidden=tuple(_sizes(classifier_hidden)) if classifier_hidden else None,
             shared_regressor=shared_regressor,
             max_epochs=max_epochs,
             max_fail=max_fail,

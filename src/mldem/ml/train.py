@@ -39,6 +39,7 @@ class TrainConfig:
 
     optimizer: str = "lm"  # "lm", "adam" or "lbfgs"
     hidden: tuple[int, ...] = (15, 15, 15)
+    classifier_hidden: tuple[int, ...] | None = None  # None: same as ``hidden``
     shared_regressor: bool = False  # one multi-output regressor instead of one per feature
     max_epochs: int = 5000
     max_fail: int = 10
@@ -73,8 +74,9 @@ class TrainConfig:
             raise InputError(
                 "classifier_loss 'ce' needs optimizer adam or lbfgs (LM is least squares)"
             )
-        if not self.hidden or any(int(h) < 1 for h in self.hidden):
-            raise InputError(f"hidden layer widths must be positive integers, got {self.hidden!r}")
+        for widths in (self.hidden, self.classifier_hidden or self.hidden):
+            if not widths or any(int(h) < 1 for h in widths):
+                raise InputError(f"hidden layer widths must be positive integers, got {widths!r}")
         if not (0.0 < self.val_fraction < 1.0):
             raise InputError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
         if not (0.0 < self.mu < self.mu_max):
@@ -374,7 +376,9 @@ def train_model(
                     nets[net_name], summary[net_name] = _kept_net(old, kind, fname)
                     continue
                 if cols is None:
-                    spec = NetSpec(x.shape[1], 2, tuple(cfg.hidden), "softmax")
+                    spec = NetSpec(
+                        x.shape[1], 2, tuple(cfg.classifier_hidden or cfg.hidden), "softmax"
+                    )
                     ys, y_scaled = None, yj
                 else:
                     spec = NetSpec(x.shape[1], len(cols), tuple(cfg.hidden), "linear")
@@ -424,7 +428,11 @@ def train_model(
             log_file.close()
     ranges = model_ranges(dataset)
     training = {
-        "config": {**asdict(cfg), "hidden": list(cfg.hidden)},
+        "config": {
+            **asdict(cfg),
+            "hidden": list(cfg.hidden),
+            "classifier_hidden": list(cfg.classifier_hidden) if cfg.classifier_hidden else None,
+        },
         "nets": summary,
         "wall_seconds": time.perf_counter() - t_all,
         "dataset": dataset.metadata(),

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
 from pathlib import Path
 
 import numba
@@ -32,19 +31,15 @@ import numpy as np
 from mldem.geometry.records import OUT_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.ml import NetworkResolver, _net_kernels
+from mldem.ml.bench import best_alternating
 from mldem.ml.inference import _RANGE_TOL, BLOCK_ROWS, _nets_on_block
 
 RESULTS = Path(__file__).resolve().parent / "results" / "netdem_profile.json"
 
 
 def _best(fn, repeats: int) -> float:
-    fn()
-    best = np.inf
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+    """Best wall time (s) of ``repeats`` calls after a warm-up call."""
+    return best_alternating([fn], repeats)[0]
 
 
 def profile(name: str, repeats: int) -> dict:

@@ -23,7 +23,7 @@ from ..geometry.sampling_region import sample_pair_cases, sample_wall_cases
 from .inference import NetworkResolver
 
 
-def _best_alternating(fns, repeats: int) -> list[float]:
+def best_alternating(fns, repeats: int) -> list[float]:
     """Best wall time of each function over ``repeats`` rounds that call them in turn
     (after one warm-up round): on a shared machine, load changes hit both alike."""
     for fn in fns:
@@ -92,7 +92,7 @@ def benchmark_rows(
             for n_threads in threads:
                 numba.set_num_threads(n_threads)
                 net.reset_counts()
-                t_geo, t_net = _best_alternating(
+                t_geo, t_net = best_alternating(
                     [lambda c=call, r=geo: c(r), lambda c=call, r=net: c(r)], repeats
                 )
                 fallbacks = net.fallback_count / ((repeats + 1) * n_pairs)

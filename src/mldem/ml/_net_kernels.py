@@ -6,9 +6,9 @@
 3 = touching by the centre-line rule, regressors only; a model with the
 centre-line inputs also calls apart the pairs its hull gap separates) and
 write the mapminmax-scaled net inputs (``features.pp_model_inputs`` /
-``pw_inputs``) for class 1 and 3 rows. ``pp_finish`` / ``pw_finish`` un-scale the regressors'
-outputs of the touching rows and write them, back in world coordinates, into
-the kernel-layout (n, 6) array of records.py. Same arithmetic as the numpy
+``pw_inputs``) for class 1 and 3 rows. ``pp_finish`` / ``pw_finish`` un-scale
+the regressors' outputs of the touching rows and write them, back in world
+coordinates, into the kernel-layout (n, 6) array of records.py. Same arithmetic as the numpy
 reference path (``frame.py`` + ``features.py``), one pass, no temporaries.
 """
 

@@ -63,6 +63,9 @@ def test_ctrl_c_writes_checkpoint_then_reraises(tmp_path):
     sim = lively_sim()
     sim.add_callback(lambda s: os.kill(os.getpid(), signal.SIGINT), every_steps=37)
     path = tmp_path / "interrupt.npz"
+    # the handler in place before the run: Python's default, or SIG_IGN when the test
+    # process was started in the background by a non-interactive shell
+    before = signal.getsignal(signal.SIGINT)
     with pytest.raises(KeyboardInterrupt):
         sim.run(0.05, checkpoint_path=path)
     assert sim.step_count == 37  # the step finished, nothing after it ran
@@ -70,7 +73,7 @@ def test_ctrl_c_writes_checkpoint_then_reraises(tmp_path):
     assert back.step_count == 37
     for a, b in zip(sim.state, back.state, strict=True):
         assert np.array_equal(a, b)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # the run put it back
 
 
 def test_dt_above_safe_limit_is_refused_naming_both_numbers():

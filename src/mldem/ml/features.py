@@ -78,7 +78,9 @@ def centre_line_tables(shape: Shape, n: int = CENTRE_LINE_TABLE_SIZE) -> np.ndar
         raise InputError(f"the centre-line inputs need a star-shaped template, {shape!r} is not")
     phi = np.arange(n + 1) * (2.0 * np.pi / n)
     r = np.asarray(shape.radial(phi), dtype=float)
-    h = np.asarray(shape.support(np.column_stack([np.cos(phi), np.sin(phi)]))[0], dtype=float)
+    u = np.column_stack([np.cos(phi), np.sin(phi)])
+    # in chunks: the generic support maximizes over 8192 boundary points per direction
+    h = np.concatenate([shape.support(u[i : i + 256])[0] for i in range(0, n + 1, 256)])
     tables = np.vstack([r, h])
     tables[:, -1] = tables[:, 0]
     return tables

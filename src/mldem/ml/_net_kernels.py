@@ -10,6 +10,8 @@ write the mapminmax-scaled net inputs (``features.pp_model_inputs`` /
 the regressors' outputs of the touching rows and write them, back in world
 coordinates, into the kernel-layout (n, 6) array of records.py. Same arithmetic as the numpy
 reference path (``frame.py`` + ``features.py``), one pass, no temporaries.
+``pw_table_contacts`` resolves walls from a support table instead of nets
+(``wall_table``).
 """
 
 from __future__ import annotations
@@ -66,12 +68,9 @@ def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, tabl
         else:
             os, ox, oy, oa = s1[i], p1[i, 0], p1[i, 1], p1[i, 2]
             cs, cx, cy, ca = s2[i], p2[i, 0], p2[i, 1], p2[i, 2]
-        c, s = math.cos(oa), math.sin(oa)
         dx, dy = cx - ox, cy - oy
-        xs = (c * dx + s * dy) / os
-        ys = (-s * dx + c * dy) / os
         rel = cs / os
-        dist = math.hypot(xs, ys)
+        dist = math.hypot(dx, dy) / os  # the frame's rotation keeps distances: no trig yet
         if rel > rel_max * (1.0 + tol) or dist < (r_lower[0] + r_lower[1] * rel) * (1.0 - tol):
             code[i] = FALLBACK
             continue
@@ -80,7 +79,7 @@ def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, tabl
             continue
         code[i] = EVALUATE
         if use_gaps:
-            phi = math.atan2(ys, xs)
+            phi = math.atan2(dy, dx) - oa  # polar angle of the cue in the object's frame
             j1, f1 = _table_position(m, phi)
             j2, f2 = _table_position(m, phi + math.pi - (ca - oa))
             hull_gap = dist - _lookup(tables, 1, j1, f1) - rel * _lookup(tables, 1, j2, f2)
@@ -91,6 +90,9 @@ def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, tabl
             _scale_into(x, i, 5, radial_gap, lo, gain)
             _scale_into(x, i, 6, hull_gap, lo, gain)
             code[i] = TOUCHING if radial_gap < 0.0 else EVALUATE
+        c, s = math.cos(oa), math.sin(oa)
+        xs = (c * dx + s * dy) / os
+        ys = (-s * dx + c * dy) / os
         theta = k * (ca - oa)  # cos, sin are 2 pi periodic: no reduction to [0, 2 pi)
         _scale_into(x, i, 0, rel, lo, gain)
         _scale_into(x, i, 1, xs, lo, gain)
@@ -189,3 +191,34 @@ def pw_finish(s, p, wall, rows, y, out_lo, out_half_span, out):
         out[i, 3] = p[i, 1] + (sn * px + c * py) * s[i]
         out[i, 4] = c * nx - sn * ny
         out[i, 5] = sn * nx + c * ny
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def pw_table_contacts(s, p, wall, table, out):
+    """Particle-wall records of n cases from a support table, no nets (``wall_table``).
+
+    s (n,) sizes (m), p (n, 3) poses, wall (n, 2) = (alpha, d_o); table (3, m + 1)
+    [h, A_x, A_y] of wall_table.support_table. Writes out (n, 6) in the layout of
+    records.py; the particle's side is its centroid's (the + side on the line).
+    """
+    m = table.shape[1] - 1
+    for i in range(len(s)):
+        a, d = _wall_local(s, p, wall, i)
+        for c in range(6):
+            out[i, c] = 0.0
+        sign = 1.0 if d > 0.0 else -1.0  # the wall's side, seen from the centroid
+        ux, uy = sign * math.sin(a), -sign * math.cos(a)
+        dist = abs(d)
+        j, f = _table_position(m, math.atan2(uy, ux))
+        h = _lookup(table, 0, j, f)
+        if h <= dist:
+            continue
+        t = 0.5 * (1.0 + dist / h)
+        px, py = t * _lookup(table, 1, j, f), t * _lookup(table, 2, j, f)
+        c, sn = math.cos(p[i, 2]), math.sin(p[i, 2])
+        out[i, 0] = 1.0
+        out[i, 1] = (h - dist) * s[i]
+        out[i, 2] = p[i, 0] + (c * px - sn * py) * s[i]
+        out[i, 3] = p[i, 1] + (sn * px + c * py) * s[i]
+        out[i, 4] = -(c * ux - sn * uy)
+        out[i, 5] = -(sn * ux + c * uy)

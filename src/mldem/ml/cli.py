@@ -106,6 +106,13 @@ def register(app: typer.Typer) -> None:
                 "can (star-shaped templates; models/README.md)"
             ),
         ] = False,
+        pw_method: Annotated[
+            str,
+            typer.Option(
+                help="nets (the paper's) or support-table: walls from the template's support "
+                "table, exact up to interpolation, no pw nets (models/README.md)"
+            ),
+        ] = "nets",
         only: Annotated[
             str,
             typer.Option(help="retrain only these nets (e.g. pp/status,pw/status), keep the rest"),
@@ -148,6 +155,7 @@ def register(app: typer.Typer) -> None:
             classifier_loss=classifier_loss,
             max_train_classifier=max_train_classifier,
             centre_line=centre_line,
+            pw_method=pw_method.replace("-", "_"),
             seed=seed,
             threads=threads,
         )

@@ -128,7 +128,8 @@ def fig_parity(model, dataset, out: Path, max_points: int = 20000) -> list[Path]
                 ax.set_title(f"{part}: {n}", fontsize=9)
                 ax.set_xlabel("ground truth", fontsize=8)
                 ax.set_ylabel("predicted", fontsize=8)
-        fig.suptitle(f"{kind} regression nets ({'Fig. 12' if kind == 'pp' else 'Fig. 11'})")
+        source = "support table" if kind == "pw" and model.support_table is not None else "nets"
+        fig.suptitle(f"{kind} regression by {source} ({'Fig. 12' if kind == 'pp' else 'Fig. 11'})")
         fig.tight_layout()
         p = out / f"parity_{kind}.png"
         fig.savefig(p, dpi=110)

@@ -7,6 +7,8 @@ and the nets (name, layer widths, output type, columns of the feature vector
 it predicts, output scaler), the trained input ranges, training summary,
 metrics (filled by ``mldem evaluate``) and the mldem version. ``weights.npz``
 holds ``<kind>/<net>/W<i>`` (out, in) and ``<kind>/<net>/b<i>`` (out,) float64.
+A pw section with ``"method": "support_table"`` has no scaler and no nets, only
+its ``table_size``: its contacts come from ``wall_table``.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..shapes import Shape, shape_from_descriptor
-from . import features
+from . import features, wall_table
 
 FORMAT = "mldem-netdem-model"
 FORMAT_VERSION = 1
@@ -43,10 +45,12 @@ def save_model(
     name: str,
     metrics: dict | None = None,
     pp_inputs: tuple[str, ...] = features.PP_INPUTS,
+    pw_method: str = "nets",
 ) -> Path:
     """Write a model directory. ``nets`` maps "<kind>/<net>" to dicts with spec, layers,
     columns, output_scaler, and "<kind>/input_scaler" to a scaler dict; ``pp_inputs`` is
-    features.PP_INPUTS or PP_INPUTS_CENTRE_LINE."""
+    features.PP_INPUTS or PP_INPUTS_CENTRE_LINE; ``pw_method`` "support_table" writes a
+    pw section without nets (module docstring)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, np.ndarray] = {}
@@ -67,9 +71,12 @@ def save_model(
         entry = {
             "inputs": list(pp_inputs if kind == "pp" else features.PW_INPUTS),
             "outputs": list(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS),
-            "input_scaler": nets[f"{kind}/input_scaler"],
             "nets": [],
         }
+        if kind == "pw" and pw_method == "support_table":
+            manifest[kind] = {**entry, "method": pw_method, "table_size": wall_table.TABLE_SIZE}
+            continue
+        entry["input_scaler"] = nets[f"{kind}/input_scaler"]
         for key, net in nets.items():
             if not key.startswith(kind + "/") or key.endswith("input_scaler"):
                 continue
@@ -121,6 +128,18 @@ class LoadedModel:
             return None
         return features.centre_line_tables(self.shape)
 
+    @functools.cached_property
+    def support_table(self) -> np.ndarray | None:
+        """wall_table.support_table of the shape when pw contacts come from it, else None."""
+        if pw_method(self.manifest) != "support_table":
+            return None
+        return wall_table.support_table(self.shape, int(self.manifest["pw"]["table_size"]))
+
+
+def pw_method(manifest: dict) -> str:
+    """How a model resolves pw contacts: "nets" or "support_table" (wall_table)."""
+    return manifest["pw"].get("method", "nets")
+
 
 def _fail(path: Path, why: str):
     raise InputError(f"model at {str(path)!r} is corrupt or incompatible: {why}")
@@ -154,6 +173,11 @@ def load_model(path: str | Path) -> LoadedModel:
         _fail(path, f"weights.npz unreadable ({exc})")
     scalers, nets = {}, {}
     for kind in KINDS:
+        if kind == "pw" and isinstance(manifest.get("pw"), dict) and "method" in manifest["pw"]:
+            _check_pw_method(path, manifest["pw"])
+            if manifest["pw"]["method"] == "support_table":
+                nets["pw"] = []
+                continue
         try:
             entry = manifest[kind]
             scalers[kind] = features.MinMaxScaler.from_dict(entry["input_scaler"])
@@ -176,6 +200,14 @@ def load_model(path: str | Path) -> LoadedModel:
         if "status" not in names or len(names) < 2:
             _fail(path, f"{kind} needs a status classifier and regressors, has {names}")
     return LoadedModel(path, manifest, shape, scalers, nets)
+
+
+def _check_pw_method(path: Path, entry: dict) -> None:
+    if entry["method"] not in wall_table.PW_METHODS:
+        _fail(path, f"pw method {entry['method']!r} is none of {wall_table.PW_METHODS}")
+    size = entry.get("table_size")
+    if entry["method"] == "support_table" and not (isinstance(size, int) and size >= 64):
+        _fail(path, f"pw support table_size must be an integer >= 64, got {size!r}")
 
 
 def _load_net(path: Path, kind: str, spec: dict, arrays: dict) -> LoadedNet:

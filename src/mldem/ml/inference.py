@@ -14,7 +14,9 @@ inputs (``features`` docstring) a pair whose outlines cross on the line of
 centres is touching, one whose projections on it are disjoint is apart, by
 rule, and the classifier runs only on the others.
 A predicted overlap below zero on a touching pair is clipped to 0, and the
-predicted normal is normalized to unit length.
+predicted normal is normalized to unit length. A model whose pw method is
+"support_table" resolves walls from its support table (``wall_table``): no
+nets, no trained range, no fallback.
 
 Speed: the frame changes run in numba kernels (``_net_kernels``), the
 regressors of equal widths are evaluated together (one batched float32 matmul
@@ -38,7 +40,7 @@ from ..geometry import ContactBatch, GeometricResolver
 from ..geometry.records import OUT_WIDTH
 from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Shape
-from . import _net_kernels, export, features
+from . import _net_kernels, export, features, wall_table
 
 _RANGE_TOL = 1e-9  # relative slack on the trained ranges
 BLOCK_ROWS = 2048  # cases per pass through the nets: activations stay in cache
@@ -151,7 +153,10 @@ class NetworkModel:
         self.symmetry = int(self.manifest["symmetry_order"])
         self.ranges = self.manifest["ranges"]
         self.dtype = np.dtype(dtype)
-        self.nets = {kind: _KindNets(loaded, kind, self.dtype) for kind in export.KINDS}
+        self.nets = {
+            kind: _KindNets(loaded, kind, self.dtype) for kind in export.KINDS if loaded.nets[kind]
+        }
+        self.support_table = loaded.support_table  # None: pw nets
         self.chord_rule = self.manifest["pp"].get("normal_sign") == "chord"
         self.centre_line_tables = loaded.centre_line_tables  # None: paper inputs
         self.n_inputs = {kind: len(self.manifest[kind]["inputs"]) for kind in export.KINDS}
@@ -166,7 +171,10 @@ class NetworkModel:
         ``inputs`` as built by features.pp_model_inputs / pw_inputs. Regressors run
         only on the rows called touching: by the classifier, or by the
         centre-line rules (features.centre_line_rules) for models that have them.
+        pw of a support-table model: wall_table.pw_contacts.
         """
+        if kind == "pw" and self.support_table is not None:
+            return wall_table.pw_contacts(self.support_table, inputs)
         nets = self.nets[kind]
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
         feats = np.full((len(x), nets.n_out), np.nan)
@@ -326,6 +334,10 @@ class NetworkResolver:
 
     def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:
         """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""
+        if self.model.support_table is not None:
+            _net_kernels.pw_table_contacts(size, pose, wall, self.model.support_table, out)
+            self.evaluated_count += len(size)
+            return
         lo, hi = self.model.ranges["pw"]["distance"]
         nets = self.model.nets["pw"]
 

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from . import export, features
+from . import export, features, wall_table
 from .nets import NetSpec, forward, init_params, jacobian, residual_outputs, unflatten
 from .sampling import Dataset, pp_radius_bounds, pw_distance_bounds
 
@@ -58,10 +58,15 @@ class TrainConfig:
     classifier_optimizer: str | None = None  # None: same as ``optimizer``
     max_train_classifier: int | None = None  # None: same as ``max_train``
     centre_line: bool = False  # pp centre-line gap inputs and rules (features docstring)
+    pw_method: str = "nets"  # or "support_table": walls from a table, no pw nets (wall_table)
     seed: int = 0
     threads: int | None = None
 
     def validate(self) -> None:
+        if self.pw_method not in wall_table.PW_METHODS:
+            raise InputError(
+                f"pw_method must be one of {wall_table.PW_METHODS}, got {self.pw_method!r}"
+            )
         if self.optimizer not in ("lm", "adam", "lbfgs"):
             raise InputError(f"optimizer must be lm, adam or lbfgs, got {self.optimizer!r}")
         if self.classifier_loss not in ("mse", "ce"):
@@ -323,7 +328,8 @@ def train_model(
     only: set[str] | None = None,
     resume: bool = False,
 ) -> Path:
-    """Train the classifier and regressors for pp and pw, write a model directory ``out``.
+    """Train the classifier and regressors for pp and pw (pw only with ``pw_method``
+    "nets"), write a model directory ``out``.
 
     Regressors see only the touching training samples. With ``only`` (e.g.
     {"pp/status"}) the other nets are kept from the model already in ``out``,
@@ -344,13 +350,19 @@ def train_model(
             f"the kept nets {kept_pp} take the pp inputs {old.manifest['pp']['inputs']}, "
             f"this training {list(pp_inputs)}; retrain all pp nets"
         )
+    kinds = ("pp", "pw") if cfg.pw_method == "nets" else ("pp",)
+    if only and cfg.pw_method != "nets" and any(n.startswith("pw/") for n in only):
+        raise InputError(f"pw_method {cfg.pw_method!r} trains no pw nets; drop them from only")
+    kept_pw = [n for n in _net_names("pw", cfg) if "pw" in kinds and old and n not in only]
+    if kept_pw and export.pw_method(old.manifest) != "nets":
+        raise InputError(f"the model in {str(out)!r} has no pw nets to keep; retrain {kept_pw}")
     normal_sign = _plan_normal_sign(dataset, cfg, old, only)
     log_file = open(log_path, "a") if log_path else None  # noqa: SIM115
     nets: dict[str, dict] = {}
     summary: dict[str, dict] = {}
     t_all = time.perf_counter()
     try:
-        for kind in ("pp", "pw"):
+        for kind in kinds:
             raw, status, targets = dataset.split(kind, "train")
             x_raw = (
                 features.pp_model_inputs(raw, k, tables)
@@ -446,7 +458,7 @@ def train_model(
         kept_metrics["accuracy_vs_size_pw"] = old.manifest["metrics"]["accuracy_vs_size_pw"]
     export.save_model(
         out, shape, k, nets, ranges, training, name=name or out.name, metrics=kept_metrics,
-        pp_inputs=pp_inputs,
+        pp_inputs=pp_inputs, pw_method=cfg.pw_method,
     )  # fmt: skip
     if normal_sign is not None:
         manifest_path = out / "manifest.json"

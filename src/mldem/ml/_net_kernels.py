@@ -207,12 +207,12 @@ def pw_table_contacts(s, p, wall, table, out):
         for c in range(6):
             out[i, c] = 0.0
         sign = 1.0 if d > 0.0 else -1.0  # the wall's side, seen from the centroid
-        ux, uy = sign * math.sin(a), -sign * math.cos(a)
         dist = abs(d)
-        j, f = _table_position(m, math.atan2(uy, ux))
+        j, f = _table_position(m, a - sign * (0.5 * math.pi))  # foot direction sign w(a)
         h = _lookup(table, 0, j, f)
         if h <= dist:
             continue
+        ux, uy = sign * math.sin(a), -sign * math.cos(a)
         t = 0.5 * (1.0 + dist / h)
         px, py = t * _lookup(table, 1, j, f), t * _lookup(table, 2, j, f)
         c, sn = math.cos(p[i, 2]), math.sin(p[i, 2])

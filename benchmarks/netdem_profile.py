@@ -32,7 +32,7 @@ from mldem.geometry.records import OUT_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.ml import NetworkResolver, _net_kernels
 from mldem.ml.bench import best_alternating
-from mldem.ml.inference import _RANGE_TOL, BLOCK_ROWS, _nets_on_block
+from mldem.ml.inference import BLOCK_ROWS, _nets_on_block
 
 RESULTS = Path(__file__).resolve().parent / "results" / "netdem_profile.json"
 
@@ -46,25 +46,15 @@ def profile(name: str, repeats: int) -> dict:
     """ns per candidate pair of each piece for one model (module docstring)."""
     resolver = NetworkResolver.load(name)
     model = resolver.model
-    nets, ranges = model.nets["pp"], model.ranges["pp"]
+    nets = model.nets["pp"]
     n = BLOCK_ROWS
     s1, p1, s2, p2 = sample_pair_cases(model.shape, model.shape, n, np.random.default_rng(0))
-    bounds = (
-        float(ranges["rel_size"][1]),
-        np.asarray(ranges["r_lower"], float),
-        np.asarray(ranges["r_upper"], float),
-    )
-    tables = model.centre_line_tables
-    tables = tables if tables is not None else np.empty((0, 2))
     x = np.empty((n, model.n_inputs["pp"]), dtype=model.dtype)
     code = np.empty(n, dtype=np.int8)
     out = np.empty((n, OUT_WIDTH))
 
     def prepare():
-        _net_kernels.pp_prepare(
-            s1, p1, s2, p2, float(model.symmetry), *bounds, nets.in_lo, nets.in_gain,
-            _RANGE_TOL, tables, x, code,
-        )  # fmt: skip
+        _net_kernels.pp_prepare(s1, p1, s2, p2, *model.pp_prepare_settings, x, code)
 
     prepare()
     evaluate = np.flatnonzero(code == _net_kernels.EVALUATE)

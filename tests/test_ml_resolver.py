@@ -45,6 +45,20 @@ def tiny_gap(tmp_path_factory):
     return out, ds, compute_metrics(model, ds)
 
 
+@pytest.fixture(scope="module")
+def tiny_hull(tmp_path_factory):
+    """As ``tiny_gap``, with the hull rule (convex ellipse: the rules decide nearly all)."""
+    from mldem.ml.train import TrainConfig, train_model
+
+    torch.set_num_threads(1)
+    out = tmp_path_factory.mktemp("model") / "tiny_hull"
+    ds = make_dataset(SHAPE, SamplingConfig(n_pp=3000, n_pw=1500, seed=7))
+    cfg = TrainConfig(max_epochs=20, hidden=(12, 12), centre_line=True, hull_rule=True)
+    train_model(ds, cfg, out, progress=False)
+    model = NetworkModel.load(out, dtype=np.float64)
+    return out, ds, compute_metrics(model, ds)
+
+
 def test_exported_weights_reproduce_torch(tiny):
     """The exported weights, through the reference MLP and through the inference code's
     stacked float32 nets, reproduce torch's outputs."""
@@ -279,7 +293,7 @@ def _check_against_reference(got, ref, code, margin, s, atol_rel, exact_rows):
     np.testing.assert_allclose(got[fb], exact_rows[fb], atol=1e-12)
 
 
-@pytest.mark.parametrize("model", ["tiny", "tiny_gap"])
+@pytest.mark.parametrize("model", ["tiny", "tiny_gap", "tiny_hull"])
 @pytest.mark.parametrize("dtype, atol", [(np.float64, 1e-10), (np.float32, 2e-4)])
 def test_fast_path_matches_the_slow_reference(request, model, dtype, atol):
     """The numba + stacked-net path against one float64 MLP per net through frame.py,
@@ -303,6 +317,8 @@ def test_fast_path_matches_the_slow_reference(request, model, dtype, atol):
     assert net.evaluated_count == int((code == 1).sum())
     if model == "tiny_gap":  # the rule decides a good share of the evaluated pairs
         assert 0.2 < np.mean(np.isinf(margin[code == 1])) < 0.8
+    if model == "tiny_hull":  # the convex ellipse's rules leave the classifier nothing
+        assert np.all(np.isinf(margin[code == 1]))
     _check_against_reference(got, ref, code, margin, np.minimum(s1, s2), atol, exact)
 
     n = 3000
@@ -387,3 +403,35 @@ def test_models_with_other_pp_inputs_are_refused(tiny, tiny_gap, tmp_path):
     (bad / "manifest.json").write_text(json.dumps(gap_manifest))
     with pytest.raises(InputError, match="none of"):
         NetworkResolver.load(bad)
+
+
+def test_hull_rule_fast_path_matches_the_numpy_rules_on_a_grain(tmp_path):
+    """A non-convex template's hull rule (GJK and outline probes) in the numba prepare
+    kernel decides as the numpy path of evaluation (features.centre_line_rules), and
+    leaves the classifier fewer pairs than the gaps alone."""
+    from mldem.geometry.frame import to_standard_pair
+    from mldem.ml import features
+    from mldem.ml.train import TrainConfig, train_model
+
+    torch.set_num_threads(1)
+    grain = FourierShape.template("grain-1")
+    ds = make_dataset(grain, SamplingConfig(n_pp=3000, n_pw=500, seed=8))
+    cfg = TrainConfig(max_epochs=10, hidden=(8,), centre_line=True, hull_rule=True)
+    train_model(ds, cfg, tmp_path / "m", progress=False)
+    net = NetworkResolver.load(tmp_path / "m", dtype=np.float64)
+    rng = np.random.default_rng(13)
+    s1, p1, s2, p2 = _world_pairs(rng, 4000, ratio=(0.6, 1.6), distance=(0.6, 1.3))
+    got = net.particle_particle(s1, p1, s2, p2).touching
+    rel, cue, _, _ = to_standard_pair(s1, p1, s2, p2)
+    status, _ = net.model.predict_pp_raw(np.column_stack([rel, cue]))
+    c0, c1 = net.model.ranges["pp"]["r_lower"]
+    in_range = np.hypot(cue[:, 0], cue[:, 1]) > (c0 + c1 * rel) * (1 + 1e-6)  # no fallback
+    assert in_range.sum() > 2000
+    assert np.mean(got[in_range] == status[in_range]) > 0.999
+    inputs = features.pp_model_inputs(
+        np.column_stack([rel, cue]), net.model.symmetry, net.model.centre_line_tables
+    )
+    band = [
+        ~np.logical_or(*features.centre_line_rules(inputs, h)) for h in (None, net.model.hull_rule)
+    ]
+    assert band[1].sum() < 0.5 * band[0].sum()

@@ -6,13 +6,17 @@ numba kernels and the stacked nets of ``mldem.ml.inference``.
 kernel layout, code (n,) 0 apart / 1 nets / 2 fallback, margin (n,) the
 classifier's logit difference z_touch - z_apart, +inf where a model with the
 centre-line inputs calls the pair touching by its rule (radial gap < 0), NaN
-where not evaluated; its hull-gap rule makes a pair apart, code 0).
+where not evaluated; its hull-gap rule makes a pair apart, code 0). The hull
+rule is decided here by shapely: convex hulls of 4096-point outlines, disjoint
+(code 0) or, for a convex template, intersecting (margin +inf).
 Fallback rows are left zero (the exact resolver fills them in the package).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import shapely
+from shapely.geometry import Polygon as ShapelyPolygon
 
 from mldem.geometry.frame import pair_to_world, to_standard_pair, to_standard_wall, wall_to_world
 from mldem.ml import export, features
@@ -67,11 +71,28 @@ def reference_pairs(model: export.LoadedModel, s1, p1, s2, p2):
         gaps = features.centre_line_gaps(tables, rel, cue[:, 0], cue[:, 1], cue[:, 2])
         margin = np.where(gaps[:, 0] < 0.0, np.inf, margin)
         code = np.where((code == 1) & (gaps[:, 1] > 0.0), 0, code)
+        if model.manifest["pp"].get("hull_rule"):
+            band = (code == 1) & ~np.isinf(margin)
+            overlap = hulls_intersect(model.shape, rel[band], cue[band])
+            code[np.flatnonzero(band)[~overlap]] = 0
+            if model.shape.is_convex:
+                margin[np.flatnonzero(band)[overlap]] = np.inf
     if model.manifest["pp"].get("normal_sign") == "chord":
         f[:, 3:5] = features.pp_normal_chord_rule(f[:, 0:2], f[:, 3:5])
     normal = f[:, 3:5] / np.hypot(f[:, 3], f[:, 4])[:, None]
     point, normal, overlap = pair_to_world(frame, f[:, 0:2], normal, np.maximum(f[:, 2], 0.0))
     return _rows(n, code, margin, overlap, point, normal)
+
+
+def hulls_intersect(shape, rel, cue) -> np.ndarray:
+    """(n,) bool: does the object's convex hull meet that of the cue (size rel (n,),
+    [x, y, theta] (n, 3))? shapely, 4096-point outlines."""
+    hull = np.asarray(ShapelyPolygon(shape.boundary(4096)).convex_hull.exterior.coords)[:-1]
+    cues = []
+    for r, (x, y, th) in zip(rel, cue, strict=True):
+        c, s = np.cos(th), np.sin(th)
+        cues.append(ShapelyPolygon(r * hull @ np.array([[c, s], [-s, c]]) + (x, y)))
+    return shapely.intersects(ShapelyPolygon(hull), np.array(cues, dtype=object))
 
 
 def reference_walls(model: export.LoadedModel, s, p, alpha, d_o):

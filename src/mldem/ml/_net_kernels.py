@@ -47,19 +47,29 @@ def _lookup(tables, row, i, f):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, tables, x, code):
+def pp_prepare(
+    s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, tables, hull, hull_tol, convex,
+    probes, probe_tol, x, code,
+):  # fmt: skip
     """Standard-frame pp inputs of n world pairs.
 
     s1, s2 (n,) sizes (m); p1, p2 (n, 3) poses; k rotation symmetry order;
     rel_max trained size-ratio bound; r_lower, r_upper (2,) = (c0, c1) of
     c0 + c1 rel (object sizes); lo, gain (n_in,) input scaler; tol relative
     slack on the ranges; tables the (2, m + 1) features.centre_line_tables when
-    the model takes the gap inputs (x has 7 columns), else (0, m). Writes x
+    the model takes the gap inputs (x has 7 columns), else (0, m). hull the
+    (3, m' + 1) support table of the hull rule (else (0, m')), hull_tol its
+    tolerance per unit size, convex whether the template is; probes (k, 3) the
+    outline probes of a non-convex template's hull rule (else (0, 3)) and probe_tol
+    their margin per unit size. Writes x
     (n, n_in) float32 scaled inputs and code (n,) int8 (APART / EVALUATE /
     FALLBACK / TOUCHING where the radial gap is negative; APART where the hull
-    gap is positive).
+    gap is positive; with the hull rule, APART where the hulls are disjoint and
+    TOUCHING where they overlap, for a non-convex template only where an outline
+    probe is inside the other particle: :func:`outlines_cross`).
     """
     use_gaps = tables.shape[0] > 0
+    use_hull = hull.shape[0] > 0
     m = tables.shape[1] - 1
     for i in range(len(s1)):
         if s2[i] < s1[i]:  # the smaller particle is the object
@@ -86,13 +96,25 @@ def pp_prepare(s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, tabl
             if hull_gap > 0.0:
                 code[i] = APART
                 continue
-            radial_gap = dist - _lookup(tables, 0, j1, f1) - rel * _lookup(tables, 0, j2, f2)
-            _scale_into(x, i, 5, radial_gap, lo, gain)
-            _scale_into(x, i, 6, hull_gap, lo, gain)
-            code[i] = TOUCHING if radial_gap < 0.0 else EVALUATE
         c, s = math.cos(oa), math.sin(oa)
         xs = (c * dx + s * dy) / os
         ys = (-s * dx + c * dy) / os
+        if use_gaps:
+            radial_gap = dist - _lookup(tables, 0, j1, f1) - rel * _lookup(tables, 0, j2, f2)
+            _scale_into(x, i, 5, radial_gap, lo, gain)
+            _scale_into(x, i, 6, hull_gap, lo, gain)
+            if radial_gap < 0.0:
+                code[i] = TOUCHING
+            elif use_hull:
+                hulls = hull_test(hull, xs, ys, rel, ca - oa, hull_tol * (1.0 + rel))
+                if hulls == HULLS_APART:
+                    code[i] = APART
+                    continue
+                if hulls == HULLS_OVERLAP and (
+                    convex
+                    or outlines_cross(tables, xs, ys, rel, ca - oa, probes, probe_tol * (1.0 + rel))
+                ):
+                    code[i] = TOUCHING
         theta = k * (ca - oa)  # cos, sin are 2 pi periodic: no reduction to [0, 2 pi)
         _scale_into(x, i, 0, rel, lo, gain)
         _scale_into(x, i, 1, xs, lo, gain)
@@ -222,3 +244,134 @@ def pw_table_contacts(s, p, wall, table, out):
         out[i, 3] = p[i, 1] + (sn * px + c * py) * s[i]
         out[i, 4] = -(c * ux - sn * uy)
         out[i, 5] = -(sn * ux + c * uy)
+
+
+HULLS_OVERLAP, HULLS_UNDECIDED, HULLS_APART = -1, 0, 1
+_HULL_ITERATIONS = 24
+
+
+@numba.njit(cache=True, inline="always")
+def _difference_support(sup, m, ux, uy, cx, cy, rel, theta, ct, st):
+    """Support of D = hull(object) - hull(cue) in unit direction (ux, uy) of the object
+    frame, from the support table ``sup`` (wall_table.support_table): a point of D
+    (px, py) and h_D(u) from the tables' h row (an upper bound up to the tolerance
+    of :func:`hull_test`)."""
+    psi = math.atan2(uy, ux)
+    j1, f1 = _table_position(m, psi)
+    j2, f2 = _table_position(m, psi + math.pi - theta)  # the cue's support toward -u
+    bx, by = _lookup(sup, 1, j2, f2), _lookup(sup, 2, j2, f2)
+    px = _lookup(sup, 1, j1, f1) - cx - rel * (ct * bx - st * by)
+    py = _lookup(sup, 2, j1, f1) - cy - rel * (st * bx + ct * by)
+    h = _lookup(sup, 0, j1, f1) + rel * _lookup(sup, 0, j2, f2) - (cx * ux + cy * uy)
+    return px, py, h
+
+
+@numba.njit(cache=True, inline="always")
+def _normal_toward(ex, ey, qx, qy):
+    """A normal of the edge (ex, ey) on the side of the vector (qx, qy)."""
+    if -ey * qx + ex * qy >= 0.0:
+        return -ey, ex
+    return ey, -ex
+
+
+@numba.njit(cache=True)
+def hull_test(sup, cx, cy, rel, theta, tol):
+    """Do the convex hulls of the object (unit size, at the origin, zero rotation) and
+    the cue (size rel, centroid (cx, cy), rotation theta) overlap?
+
+    GJK on their Minkowski difference D, which holds the origin iff they do. Returns
+    HULLS_APART when some direction u has h_D(u) < -tol (a separating axis; tol
+    covers the table's interpolation, see :func:`hull_tol`), HULLS_OVERLAP when a
+    triangle of table support points of D holds the origin (interpolated support
+    points lie in the hulls, so the triangle lies in D), else HULLS_UNDECIDED (the
+    hulls within about tol of touching, or no decision in _HULL_ITERATIONS steps).
+    """
+    m = sup.shape[1] - 1
+    ct, st = math.cos(theta), math.sin(theta)
+    n = math.hypot(cx, cy)
+    if n == 0.0:
+        return HULLS_OVERLAP  # both centroids, inside both hulls, coincide
+    ax, ay, h = _difference_support(sup, m, cx / n, cy / n, cx, cy, rel, theta, ct, st)
+    if h < -tol:
+        return HULLS_APART
+    bx, by = 0.0, 0.0
+    count = 1  # simplex: a (newest), b
+    vx, vy = -ax, -ay  # toward the origin
+    for _ in range(_HULL_ITERATIONS):
+        n = math.hypot(vx, vy)
+        if n == 0.0:
+            return HULLS_UNDECIDED  # the origin on the simplex: on D's boundary or inside
+        ux, uy = vx / n, vy / n
+        px, py, h = _difference_support(sup, m, ux, uy, cx, cy, rel, theta, ct, st)
+        if h < -tol:
+            return HULLS_APART
+        reach = px * ux + py * uy
+        if reach < 0.0 or reach - (ax * ux + ay * uy) <= 1e-12:
+            return HULLS_UNDECIDED  # the origin within tol of D, or no progress toward it
+        if count == 1:
+            vx, vy = _normal_toward(ax - px, ay - py, -px, -py)
+            bx, by, ax, ay, count = ax, ay, px, py, 2
+            continue
+        # triangle p (newest), a, b: is the origin beyond edge p-a or edge p-b?
+        wx, wy = _normal_toward(ax - px, ay - py, px - bx, py - by)  # away from b
+        if -(wx * px + wy * py) > 0.0:
+            bx, by, ax, ay, vx, vy = ax, ay, px, py, wx, wy
+            continue
+        wx, wy = _normal_toward(bx - px, by - py, px - ax, py - ay)  # away from a
+        if -(wx * px + wy * py) > 0.0:
+            ax, ay, vx, vy = px, py, wx, wy
+            continue
+        return HULLS_OVERLAP
+    return HULLS_UNDECIDED
+
+
+@numba.njit(cache=True)
+def hull_tests(sup, rel, x, y, theta, tol, out):
+    """:func:`hull_test` of n cues (rel, x, y, theta (n,)) into out (n,) int8."""
+    for i in range(len(rel)):
+        out[i] = hull_test(sup, x[i], y[i], rel[i], theta[i], tol * (1.0 + rel[i]))
+
+
+_PROBE_SPAN, _PROBE_COUNT = 0.5, 8  # outline probes: polar offsets (rad) around the centre line
+_offsets = np.array(sorted(np.linspace(-_PROBE_SPAN, _PROBE_SPAN, _PROBE_COUNT), key=abs))
+PROBES = np.column_stack([_offsets, np.cos(_offsets), np.sin(_offsets)])  # nearest first
+
+
+@numba.njit(cache=True, inline="always")
+def _inside_star(tables, m, qx, qy, scale, rot, margin):
+    """Is q (relative to a particle's centroid) inside that star-shaped particle of size
+    ``scale`` and rotation ``rot``, by more than ``margin``? (tables row 0: r.)"""
+    j, f = _table_position(m, math.atan2(qy, qx) - rot)
+    return math.hypot(qx, qy) < scale * _lookup(tables, 0, j, f) - margin
+
+
+@numba.njit(cache=True)
+def outlines_cross(tables, xs, ys, rel, theta, probes, margin):
+    """Does a boundary point of the object (at polar angle phi + offset, phi that of the
+    cue) lie inside the cue, or one of the cue (at phi + pi + offset seen from it) inside
+    the object? Then the outlines cross: the pair touches. Star-shaped templates,
+    ``tables`` of features.centre_line_tables, ``probes`` (k, 3) [offset, cos, sin]
+    (PROBES); ``margin`` (object sizes) covers the interpolation of r for both points."""
+    m = tables.shape[1] - 1
+    dist = math.hypot(xs, ys)
+    ux, uy = xs / dist, ys / dist
+    phi = math.atan2(ys, xs)
+    for p in range(len(probes)):
+        off, co, so = probes[p, 0], probes[p, 1], probes[p, 2]
+        vx, vy = ux * co - uy * so, uy * co + ux * so  # u turned by off
+        j, f = _table_position(m, phi + off)
+        r = _lookup(tables, 0, j, f)
+        if _inside_star(tables, m, r * vx - xs, r * vy - ys, rel, theta, margin):
+            return True
+        j, f = _table_position(m, phi + math.pi + off - theta)
+        r = rel * _lookup(tables, 0, j, f)
+        if _inside_star(tables, m, xs - r * vx, ys - r * vy, 1.0, 0.0, margin):
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def outlines_cross_all(tables, rel, x, y, theta, probes, tol, out):
+    """:func:`outlines_cross` of n cues into out (n,) bool, margin tol (1 + rel)."""
+    for i in range(len(rel)):
+        out[i] = outlines_cross(tables, x[i], y[i], rel[i], theta[i], probes, tol * (1.0 + rel[i]))

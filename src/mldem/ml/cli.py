@@ -106,6 +106,13 @@ def register(app: typer.Typer) -> None:
                 "can (star-shaped templates; models/README.md)"
             ),
         ] = False,
+        hull_rule: Annotated[
+            bool,
+            typer.Option(
+                help="with --centre-line: pairs with disjoint convex hulls are apart, and for a "
+                "convex template pairs with overlapping hulls touch (models/README.md)"
+            ),
+        ] = False,
         pw_method: Annotated[
             str,
             typer.Option(
@@ -155,6 +162,7 @@ def register(app: typer.Typer) -> None:
             classifier_loss=classifier_loss,
             max_train_classifier=max_train_classifier,
             centre_line=centre_line,
+            hull_rule=hull_rule,
             pw_method=pw_method.replace("-", "_"),
             seed=seed,
             threads=threads,

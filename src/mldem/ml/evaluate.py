@@ -71,15 +71,17 @@ def compute_metrics(model: NetworkModel, dataset: Dataset) -> dict:
 
 
 def _rule_metrics(model: NetworkModel, raw, status, pstatus) -> dict:
-    """Shares of pairs the centre-line rules decide, and the classifier's accuracy on the rest."""
+    """Shares of pairs the centre-line (and hull) rules decide, and the classifier's accuracy
+    on the rest."""
     inputs = features.pp_model_inputs(raw, model.symmetry, model.centre_line_tables)
-    ruled_touching, ruled_apart = features.centre_line_rules(inputs)
+    ruled_touching, ruled_apart = features.centre_line_rules(inputs, model.hull_rule)
     band = ~(ruled_touching | ruled_apart)
     return {
         "ruled_touching_percent": float(100.0 * ruled_touching.mean()),
         "ruled_apart_percent": float(100.0 * ruled_apart.mean()),
-        "classifier_accuracy_percent_in_band": float(
-            100.0 * np.mean(status[band] == pstatus[band])
+        "band_percent": float(100.0 * band.mean()),
+        "classifier_accuracy_percent_in_band": (
+            float(100.0 * np.mean(status[band] == pstatus[band])) if band.any() else None
         ),
     }
 
@@ -128,7 +130,7 @@ def fig_parity(model, dataset, out: Path, max_points: int = 20000) -> list[Path]
                 ax.set_title(f"{part}: {n}", fontsize=9)
                 ax.set_xlabel("ground truth", fontsize=8)
                 ax.set_ylabel("predicted", fontsize=8)
-        source = "support table" if kind == "pw" and model.support_table is not None else "nets"
+        source = "support table" if kind == "pw" and model.pw_table is not None else "nets"
         fig.suptitle(f"{kind} regression by {source} ({'Fig. 12' if kind == 'pp' else 'Fig. 11'})")
         fig.tight_layout()
         p = out / f"parity_{kind}.png"

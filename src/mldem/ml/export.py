@@ -8,7 +8,8 @@ it predicts, output scaler), the trained input ranges, training summary,
 metrics (filled by ``mldem evaluate``) and the mldem version. ``weights.npz``
 holds ``<kind>/<net>/W<i>`` (out, in) and ``<kind>/<net>/b<i>`` (out,) float64.
 A pw section with ``"method": "support_table"`` has no scaler and no nets, only
-its ``table_size``: its contacts come from ``wall_table``.
+its ``table_size``: its contacts come from ``wall_table``. A pp section of the
+centre-line inputs with ``"hull_rule": true`` also applies ``hull_rule``.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 from ..errors import InputError
 from ..shapes import Shape, shape_from_descriptor
 from . import features, wall_table
+from .hull_rule import HullRule
 
 FORMAT = "mldem-netdem-model"
 FORMAT_VERSION = 1
@@ -46,11 +48,12 @@ def save_model(
     metrics: dict | None = None,
     pp_inputs: tuple[str, ...] = features.PP_INPUTS,
     pw_method: str = "nets",
+    use_hull_rule: bool = False,
 ) -> Path:
     """Write a model directory. ``nets`` maps "<kind>/<net>" to dicts with spec, layers,
     columns, output_scaler, and "<kind>/input_scaler" to a scaler dict; ``pp_inputs`` is
     features.PP_INPUTS or PP_INPUTS_CENTRE_LINE; ``pw_method`` "support_table" writes a
-    pw section without nets (module docstring)."""
+    pw section without nets, ``use_hull_rule`` the pp "hull_rule" flag (module docstring)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, np.ndarray] = {}
@@ -77,6 +80,8 @@ def save_model(
             manifest[kind] = {**entry, "method": pw_method, "table_size": wall_table.TABLE_SIZE}
             continue
         entry["input_scaler"] = nets[f"{kind}/input_scaler"]
+        if kind == "pp" and use_hull_rule:
+            entry["hull_rule"] = True
         for key, net in nets.items():
             if not key.startswith(kind + "/") or key.endswith("input_scaler"):
                 continue
@@ -130,10 +135,20 @@ class LoadedModel:
 
     @functools.cached_property
     def support_table(self) -> np.ndarray | None:
-        """wall_table.support_table of the shape when pw contacts come from it, else None."""
-        if pw_method(self.manifest) != "support_table":
+        """wall_table.support_table of the shape when the walls or the hull rule use it."""
+        if pw_method(self.manifest) == "support_table":
+            return wall_table.support_table(self.shape, int(self.manifest["pw"]["table_size"]))
+        if self.manifest["pp"].get("hull_rule"):
+            return wall_table.support_table(self.shape)
+        return None
+
+    @functools.cached_property
+    def hull_rule(self) -> HullRule | None:
+        """The pp hull rule when the manifest asks for it, else None."""
+        if not self.manifest["pp"].get("hull_rule"):
             return None
-        return wall_table.support_table(self.shape, int(self.manifest["pw"]["table_size"]))
+        k = int(self.manifest["symmetry_order"])
+        return HullRule.for_shape(self.shape, k, self.support_table, self.centre_line_tables)
 
 
 def pw_method(manifest: dict) -> str:
@@ -188,6 +203,8 @@ def load_model(path: str | Path) -> LoadedModel:
             )
             if entry["inputs"] not in known:
                 _fail(path, f"{kind} inputs {entry['inputs']} are none of this version's {known}")
+            if entry.get("hull_rule") and entry["inputs"] != list(features.PP_INPUTS_CENTRE_LINE):
+                _fail(path, "the pp hull rule needs the centre-line inputs")
             if len(scalers[kind].lo) != len(entry["inputs"]):
                 _fail(path, f"{kind} input scaler does not have {len(entry['inputs'])} columns")
             nets[kind] = [_load_net(path, kind, spec, arrays) for spec in entry["nets"]]

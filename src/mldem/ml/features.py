@@ -21,7 +21,8 @@ to the cue,
   the particles are apart. h >= r, so g_h <= g_r.
 
 Such models decide both cases by these rules, and train and run the
-classifier only in the band g_r >= 0 >= g_h. r and h are read from periodic
+classifier only in the band g_r >= 0 >= g_h (with the hull rule,
+``hull_rule``, only where that does not decide either). r and h are read from periodic
 tables of ``CENTRE_LINE_TABLE_SIZE`` samples with linear interpolation
 (:func:`centre_line_tables`), so the rules are exact up to the tables'
 interpolation error (about 1e-6 of the size for smooth templates).
@@ -86,6 +87,14 @@ def centre_line_tables(shape: Shape, n: int = CENTRE_LINE_TABLE_SIZE) -> np.ndar
     return tables
 
 
+def radial_tolerance(tables: np.ndarray) -> float:
+    """Bound (object sizes) on the error of r read from ``tables`` by linear interpolation:
+    half the largest second difference (|r''| h^2 / 8 for smooth r is a quarter of it;
+    at a corner the second difference spans the kink), plus 1e-9."""
+    r = np.concatenate([tables[0, -2:-1], tables[0], tables[0, 1:2]])  # periodic
+    return float(np.abs(np.diff(r, 2)).max() / 2.0 + 1e-9)
+
+
 def periodic_lookup(table: np.ndarray, phi) -> np.ndarray:
     """Linear interpolation of one table row (n + 1,) over [0, 2 pi] at angles phi (rad)."""
     n = len(table) - 1
@@ -116,10 +125,15 @@ def pp_model_inputs(raw: np.ndarray, k: int, tables: np.ndarray | None = None) -
     return np.column_stack([x, centre_line_gaps(tables, *raw.T)])
 
 
-def centre_line_rules(inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(touching, apart) (n,) bool decided by the gaps, the last two columns of ``inputs``."""
+def centre_line_rules(inputs: np.ndarray, hull=None) -> tuple[np.ndarray, np.ndarray]:
+    """(touching, apart) (n,) bool decided by the gaps, the last two columns of ``inputs``,
+    and on the pairs they leave open by ``hull`` (a hull_rule.HullRule) when given."""
     inputs = np.asarray(inputs)
-    return inputs[:, -2] < 0.0, inputs[:, -1] > 0.0
+    touching, apart = inputs[:, -2] < 0.0, inputs[:, -1] > 0.0
+    if hull is not None:
+        band = np.flatnonzero(~(touching | apart))
+        touching[band], apart[band] = hull.decide(inputs[band])
+    return touching, apart
 
 
 PP_NORMAL_SIGN_RULES = ("chord", "centroid")

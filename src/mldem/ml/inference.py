@@ -156,7 +156,9 @@ class NetworkModel:
         self.nets = {
             kind: _KindNets(loaded, kind, self.dtype) for kind in export.KINDS if loaded.nets[kind]
         }
-        self.support_table = loaded.support_table  # None: pw nets
+        pw_by_table = export.pw_method(self.manifest) == "support_table"
+        self.pw_table = loaded.support_table if pw_by_table else None  # None: pw nets
+        self.hull_rule = loaded.hull_rule  # None: no hull rule
         self.chord_rule = self.manifest["pp"].get("normal_sign") == "chord"
         self.centre_line_tables = loaded.centre_line_tables  # None: paper inputs
         self.n_inputs = {kind: len(self.manifest[kind]["inputs"]) for kind in export.KINDS}
@@ -164,6 +166,20 @@ class NetworkModel:
     @classmethod
     def load(cls, path: str | Path, dtype=np.float32) -> NetworkModel:
         return cls(export.load_model(path), dtype)
+
+    @functools.cached_property
+    def pp_prepare_settings(self) -> tuple:
+        """The arguments of _net_kernels.pp_prepare between the pairs and the outputs."""
+        rng, nets = self.ranges["pp"], self.nets["pp"]
+        tables = self.centre_line_tables
+        hull = self.hull_rule
+        return (
+            float(self.symmetry), float(rng["rel_size"][1]), np.asarray(rng["r_lower"], float),
+            np.asarray(rng["r_upper"], float), nets.in_lo, nets.in_gain, _RANGE_TOL,
+            tables if tables is not None else np.empty((0, 2)),
+            *((hull.table, hull.tol, hull.convex, hull.probes, hull.radial_tol) if hull
+              else (np.empty((0, 2)), 0.0, False, np.empty((0, 3)), 0.0)),
+        )  # fmt: skip
 
     def predict(self, kind: str, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Status (n,) bool and features (n, m) (NaN where apart) for raw inputs (n, n_in).
@@ -173,14 +189,14 @@ class NetworkModel:
         centre-line rules (features.centre_line_rules) for models that have them.
         pw of a support-table model: wall_table.pw_contacts.
         """
-        if kind == "pw" and self.support_table is not None:
-            return wall_table.pw_contacts(self.support_table, inputs)
+        if kind == "pw" and self.pw_table is not None:
+            return wall_table.pw_contacts(self.pw_table, inputs)
         nets = self.nets[kind]
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
         feats = np.full((len(x), nets.n_out), np.nan)
         status = nets.touching(x)
         if kind == "pp" and self.centre_line_tables is not None:
-            ruled_touching, ruled_apart = features.centre_line_rules(inputs)
+            ruled_touching, ruled_apart = features.centre_line_rules(inputs, self.hull_rule)
             status = (status | ruled_touching) & ~ruled_apart
         idx = np.flatnonzero(status)
         if len(idx):
@@ -306,18 +322,12 @@ class NetworkResolver:
         For callers holding validated C-contiguous float64 arrays of equal
         length (the engine, records.py layout), as GeometricResolver's.
         """
-        m, rng = self.model, self.model.ranges["pp"]
-        nets = m.nets["pp"]
-        bounds = (float(rng["rel_size"][1]), np.asarray(rng["r_lower"], float),
-                  np.asarray(rng["r_upper"], float))  # fmt: skip
-        tables = m.centre_line_tables if m.centre_line_tables is not None else np.empty((0, 2))
+        m = self.model
+        nets, settings = m.nets["pp"], m.pp_prepare_settings
 
         def block(sl, x, code):
             args = (size1[sl], pose1[sl], size2[sl], pose2[sl])
-            _net_kernels.pp_prepare(
-                *args, float(m.symmetry), *bounds, nets.in_lo, nets.in_gain, _RANGE_TOL, tables,
-                x, code,
-            )  # fmt: skip
+            _net_kernels.pp_prepare(*args, *settings, x, code)
             o = out[sl]
             rows, y, evaluated = _nets_on_block(nets, x, code, o)
             if len(rows):
@@ -334,8 +344,8 @@ class NetworkResolver:
 
     def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:
         """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""
-        if self.model.support_table is not None:
-            _net_kernels.pw_table_contacts(size, pose, wall, self.model.support_table, out)
+        if self.model.pw_table is not None:
+            _net_kernels.pw_table_contacts(size, pose, wall, self.model.pw_table, out)
             self.evaluated_count += len(size)
             return
         lo, hi = self.model.ranges["pw"]["distance"]

@@ -29,6 +29,7 @@ import torch
 
 from ..errors import InputError
 from . import export, features, wall_table
+from .hull_rule import HullRule
 from .nets import NetSpec, forward, init_params, jacobian, residual_outputs, unflatten
 from .sampling import Dataset, pp_radius_bounds, pw_distance_bounds
 
@@ -59,10 +60,13 @@ class TrainConfig:
     max_train_classifier: int | None = None  # None: same as ``max_train``
     centre_line: bool = False  # pp centre-line gap inputs and rules (features docstring)
     pw_method: str = "nets"  # or "support_table": walls from a table, no pw nets (wall_table)
+    hull_rule: bool = False  # with centre_line: the hull rule decides more pairs (hull_rule)
     seed: int = 0
     threads: int | None = None
 
     def validate(self) -> None:
+        if self.hull_rule and not self.centre_line:
+            raise InputError("hull_rule needs centre_line (it acts on the pairs the gaps leave)")
         if self.pw_method not in wall_table.PW_METHODS:
             raise InputError(
                 f"pw_method must be one of {wall_table.PW_METHODS}, got {self.pw_method!r}"
@@ -342,6 +346,13 @@ def train_model(
     shape = dataset.shape
     k = features.symmetry_order(shape)
     tables = features.centre_line_tables(shape) if cfg.centre_line else None
+    # the classifier trains where it will run: the band the rules leave open. A convex
+    # template's hull rule leaves next to none, so its classifier keeps the gaps' band
+    hull = (
+        HullRule.for_shape(shape, k, radial=tables)
+        if cfg.hull_rule and not shape.is_convex
+        else None
+    )
     old = _previous_model(out, dataset) if only else None
     pp_inputs = features.PP_INPUTS_CENTRE_LINE if cfg.centre_line else features.PP_INPUTS
     kept_pp = [n for n in _net_names("pp", cfg) if old is not None and n not in only]
@@ -375,7 +386,7 @@ def train_model(
             # with the centre-line rules the classifier only sees the pairs they leave open
             open_rows = slice(None)
             if kind == "pp" and tables is not None:
-                ruled_touching, ruled_apart = features.centre_line_rules(x_raw)
+                ruled_touching, ruled_apart = features.centre_line_rules(x_raw, hull)
                 open_rows = ~(ruled_touching | ruled_apart)
             jobs = [("status", None, x[open_rows], _one_hot(status[open_rows]))]
             if kind == "pp":  # continuous normal targets (features module docstring)
@@ -458,7 +469,7 @@ def train_model(
         kept_metrics["accuracy_vs_size_pw"] = old.manifest["metrics"]["accuracy_vs_size_pw"]
     export.save_model(
         out, shape, k, nets, ranges, training, name=name or out.name, metrics=kept_metrics,
-        pp_inputs=pp_inputs, pw_method=cfg.pw_method,
+        pp_inputs=pp_inputs, pw_method=cfg.pw_method, use_hull_rule=cfg.hull_rule,
     )  # fmt: skip
     if normal_sign is not None:
         manifest_path = out / "manifest.json"

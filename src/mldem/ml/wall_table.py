@@ -54,6 +54,16 @@ def support_table(shape: Shape, n: int = TABLE_SIZE) -> np.ndarray:
     return np.hstack([table, table[:, :1]])
 
 
+def hull_tolerance(table: np.ndarray, sample_error: float = 1e-9) -> float:
+    """Bound (object sizes, per unit of size) on how far h read from ``table`` by linear
+    interpolation may fall below the true support value: between samples u_i, u_j
+    the direction is a u_i + b u_j with a, b >= 0 and a + b <= 1 / cos(step / 2), and h is
+    sublinear, so h <= the interpolated value + (1 / cos(step / 2) - 1) max h;
+    ``sample_error`` covers the samples themselves."""
+    step = 2.0 * np.pi / (table.shape[1] - 1)
+    return float((1.0 / np.cos(0.5 * step) - 1.0) * np.max(table[0]) + sample_error)
+
+
 def pw_contacts(table: np.ndarray, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Status (n,) bool and features (n, 3) [px, py, overlap] (NaN where apart) for pw
     inputs (n, 3) [cos phi, sin phi, D]."""

@@ -7,6 +7,7 @@ radians, measured anticlockwise from the body x axis.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from abc import ABC, abstractmethod
@@ -56,6 +57,14 @@ class Shape(ABC):
     @abstractmethod
     def is_star_shaped(self) -> bool:
         """True when every ray from the centroid meets the boundary exactly once."""
+
+    @functools.cached_property
+    def is_convex(self) -> bool:
+        """True when the template is its own convex hull: every turn of an 8192-point
+        boundary sampling is to the left (subclasses may know exactly)."""
+        d = np.diff(self._dense_boundary(), axis=0, append=self._dense_boundary()[:1])
+        nxt = np.roll(d, -1, axis=0)
+        return bool(np.all(d[:, 0] * nxt[:, 1] - d[:, 1] * nxt[:, 0] > 0.0))
 
     @abstractmethod
     def boundary(self, n: int = 256) -> np.ndarray:

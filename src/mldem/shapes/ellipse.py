@@ -47,6 +47,8 @@ class Ellipse(Shape):
     def is_star_shaped(self) -> bool:
         return True
 
+    is_convex = True
+
     def boundary(self, n: int = 256) -> np.ndarray:
         t = np.linspace(0.0, 2.0 * np.pi, int(n), endpoint=False)
         return np.column_stack([self.a * np.cos(t), self.b * np.sin(t)])

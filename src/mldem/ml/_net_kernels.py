@@ -274,7 +274,7 @@ def _normal_toward(ex, ey, qx, qy):
     return ey, -ex
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=True)
 def hull_test(sup, cx, cy, rel, theta, tol):
     """Do the convex hulls of the object (unit size, at the origin, zero rotation) and
     the cue (size rel, centroid (cx, cy), rotation theta) overlap?
@@ -298,7 +298,7 @@ def hull_test(sup, cx, cy, rel, theta, tol):
     count = 1  # simplex: a (newest), b
     vx, vy = -ax, -ay  # toward the origin
     for _ in range(_HULL_ITERATIONS):
-        n = math.hypot(vx, vy)
+        n = math.sqrt(vx * vx + vy * vy)
         if n == 0.0:
             return HULLS_UNDECIDED  # the origin on the simplex: on D's boundary or inside
         ux, uy = vx / n, vy / n
@@ -342,10 +342,10 @@ def _inside_star(tables, m, qx, qy, scale, rot, margin):
     """Is q (relative to a particle's centroid) inside that star-shaped particle of size
     ``scale`` and rotation ``rot``, by more than ``margin``? (tables row 0: r.)"""
     j, f = _table_position(m, math.atan2(qy, qx) - rot)
-    return math.hypot(qx, qy) < scale * _lookup(tables, 0, j, f) - margin
+    return math.sqrt(qx * qx + qy * qy) < scale * _lookup(tables, 0, j, f) - margin
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=True)
 def outlines_cross(tables, xs, ys, rel, theta, probes, margin):
     """Does a boundary point of the object (at polar angle phi + offset, phi that of the
     cue) lie inside the cue, or one of the cue (at phi + pi + offset seen from it) inside

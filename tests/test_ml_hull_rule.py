@@ -25,15 +25,13 @@ def _standard_pairs(shape, n, seed):
 
 
 def _shapely_hulls(shape, rel, cue):
-    """(intersects, distance) of the object's and the cues' convex hulls, 4096-point outlines."""
+    """(object hull, cue hulls (n,)) as shapely polygons, from 4096-point outlines."""
     hull = np.asarray(ShapelyPolygon(shape.boundary(4096)).convex_hull.exterior.coords)[:-1]
     cues = []
     for r, (x, y, th) in zip(rel, cue, strict=True):
         c, s = np.cos(th), np.sin(th)
         cues.append(ShapelyPolygon(r * hull @ np.array([[c, s], [-s, c]]) + (x, y)))
-    cues = np.array(cues, dtype=object)
-    obj = ShapelyPolygon(hull)
-    return shapely.intersects(obj, cues), shapely.distance(obj, cues)
+    return ShapelyPolygon(hull), np.array(cues, dtype=object)
 
 
 @pytest.mark.parametrize("shape", [Ellipse(0.5), GRAIN, Polygon.regular(5), NOTCHED], ids=repr)
@@ -45,11 +43,13 @@ def test_gjk_on_the_support_table_agrees_with_shapely_hulls(shape):
     out = np.empty(len(rel), dtype=np.int8)
     x, y, th = (np.ascontiguousarray(c) for c in cue.T)
     _net_kernels.hull_tests(table, rel, x, y, th, wall_table.hull_tolerance(table), out)
-    meet, dist = _shapely_hulls(shape, rel, cue)
+    obj, cues = _shapely_hulls(shape, rel, cue)
+    meet = shapely.intersects(obj, cues)
     assert np.all(meet[out == _net_kernels.HULLS_OVERLAP])
     assert not np.any(meet[out == _net_kernels.HULLS_APART])
     undecided = out == _net_kernels.HULLS_UNDECIDED
-    assert undecided.mean() < 0.005 and np.all(dist[undecided] < 1e-4)
+    assert undecided.mean() < 0.005
+    assert np.all(shapely.distance(obj, cues[undecided]) < 1e-4)
     assert 0.2 < np.mean(out == _net_kernels.HULLS_APART) < 0.8
 
 

@@ -11,7 +11,8 @@ the regressors' outputs of the touching rows and write them, back in world
 coordinates, into the kernel-layout (n, 6) array of records.py. Same arithmetic as the numpy
 reference path (``frame.py`` + ``features.py``), one pass, no temporaries.
 ``pw_table_contacts`` resolves walls from a support table instead of nets
-(``wall_table``).
+(``wall_table``); ``hull_test`` (GJK on the support table) and
+``outlines_cross`` (outline probes) are the exact rules of ``hull_rule``.
 """
 
 from __future__ import annotations

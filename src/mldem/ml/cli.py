@@ -131,7 +131,7 @@ def register(app: typer.Typer) -> None:
         results: Annotated[Path | None, typer.Option(help="default results/models/<name>")] = None,
         evaluate: Annotated[bool, typer.Option(help="evaluate and draw figures afterwards")] = True,
     ) -> None:
-        """Generate data, train the ten nets and evaluate them, end to end."""
+        """Generate data, train the nets and evaluate them, end to end."""
         from .evaluate import evaluate_model
         from .sampling import Dataset, SamplingConfig, make_dataset
         from .train import TrainConfig, train_model

@@ -71,3 +71,22 @@ def test_train_and_evaluate_end_to_end(app, tmp_path):
                                    "--no-figures"])  # fmt: skip
     assert res.exit_code == 0, res.output
     assert json.loads((tmp_path / "e" / "metrics.json").read_text())["pw"]["test"]["n"] == 200
+
+
+def test_train_cli_exact_rule_options(app, tmp_path):
+    """--centre-line --hull-rule --pw-method support-table reach the manifest; a wrong pw
+    method is refused with a message that names the choices."""
+    pytest.importorskip("torch")
+    model = tmp_path / "m"
+    common = ["train", "--shape", "ellipse:0.5", "--out", str(model), "--pp", "600", "--pw",
+              "200", "--max-epochs", "2", "--hidden", "6", "--results", str(tmp_path / "r"),
+              "--threads", "1", "--no-evaluate"]  # fmt: skip
+    res = CliRunner().invoke(
+        app, [*common, "--centre-line", "--hull-rule", "--pw-method", "support-table"]
+    )
+    assert res.exit_code == 0, res.output
+    manifest = json.loads((model / "manifest.json").read_text())
+    assert manifest["pp"]["hull_rule"] is True
+    assert manifest["pw"]["method"] == "support_table" and manifest["pw"]["nets"] == []
+    res = CliRunner().invoke(app, [*common, "--pw-method", "spline"])
+    assert isinstance(res.exception, InputError) and "support_table" in str(res.exception)

@@ -107,13 +107,15 @@ def pp_prepare(
             if radial_gap < 0.0:
                 code[i] = TOUCHING
             elif use_hull:
-                hulls = hull_test(hull, xs, ys, rel, ca - oa, hull_tol * (1.0 + rel))
+                hulls = hull_test(hull, xs, ys, dist, phi, rel, ca - oa, hull_tol * (1.0 + rel))
                 if hulls == HULLS_APART:
                     code[i] = APART
                     continue
                 if hulls == HULLS_OVERLAP and (
                     convex
-                    or outlines_cross(tables, xs, ys, rel, ca - oa, probes, probe_tol * (1.0 + rel))
+                    or outlines_cross(
+                        tables, xs, ys, dist, phi, rel, ca - oa, probes, probe_tol * (1.0 + rel)
+                    )
                 ):
                     code[i] = TOUCHING
         theta = k * (ca - oa)  # cos, sin are 2 pi periodic: no reduction to [0, 2 pi)
@@ -252,12 +254,11 @@ _HULL_ITERATIONS = 24
 
 
 @numba.njit(cache=True, inline="always")
-def _difference_support(sup, m, ux, uy, cx, cy, rel, theta, ct, st):
+def _difference_support(sup, m, psi, ux, uy, cx, cy, rel, theta, ct, st):
     """Support of D = hull(object) - hull(cue) in unit direction (ux, uy) of the object
-    frame, from the support table ``sup`` (wall_table.support_table): a point of D
-    (px, py) and h_D(u) from the tables' h row (an upper bound up to the tolerance
-    of :func:`hull_test`)."""
-    psi = math.atan2(uy, ux)
+    frame, at polar angle psi, from the support table ``sup`` (wall_table.support_table):
+    a point of D (px, py) and h_D(u) from the tables' h row (an upper bound up to the
+    tolerance of :func:`hull_test`)."""
     j1, f1 = _table_position(m, psi)
     j2, f2 = _table_position(m, psi + math.pi - theta)  # the cue's support toward -u
     bx, by = _lookup(sup, 1, j2, f2), _lookup(sup, 2, j2, f2)
@@ -276,9 +277,10 @@ def _normal_toward(ex, ey, qx, qy):
 
 
 @numba.njit(cache=True, fastmath=True)
-def hull_test(sup, cx, cy, rel, theta, tol):
+def hull_test(sup, cx, cy, dist, phi, rel, theta, tol):
     """Do the convex hulls of the object (unit size, at the origin, zero rotation) and
-    the cue (size rel, centroid (cx, cy), rotation theta) overlap?
+    the cue (size rel, centroid (cx, cy) at distance dist and polar angle phi, rotation
+    theta) overlap?
 
     GJK on their Minkowski difference D, which holds the origin iff they do. Returns
     HULLS_APART when some direction u has h_D(u) < -tol (a separating axis; tol
@@ -289,10 +291,10 @@ def hull_test(sup, cx, cy, rel, theta, tol):
     """
     m = sup.shape[1] - 1
     ct, st = math.cos(theta), math.sin(theta)
-    n = math.hypot(cx, cy)
-    if n == 0.0:
+    if dist == 0.0:
         return HULLS_OVERLAP  # both centroids, inside both hulls, coincide
-    ax, ay, h = _difference_support(sup, m, cx / n, cy / n, cx, cy, rel, theta, ct, st)
+    ux, uy = cx / dist, cy / dist
+    ax, ay, h = _difference_support(sup, m, phi, ux, uy, cx, cy, rel, theta, ct, st)
     if h < -tol:
         return HULLS_APART
     bx, by = 0.0, 0.0
@@ -303,7 +305,8 @@ def hull_test(sup, cx, cy, rel, theta, tol):
         if n == 0.0:
             return HULLS_UNDECIDED  # the origin on the simplex: on D's boundary or inside
         ux, uy = vx / n, vy / n
-        px, py, h = _difference_support(sup, m, ux, uy, cx, cy, rel, theta, ct, st)
+        psi = math.atan2(uy, ux)
+        px, py, h = _difference_support(sup, m, psi, ux, uy, cx, cy, rel, theta, ct, st)
         if h < -tol:
             return HULLS_APART
         reach = px * ux + py * uy
@@ -330,7 +333,8 @@ def hull_test(sup, cx, cy, rel, theta, tol):
 def hull_tests(sup, rel, x, y, theta, tol, out):
     """:func:`hull_test` of n cues (rel, x, y, theta (n,)) into out (n,) int8."""
     for i in range(len(rel)):
-        out[i] = hull_test(sup, x[i], y[i], rel[i], theta[i], tol * (1.0 + rel[i]))
+        dist, phi = math.hypot(x[i], y[i]), math.atan2(y[i], x[i])
+        out[i] = hull_test(sup, x[i], y[i], dist, phi, rel[i], theta[i], tol * (1.0 + rel[i]))
 
 
 _PROBE_SPAN, _PROBE_COUNT = 0.5, 8  # outline probes: polar offsets (rad) around the centre line
@@ -347,16 +351,15 @@ def _inside_star(tables, m, qx, qy, scale, rot, margin):
 
 
 @numba.njit(cache=True, fastmath=True)
-def outlines_cross(tables, xs, ys, rel, theta, probes, margin):
+def outlines_cross(tables, xs, ys, dist, phi, rel, theta, probes, margin):
     """Does a boundary point of the object (at polar angle phi + offset, phi that of the
-    cue) lie inside the cue, or one of the cue (at phi + pi + offset seen from it) inside
-    the object? Then the outlines cross: the pair touches. Star-shaped templates,
-    ``tables`` of features.centre_line_tables, ``probes`` (k, 3) [offset, cos, sin]
-    (PROBES); ``margin`` (object sizes) covers the interpolation of r for both points."""
+    cue centroid (xs, ys), at distance dist) lie inside the cue, or one of the cue (at
+    phi + pi + offset seen from it) inside the object? Then the outlines cross: the
+    pair touches. Star-shaped templates, ``tables`` of features.centre_line_tables,
+    ``probes`` (k, 3) [offset, cos, sin] (PROBES); ``margin`` (object sizes) covers the
+    interpolation of r for both points."""
     m = tables.shape[1] - 1
-    dist = math.hypot(xs, ys)
     ux, uy = xs / dist, ys / dist
-    phi = math.atan2(ys, xs)
     for p in range(len(probes)):
         off, co, so = probes[p, 0], probes[p, 1], probes[p, 2]
         vx, vy = ux * co - uy * so, uy * co + ux * so  # u turned by off
@@ -375,4 +378,6 @@ def outlines_cross(tables, xs, ys, rel, theta, probes, margin):
 def outlines_cross_all(tables, rel, x, y, theta, probes, tol, out):
     """:func:`outlines_cross` of n cues into out (n,) bool, margin tol (1 + rel)."""
     for i in range(len(rel)):
-        out[i] = outlines_cross(tables, x[i], y[i], rel[i], theta[i], probes, tol * (1.0 + rel[i]))
+        dist, phi = math.hypot(x[i], y[i]), math.atan2(y[i], x[i])
+        margin = tol * (1.0 + rel[i])
+        out[i] = outlines_cross(tables, x[i], y[i], dist, phi, rel[i], theta[i], probes, margin)

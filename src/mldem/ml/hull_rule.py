@@ -57,7 +57,7 @@ class HullRule:
     def decide(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(touching, apart) (n,) bool for pp model inputs (n, >= 5) [rel, x, y, cos k theta,
         sin k theta, ...]: apart where the hulls are disjoint, touching where they overlap
-        and the template is convex."""
+        and the template is convex or an outline probe is inside the other particle."""
         inputs = np.asarray(inputs, dtype=float)
         # a k-fold symmetric template looks the same at theta and theta + 2 pi / k
         theta = np.arctan2(inputs[:, 4], inputs[:, 3]) / self.k

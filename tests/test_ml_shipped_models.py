@@ -1,0 +1,31 @@
+"""The shipped models still score what their manifests claim, on fresh pairs labelled by
+the GeometricResolver (same sampling as their training data, another seed)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mldem.ml import NetworkModel
+from mldem.ml.evaluate import compute_metrics
+from mldem.ml.inference import resolve_model_path
+from mldem.ml.sampling import SamplingConfig, make_dataset
+
+SHIPPED = ["ellipse-0.5", "ellipse-0.5-gap", "grain-1", "grain-1-gap"]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_model_scores_its_manifest_on_fresh_pairs(name):
+    """Status accuracy within 5 binomial standard errors (plus 0.02 %) of the manifest's
+    test figure, overlap and point MAEs within 15 % of it (fixed seed: deterministic)."""
+    model = NetworkModel.load(resolve_model_path(name), dtype=np.float32)
+    fresh = make_dataset(model.shape, SamplingConfig(n_pp=40000, n_pw=20000, seed=20261214))
+    got = compute_metrics(model, fresh)
+    claimed = model.manifest["metrics"]
+    for kind in ("pp", "pw"):
+        new, old = got[kind]["test"], claimed[kind]["test"]
+        p = old["status_accuracy_percent"] / 100.0
+        sigma = 100.0 * math.sqrt(max(p * (1.0 - p), 1e-6) / new["n"])
+        assert new["status_accuracy_percent"] >= old["status_accuracy_percent"] - 5 * sigma - 0.02
+        for feature in ("overlap", "point"):
+            assert new["mae"][feature] <= 1.15 * old["mae"][feature] + 1e-9, (kind, feature)

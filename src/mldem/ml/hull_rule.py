@@ -30,7 +30,8 @@ from . import _net_kernels, features, wall_table
 @dataclass(frozen=True)
 class HullRule:
     """Support table (3, m + 1) and tolerance of a template, whether it is convex (then
-    overlapping hulls mean touching), and the symmetry order k of the rotation inputs."""
+    overlapping hulls mean touching), the symmetry order k of the rotation inputs, and
+    the radial table and its tolerance for the outline probes."""
 
     table: np.ndarray
     tol: float

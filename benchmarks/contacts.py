@@ -162,7 +162,14 @@ def main() -> None:
     parser.add_argument(
         "--models",
         nargs="*",
-        default=["ellipse-0.5", "ellipse-0.5-gap", "grain-1", "grain-1-gap"],
+        default=[
+            "ellipse-0.5",
+            "ellipse-0.5-gap",
+            "grain-1",
+            "grain-1-gap",
+            "grain-1+refine",
+            "grain-1-gap+refine",
+        ],
         help="NetDEM models to time against GeoDEM on the same pairs (none: skip)",
     )
     args = parser.parse_args()

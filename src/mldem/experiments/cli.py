@@ -23,7 +23,13 @@ OutOpt = Annotated[
     Path | None, typer.Option("--out", "-o", help="output folder (default results/<name>)")
 ]
 QuickOpt = Annotated[bool, typer.Option(help="shortened run (0.6 s) for tests and demos")]
-ModelOpt = Annotated[str, typer.Option(help="NetDEM model: shipped name or directory")]
+ModelOpt = Annotated[
+    str,
+    typer.Option(
+        help="NetDEM model: shipped name or directory; append +refine for exact features "
+        "searched from the nets' contact point (e.g. grain-1-gap+refine)"
+    ),
+]
 
 
 def _report(summary: dict, out: Path) -> None:

@@ -137,13 +137,16 @@ def single_thread() -> Iterator[None]:
 @dataclass
 class RunResult:
     """One timed run: record (mldem Record), wall_s (s), steps, steps_per_s,
-    fallbacks (NetDEM pairs resolved exactly because outside the trained ranges)."""
+    fallbacks (NetDEM pairs resolved exactly because outside the trained ranges),
+    refine_exact (refined NetDEM: touching pairs whose local search gave way to the
+    exact kernel; None without refinement)."""
 
     record: Any
     wall_s: float
     steps: int
     steps_per_s: float
     fallbacks: int | None = None
+    refine_exact: int | None = None
 
 
 def timed_run(sim, duration: float, record_every: float, progress: bool = False) -> RunResult:
@@ -163,6 +166,9 @@ def timed_run(sim, duration: float, record_every: float, progress: bool = False)
         steps=steps,
         steps_per_s=steps / wall if wall > 0 else float("nan"),
         fallbacks=getattr(resolver, "fallback_count", None),
+        refine_exact=getattr(resolver, "refine_exact_count", None)
+        if getattr(resolver, "refine", False)
+        else None,
     )
 
 
@@ -175,6 +181,8 @@ def run_info(result: RunResult) -> dict[str, Any]:
     }
     if result.fallbacks is not None:
         info["netdem_fallbacks"] = int(result.fallbacks)
+    if result.refine_exact is not None:
+        info["netdem_refine_exact"] = int(result.refine_exact)
     return info
 
 

@@ -647,6 +647,19 @@ def _from_unit(px, py, cx, cy, cs, sn, size):
     return cx + size * (cs * px - sn * py), cy + size * (sn * px + cs * py)
 
 
+@numba.njit(cache=True, inline="always")
+def _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2):
+    """xf = (Tx, Ty, S cos, S sin) of the map q = T + S p from particle 1's unit frame
+    (centroid at the world-local origin, rotation (c1, n1)) to particle 2's (centroid
+    (x2, y2)): q = Rot(-th2)(D1 Rot(th1) p + (O1 - O2)) / D2."""
+    cd, sd = c2 * c1 + n2 * n1, c2 * n1 - n2 * c1  # cos, sin of th1 - th2
+    s12 = size1 / size2
+    xf = np.empty(4)
+    xf[0], xf[1] = _to_unit(0.0, 0.0, x2, y2, c2, n2, size2)
+    xf[2], xf[3] = s12 * cd, s12 * sd
+    return xf
+
+
 @numba.njit(cache=True)
 def _walk_boundary(sa, sb, xf, scale, known, nknown, roots, cross, ncross):
     """Walk sa's boundary against sb's gauge; append crossings (sa unit frame) to cross.
@@ -926,12 +939,9 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known, regi
             return
     f1 = np.array([0.0, 0.0, c1, n1, size1])
     f2 = np.array([x2, y2, c2, n2, size2])
-    # transform unit1 -> unit2: q = Rot(-th2)(D1 Rot(th1) p + (O1 - O2)) / D2
+    xf12 = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)
     cd, sd = c2 * c1 + n2 * n1, c2 * n1 - n2 * c1  # cos, sin of th1 - th2
     s12 = size1 / size2
-    xf12 = np.empty(4)
-    xf12[0], xf12[1] = _to_unit(0.0, 0.0, x2, y2, c2, n2, size2)
-    xf12[2], xf12[3] = s12 * cd, s12 * sd
     ncross = 0
     if s1[_KIND] == POLYGON and s2[_KIND] == POLYGON:
         nc = _polygon_crossings(s1, s2, xf12, known)
@@ -993,6 +1003,19 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, roots, cross, known, regi
             row[4], row[5] = nx, ny
 
 
+@numba.njit(cache=True, inline="always")
+def _chord(ix, iy, jx, jy, f2):
+    """(mx, my, nx, ny): midpoint M of the chord I J (world-local, origin O1; I != J) and
+    its normal, unit(J - I) rotated clockwise and signed toward particle 1:
+    n.(O1 - O2) > 0, O2 = (f2[0], f2[1])."""
+    d = np.sqrt((jx - ix) ** 2 + (jy - iy) ** 2)
+    tx, ty = (jx - ix) / d, (jy - iy) / d
+    nx, ny = ty, -tx  # tangent rotated clockwise
+    if nx * f2[0] + ny * f2[1] > 0.0:  # toward particle 1 (the origin)
+        nx, ny = -nx, -ny
+    return 0.5 * (ix + jx), 0.5 * (iy + jy), nx, ny
+
+
 @numba.njit(cache=True)
 def _region_features(s1, s2, f1, f2, cross, ncross, lab, roots):
     """Appendix A features of the crossings labelled ``lab`` (world-local, origin O1).
@@ -1013,12 +1036,7 @@ def _region_features(s1, s2, f1, f2, cross, ncross, lab, roots):
                 bi, bj, bd = i, j, d
     if bd <= 0.0:
         return False, 0.0, 0.0, 0.0, 0.0, 0.0
-    d = np.sqrt(bd)
-    tx, ty = (cross[bj, 0] - cross[bi, 0]) / d, (cross[bj, 1] - cross[bi, 1]) / d
-    nx, ny = ty, -tx  # tangent rotated clockwise
-    mx, my = 0.5 * (cross[bi, 0] + cross[bj, 0]), 0.5 * (cross[bi, 1] + cross[bj, 1])
-    if nx * f2[0] + ny * f2[1] > 0.0:  # toward particle 1 (the origin): n.(O1 - O2) > 0
-        nx, ny = -nx, -ny
+    mx, my, nx, ny = _chord(cross[bi, 0], cross[bi, 1], cross[bj, 0], cross[bj, 1], f2)
     ax, ay = _line_hit(s1, s2, f1, f2, mx, my, nx, ny, -1.0, roots)
     bx, by = _line_hit(s2, s1, f2, f1, mx, my, nx, ny, 1.0, roots)
     return True, np.sqrt((ax - bx) ** 2 + (ay - by) ** 2), mx, my, nx, ny

@@ -7,7 +7,8 @@ Both resolvers are timed on the same candidate pairs
 and ContactBatch construction to both), best of ``repeats`` rounds that call
 the two in turn, after a warm-up round (numba compile excluded), with the
 same number of numba threads (NetDEM runs its blocks on that many Python
-threads). Status agreement is measured through the public methods. No torch.
+threads). Status agreement and feature errors are measured through the public
+methods. A model name ending in "+refine" times the refined resolver. No torch.
 """
 
 from __future__ import annotations
@@ -58,6 +59,28 @@ def _wall_call(cases):
     )
 
 
+def feature_errors(got, want, size: np.ndarray) -> dict:
+    """Feature errors of ``got`` against ``want`` (ContactBatch) on the pairs touching in
+    both, lengths in units of ``size`` (n,) (the smaller particle's size): mean absolute
+    errors of overlap, point (per coordinate) and normal (per component), and the fraction
+    of those pairs whose features all agree within 1e-9."""
+    both = got.touching & want.touching
+    if not np.any(both):
+        return {"overlap_mae": None, "point_mae": None, "normal_mae": None,
+                "features_within_1e-9": None}  # fmt: skip
+    scale = size[both]
+    d_overlap = np.abs(got.overlap[both] - want.overlap[both]) / scale
+    d_point = np.abs(got.point[both] - want.point[both]) / scale[:, None]
+    d_normal = np.abs(got.normal[both] - want.normal[both])
+    worst = np.maximum(d_overlap, np.maximum(d_point.max(axis=1), d_normal.max(axis=1)))
+    return {
+        "overlap_mae": float(d_overlap.mean()),
+        "point_mae": float(d_point.mean()),
+        "normal_mae": float(d_normal.mean()),
+        "features_within_1e-9": float(np.mean(worst <= 1e-9)),
+    }
+
+
 def benchmark_rows(
     models: tuple[str, ...] = ("ellipse-0.5", "grain-1"),
     n_pairs: int = 100_000,
@@ -83,12 +106,14 @@ def benchmark_rows(
         shape = net.model.shape
         geo = GeometricResolver(shape)
         rng = np.random.default_rng(seed)
-        calls = {
-            "pair": _pair_call(sample_pair_cases(shape, shape, n_pairs, rng)),
-            "wall": _wall_call(sample_wall_cases(shape, n_pairs, rng)),
-        }
+        pairs = sample_pair_cases(shape, shape, n_pairs, rng)
+        walls = sample_wall_cases(shape, n_pairs, rng)
+        calls = {"pair": _pair_call(pairs), "wall": _wall_call(walls)}
+        calls_sizes = {"pair": np.minimum(pairs[0], pairs[2]), "wall": walls[0]}
         for kind, (public, call) in calls.items():
-            agree = float(np.mean(public(net).touching == public(geo).touching))
+            got, want = public(net), public(geo)
+            agree = float(np.mean(got.touching == want.touching))
+            accuracy = feature_errors(got, want, calls_sizes[kind])
             for n_threads in threads:
                 numba.set_num_threads(n_threads)
                 net.reset_counts()
@@ -96,6 +121,7 @@ def benchmark_rows(
                     [lambda c=call, r=geo: c(r), lambda c=call, r=net: c(r)], repeats
                 )
                 fallbacks = net.fallback_count / ((repeats + 1) * n_pairs)
+                refine_exact = net.refine_exact_count / ((repeats + 1) * n_pairs)
                 rows.append(
                     {
                         "model": name,
@@ -108,6 +134,9 @@ def benchmark_rows(
                         "speedup": t_geo / t_net,
                         "status_agreement": agree,
                         "fallback_fraction": fallbacks,
+                        **accuracy,
+                        "refine": net.refine,
+                        "refine_exact_fraction": refine_exact if net.refine else None,
                         "dtype": str(net.model.dtype),
                     }
                 )

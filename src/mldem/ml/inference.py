@@ -36,13 +36,14 @@ import numba
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import ContactBatch, GeometricResolver
+from ..geometry import ContactBatch, GeometricResolver, _seeded_kernels
 from ..geometry.records import OUT_WIDTH
 from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Shape
 from . import _net_kernels, export, features, wall_table
 
 _RANGE_TOL = 1e-9  # relative slack on the trained ranges
+REFINE_SUFFIX = "+refine"  # model-name suffix that loads a NetworkResolver with refine=True
 BLOCK_ROWS = 2048  # cases per pass through the nets: activations stay in cache
 
 
@@ -250,9 +251,22 @@ class NetworkResolver:
     alpha, d_o)`` return a Contact / None for scalar input, a ContactBatch for
     arrays. ``fallback_count`` counts pairs resolved exactly because they fell
     outside the trained ranges; ``strict=True`` raises InputError instead.
+
+    ``refine=True``: the nets decide the status and give the contact point; the
+    features of every pair they call touching are then computed by the exact
+    geometry, searched locally from that point (``geometry._seeded_kernels``),
+    or by the exact kernel where the local search cannot start or finish;
+    ``refine_exact_count`` counts those. A pair the nets wrongly call touching
+    thus comes out apart; one they wrongly call apart stays apart.
     """
 
-    def __init__(self, model: NetworkModel, strict: bool = False, shape: Shape | None = None):
+    def __init__(
+        self,
+        model: NetworkModel,
+        strict: bool = False,
+        shape: Shape | None = None,
+        refine: bool = False,
+    ):
         if shape is not None and shape != model.shape:
             raise InputError(
                 f"model {model.manifest.get('name')!r} was trained for {model.shape!r} "
@@ -261,8 +275,10 @@ class NetworkResolver:
         self.model = model
         self.strict = bool(strict)
         self.shapes: tuple[Shape, Shape] = (model.shape, model.shape)
+        self.refine = bool(refine)
         self.fallback_count = 0
         self.evaluated_count = 0
+        self.refine_exact_count = 0
         self._geo = GeometricResolver(model.shape)
 
     @classmethod
@@ -272,12 +288,22 @@ class NetworkResolver:
         strict: bool = False,
         shape: Shape | None = None,
         dtype=np.float32,
+        refine: bool = False,
     ) -> NetworkResolver:
-        """Load a model directory or shipped model; ``shape`` (optional) must match the model's."""
-        return cls(NetworkModel.load(resolve_model_path(path_or_name), dtype), strict, shape)
+        """Load a model directory or shipped model; ``shape`` (optional) must match the model's.
+
+        A name or path ending in ``+refine`` (e.g. "grain-1-gap+refine") loads the model
+        with ``refine=True``, so that every option that takes a model name can ask for it.
+        """
+        spec = str(path_or_name)
+        if spec.endswith(REFINE_SUFFIX) and not Path(spec).is_dir():
+            path_or_name, refine = spec[: -len(REFINE_SUFFIX)], True
+        model = NetworkModel.load(resolve_model_path(path_or_name), dtype)
+        return cls(model, strict, shape, refine)
 
     def __repr__(self) -> str:
-        return f"NetworkResolver({self.model.manifest.get('name')!r}, {self.model.shape!r})"
+        extra = ", refine=True" if self.refine else ""
+        return f"NetworkResolver({self.model.manifest.get('name')!r}, {self.model.shape!r}{extra})"
 
     def for_pair(self, shape1: Shape, shape2: Shape) -> NetworkResolver:
         """This resolver when both shapes are the model's; InputError otherwise."""
@@ -291,6 +317,7 @@ class NetworkResolver:
     def reset_counts(self) -> None:
         self.fallback_count = 0
         self.evaluated_count = 0
+        self.refine_exact_count = 0
 
     def _fallback(self, mask: np.ndarray, what: str) -> None:
         n = int(mask.sum())
@@ -324,17 +351,21 @@ class NetworkResolver:
         """
         m = self.model
         nets, settings = m.nets["pp"], m.pp_prepare_settings
+        packed = self._geo._packed
 
         def block(sl, x, code):
             args = (size1[sl], pose1[sl], size2[sl], pose2[sl])
             _net_kernels.pp_prepare(*args, *settings, x, code)
             o = out[sl]
             rows, y, evaluated = _nets_on_block(nets, x, code, o)
+            exact = 0
             if len(rows):
                 _net_kernels.pp_finish(
                     *args, rows, y, nets.out_lo, nets.out_half_span, m.chord_rule, o
                 )
-            return evaluated
+                if self.refine:
+                    exact = _seeded_kernels.refine_rows(*packed, *args, rows, o)
+            return evaluated, exact
 
         j = self._run_blocks(len(size1), m.n_inputs["pp"], block, "particle-particle pairs")
         if len(j):
@@ -360,7 +391,7 @@ class NetworkResolver:
             rows, y, evaluated = _nets_on_block(nets, x, code, o)
             if len(rows):
                 _net_kernels.pw_finish(*args, rows, y, nets.out_lo, nets.out_half_span, o)
-            return evaluated
+            return evaluated, 0
 
         j = self._run_blocks(len(size), self.model.n_inputs["pw"], block, "particle-wall pairs")
         if len(j):
@@ -370,18 +401,20 @@ class NetworkResolver:
 
     def _run_blocks(self, n: int, n_in: int, block, what: str) -> np.ndarray:
         """Run ``block(slice, x, code)`` over blocks of BLOCK_ROWS cases, on all numba threads
-        when there are several blocks (the kernels and numpy release the GIL); count the
-        evaluated and fallback cases; return the fallback rows."""
+        when there are several blocks (the kernels and numpy release the GIL); a block
+        returns (cases evaluated, refined rows that needed the exact kernel). Count those
+        and the fallback cases; return the fallback rows."""
         x = np.empty((n, n_in), dtype=self.model.dtype)
         code = np.empty(n, dtype=np.int8)
         slices = [slice(i, min(i + BLOCK_ROWS, n)) for i in range(0, n, BLOCK_ROWS)]
         work = [(sl, x[sl], code[sl]) for sl in slices]
         threads = numba.get_num_threads()
         if len(work) > 1 and threads > 1:
-            evaluated = list(_pool(threads).map(lambda w: block(*w), work))
+            counts = list(_pool(threads).map(lambda w: block(*w), work))
         else:
-            evaluated = [block(*w) for w in work]
-        self.evaluated_count += sum(evaluated)
+            counts = [block(*w) for w in work]
+        self.evaluated_count += sum(c[0] for c in counts)
+        self.refine_exact_count += sum(c[1] for c in counts)
         fallback = code == _net_kernels.FALLBACK
         self._fallback(fallback, what)
         return np.flatnonzero(fallback)

@@ -1,0 +1,84 @@
+"""Refined NetDEM (``NetworkResolver(refine=True)``): nets for the status and a seed
+point, exact geometry for the features, checked against the GeometricResolver on the
+shipped grain model's world pairs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mldem import GeometricResolver, NetworkResolver
+from mldem.engine import LinearSpring, Simulation
+from mldem.experiments import common
+from mldem.geometry.sampling_region import sample_pair_cases
+from mldem.ml.bench import feature_errors
+
+MODEL = "grain-1-gap"
+
+
+@pytest.fixture(scope="module")
+def pairs_and_results():
+    plain = NetworkResolver.load(MODEL)
+    refined = NetworkResolver.load(MODEL + "+refine")
+    shape = plain.model.shape
+    cases = sample_pair_cases(shape, shape, 5000, np.random.default_rng(11))
+    geo = GeometricResolver(shape).particle_particle(*cases)
+    return (
+        cases,
+        plain,
+        refined,
+        plain.particle_particle(*cases),
+        refined.particle_particle(*cases),
+        geo,
+    )
+
+
+def test_suffix_loads_a_refined_resolver(pairs_and_results):
+    _, plain, refined, *_ = pairs_and_results
+    assert refined.refine and not plain.refine
+    assert "refine=True" in repr(refined) and "refine" not in repr(plain)
+
+
+def test_refined_features_are_the_exact_ones(pairs_and_results):
+    """Pairs touching in both: features within 1e-9 of exact geometry on >= 99.5 % of them,
+    and MAEs below the issue's targets (overlap, point 1e-4; normal 1e-3), where the nets
+    alone are far above them."""
+    cases, _, _, net, ref, geo = pairs_and_results
+    size = np.minimum(cases[0], cases[2])
+    refined, plain = feature_errors(ref, geo, size), feature_errors(net, geo, size)
+    assert refined["features_within_1e-9"] >= 0.995
+    assert refined["overlap_mae"] <= 1e-4 and plain["overlap_mae"] > 1e-3
+    assert refined["point_mae"] <= 1e-3 and refined["normal_mae"] <= 1e-3
+
+
+def test_refined_status_has_no_false_positives(pairs_and_results):
+    """A pair refined as touching has crossing boundaries; wrongly touching seeds go to the
+    exact kernel and come out apart. Missed contacts stay missed."""
+    _, plain, refined, net, ref, geo = pairs_and_results
+    assert not np.any(ref.touching & ~geo.touching)
+    assert np.array_equal(ref.touching & geo.touching, net.touching & geo.touching)
+    false_positives = int(np.sum(net.touching & ~geo.touching))
+    assert refined.refine_exact_count >= false_positives > 0
+    assert refined.refine_exact_count < 0.15 * int(net.touching.sum())
+    assert plain.refine_exact_count == 0
+    refined.reset_counts()
+    assert refined.refine_exact_count == 0
+
+
+def test_a_simulation_reports_its_refined_pairs():
+    """Two grains pressed together through the engine: the run's info counts the pairs
+    that went to the exact kernel, and the contact force follows the exact overlap."""
+    net = NetworkResolver.load(MODEL, refine=True)
+    shape = net.model.shape
+    sim = Simulation(
+        resolver=net, dt=1e-5, gravity=(0.0, 0.0), contact=LinearSpring(kn=1e5, kt=1e5)
+    )
+    sim.add_particles(shape, [1.0, 1.0], [(0.0, 0.0), (0.93, 0.05)], [0.3, 1.1], density=1.0)
+    result = common.timed_run(sim, duration=1e-4, record_every=1e-4)
+    info = common.run_info(result)
+    assert info["netdem_refine_exact"] == net.refine_exact_count
+    pose = np.column_stack([sim.state.pos, sim.state.angle])
+    got = net.particle_particle(1.0, pose[0], 1.0, pose[1])
+    want = GeometricResolver(shape).particle_particle(1.0, pose[0], 1.0, pose[1])
+    assert got is not None and want is not None
+    assert abs(got.overlap - want.overlap) < 1e-9

@@ -9,6 +9,7 @@ import pytest
 
 from mldem import GeometricResolver, NetworkResolver
 from mldem.engine import LinearSpring, Simulation
+from mldem.errors import InputError
 from mldem.experiments import common
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.ml.bench import feature_errors
@@ -58,11 +59,12 @@ def test_refined_status_has_no_false_positives(pairs_and_results):
     assert not np.any(ref.touching & ~geo.touching)
     assert np.array_equal(ref.touching & geo.touching, net.touching & geo.touching)
     false_positives = int(np.sum(net.touching & ~geo.touching))
+    assert refined.refined_count == int(net.touching.sum())
     assert refined.refine_exact_count >= false_positives > 0
     assert refined.refine_exact_count < 0.15 * int(net.touching.sum())
     assert plain.refine_exact_count == 0
     refined.reset_counts()
-    assert refined.refine_exact_count == 0
+    assert refined.refine_exact_count == 0 and refined.refined_count == 0
 
 
 def test_a_simulation_reports_its_refined_pairs():
@@ -77,8 +79,30 @@ def test_a_simulation_reports_its_refined_pairs():
     result = common.timed_run(sim, duration=1e-4, record_every=1e-4)
     info = common.run_info(result)
     assert info["netdem_refine_exact"] == net.refine_exact_count
+    assert info["netdem_refined"] == net.refined_count > 0
     pose = np.column_stack([sim.state.pos, sim.state.angle])
     got = net.particle_particle(1.0, pose[0], 1.0, pose[1])
     want = GeometricResolver(shape).particle_particle(1.0, pose[0], 1.0, pose[1])
     assert got is not None and want is not None
     assert abs(got.overlap - want.overlap) < 1e-9
+
+
+def test_exact_band_makes_the_status_exact(pairs_and_results):
+    """With exact_band the pairs no rule decides and the classifier calls apart get the
+    exact kernel: no contact is missed, and those pairs are counted."""
+    cases, *_, geo = pairs_and_results
+    refined = NetworkResolver.load(MODEL + "+refine")
+    both = NetworkResolver.load(MODEL + "+refine+exact-band")
+    assert both.refine and both.exact_band
+    refined.particle_particle(*cases)
+    got = both.particle_particle(*cases)
+    assert np.array_equal(got.touching, geo.touching)
+    assert both.refined_count > refined.refined_count
+    assert both.refine_exact_count > refined.refine_exact_count
+    size = np.minimum(cases[0], cases[2])
+    assert feature_errors(got, geo, size)["features_within_1e-9"] >= 0.995
+
+
+def test_exact_band_needs_a_model_with_rules():
+    with pytest.raises(InputError, match="centre-line rules"):
+        NetworkResolver.load("grain-1+exact-band")

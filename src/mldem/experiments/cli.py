@@ -27,7 +27,9 @@ ModelOpt = Annotated[
     str,
     typer.Option(
         help="NetDEM model: shipped name or directory; append +refine for exact features "
-        "searched from the nets' contact point (e.g. grain-1-gap+refine)"
+        "searched from the nets' contact point, +exact-band (-gap models) for exact "
+        "geometry on the pairs no rule decides and the classifier calls apart "
+        "(e.g. grain-1-gap+refine+exact-band)"
     ),
 ]
 

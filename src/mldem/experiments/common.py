@@ -138,15 +138,21 @@ def single_thread() -> Iterator[None]:
 class RunResult:
     """One timed run: record (mldem Record), wall_s (s), steps, steps_per_s,
     fallbacks (NetDEM pairs resolved exactly because outside the trained ranges),
-    refine_exact (refined NetDEM: touching pairs whose local search gave way to the
-    exact kernel; None without refinement)."""
+    refined, refine_exact (NetDEM with refine or exact_band: the pairs given exact
+    features, and how many of them needed the exact kernel; None without)."""
 
     record: Any
     wall_s: float
     steps: int
     steps_per_s: float
     fallbacks: int | None = None
+    refined: int | None = None
     refine_exact: int | None = None
+
+
+def _refines(resolver) -> bool:
+    """Whether a resolver is a NetDEM one that gives some pairs exact features."""
+    return bool(getattr(resolver, "refine", False) or getattr(resolver, "exact_band", False))
 
 
 def timed_run(sim, duration: float, record_every: float, progress: bool = False) -> RunResult:
@@ -166,9 +172,8 @@ def timed_run(sim, duration: float, record_every: float, progress: bool = False)
         steps=steps,
         steps_per_s=steps / wall if wall > 0 else float("nan"),
         fallbacks=getattr(resolver, "fallback_count", None),
-        refine_exact=getattr(resolver, "refine_exact_count", None)
-        if getattr(resolver, "refine", False)
-        else None,
+        refined=resolver.refined_count if _refines(resolver) else None,
+        refine_exact=resolver.refine_exact_count if _refines(resolver) else None,
     )
 
 
@@ -181,7 +186,8 @@ def run_info(result: RunResult) -> dict[str, Any]:
     }
     if result.fallbacks is not None:
         info["netdem_fallbacks"] = int(result.fallbacks)
-    if result.refine_exact is not None:
+    if result.refined is not None:
+        info["netdem_refined"] = int(result.refined)
         info["netdem_refine_exact"] = int(result.refine_exact)
     return info
 

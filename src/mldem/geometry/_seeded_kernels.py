@@ -196,3 +196,14 @@ def refine_rows(s1, s2, size1, pose1, size2, pose2, rows, out):
             )
             exact += 1
     return exact
+
+
+@numba.njit(cache=True, nogil=True)
+def exact_rows(s1, s2, size1, pose1, size2, pose2, rows, out):
+    """The exact kernel's features for the rows ``rows`` of out (n, 6)."""
+    roots = np.empty(2 * _MAX_CROSS)
+    cross = np.empty((2 * _MAX_CROSS, _CROSS_W))
+    known = np.empty((_MAX_CROSS, 2))
+    for j in range(len(rows)):
+        i = rows[j]
+        _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots, cross, known, True)

@@ -8,7 +8,8 @@ and ContactBatch construction to both), best of ``repeats`` rounds that call
 the two in turn, after a warm-up round (numba compile excluded), with the
 same number of numba threads (NetDEM runs its blocks on that many Python
 threads). Status agreement and feature errors are measured through the public
-methods. A model name ending in "+refine" times the refined resolver. No torch.
+methods. A model name ending in "+refine" (and/or "+exact-band") times the resolver
+with those options. No torch.
 """
 
 from __future__ import annotations
@@ -121,7 +122,7 @@ def benchmark_rows(
                     [lambda c=call, r=geo: c(r), lambda c=call, r=net: c(r)], repeats
                 )
                 fallbacks = net.fallback_count / ((repeats + 1) * n_pairs)
-                refine_exact = net.refine_exact_count / ((repeats + 1) * n_pairs)
+                refine_exact = net.refine_exact_count / max(net.refined_count, 1)
                 rows.append(
                     {
                         "model": name,
@@ -136,7 +137,10 @@ def benchmark_rows(
                         "fallback_fraction": fallbacks,
                         **accuracy,
                         "refine": net.refine,
-                        "refine_exact_fraction": refine_exact if net.refine else None,
+                        "exact_band": net.exact_band,
+                        "refine_exact_fraction": (
+                            refine_exact if net.refine or net.exact_band else None
+                        ),
                         "dtype": str(net.model.dtype),
                     }
                 )

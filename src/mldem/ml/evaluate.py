@@ -3,8 +3,10 @@
 Metrics follow the paper: status accuracy is the share of samples whose
 contact status is predicted correctly; feature MAEs are taken over samples
 that are touching and predicted touching, in the standardized frame (object of
-unit size). Fig. 9 (accuracy vs training-set size) retrains the particle-wall
-classifier on subsets and needs torch; everything else is numpy + matplotlib.
+unit size). ``pp_refined`` scores the refined resolver (exact features searched
+from the nets' contact point) the same way. Fig. 9 (accuracy vs training-set
+size) retrains the particle-wall classifier on subsets and needs torch;
+everything else is numpy + matplotlib.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import export, features
-from .inference import NetworkModel
+from .inference import NetworkModel, NetworkResolver
 from .sampling import Dataset, SamplingConfig, make_dataset
 
 
@@ -68,6 +70,22 @@ def compute_metrics(model: NetworkModel, dataset: Dataset) -> dict:
             if kind == "pp" and model.centre_line_tables is not None:
                 out[kind][part].update(_rule_metrics(model, raw, s, ps))
     return out
+
+
+def refined_metrics(model: NetworkModel, dataset: Dataset, part: str = "test") -> dict:
+    """pp metrics of the refined resolver (``NetworkResolver(refine=True)``: the nets'
+    status, exact features searched from their contact point) on one split, in the
+    standardized frame, plus the share of the refined pairs (those the nets call touching)
+    that needed the exact kernel."""
+    raw, status, targets = dataset.split("pp", part)
+    resolver = NetworkResolver(model, refine=True)
+    got = resolver.particle_particle(1.0, np.zeros(3), raw[:, 0], raw[:, 1:4])
+    predicted = np.column_stack([got.point, got.overlap, got.normal])
+    m = split_metrics(status.astype(bool), targets, got.touching, predicted, "pp")
+    m["refine_exact_percent"] = float(
+        100.0 * resolver.refine_exact_count / max(resolver.refined_count, 1)
+    )
+    return {part: m}
 
 
 def _rule_metrics(model: NetworkModel, raw, status, pstatus) -> dict:
@@ -248,6 +266,7 @@ def evaluate_model(
     out.mkdir(parents=True, exist_ok=True)
     dataset = dataset_for(model, data, progress)
     metrics = compute_metrics(model, dataset)
+    metrics["pp_refined"] = refined_metrics(model, dataset)
     metrics["dtype"] = "float32"
     if figures:
         fig_parity(model, dataset, out)

@@ -43,7 +43,8 @@ from ..shapes import Shape
 from . import _net_kernels, export, features, wall_table
 
 _RANGE_TOL = 1e-9  # relative slack on the trained ranges
-REFINE_SUFFIX = "+refine"  # model-name suffix that loads a NetworkResolver with refine=True
+# model-name suffixes that load a NetworkResolver with refine=True / exact_band=True
+OPTION_SUFFIXES = {"+refine": "refine", "+exact-band": "exact_band"}
 BLOCK_ROWS = 2048  # cases per pass through the nets: activations stay in cache
 
 
@@ -256,8 +257,14 @@ class NetworkResolver:
     features of every pair they call touching are then computed by the exact
     geometry, searched locally from that point (``geometry._seeded_kernels``),
     or by the exact kernel where the local search cannot start or finish;
-    ``refine_exact_count`` counts those. A pair the nets wrongly call touching
+    ``refined_count`` counts the refined pairs, ``refine_exact_count`` those of
+    them that needed the exact kernel. A pair the nets wrongly call touching
     thus comes out apart; one they wrongly call apart stays apart.
+
+    ``exact_band=True`` (models with centre-line rules only): the pairs that no
+    rule decides and that the classifier calls apart get the exact kernel too
+    (counted in both counts), so that no contact is missed: with the rules'
+    exact decisions, the status is then exact for every pair.
     """
 
     def __init__(
@@ -266,7 +273,14 @@ class NetworkResolver:
         strict: bool = False,
         shape: Shape | None = None,
         refine: bool = False,
+        exact_band: bool = False,
     ):
+        if exact_band and model.centre_line_tables is None:
+            raise InputError(
+                f"exact_band needs a model with centre-line rules (the -gap models); "
+                f"{model.manifest.get('name')!r} has the paper's inputs, for which every "
+                "candidate pair is left to the classifier"
+            )
         if shape is not None and shape != model.shape:
             raise InputError(
                 f"model {model.manifest.get('name')!r} was trained for {model.shape!r} "
@@ -276,8 +290,10 @@ class NetworkResolver:
         self.strict = bool(strict)
         self.shapes: tuple[Shape, Shape] = (model.shape, model.shape)
         self.refine = bool(refine)
+        self.exact_band = bool(exact_band)
         self.fallback_count = 0
         self.evaluated_count = 0
+        self.refined_count = 0
         self.refine_exact_count = 0
         self._geo = GeometricResolver(model.shape)
 
@@ -289,20 +305,25 @@ class NetworkResolver:
         shape: Shape | None = None,
         dtype=np.float32,
         refine: bool = False,
+        exact_band: bool = False,
     ) -> NetworkResolver:
         """Load a model directory or shipped model; ``shape`` (optional) must match the model's.
 
-        A name or path ending in ``+refine`` (e.g. "grain-1-gap+refine") loads the model
-        with ``refine=True``, so that every option that takes a model name can ask for it.
+        A name or path ending in ``+refine`` and/or ``+exact-band`` (e.g.
+        "grain-1-gap+refine+exact-band") sets those options, so that every option that
+        takes a model name can ask for them.
         """
-        spec = str(path_or_name)
-        if spec.endswith(REFINE_SUFFIX) and not Path(spec).is_dir():
-            path_or_name, refine = spec[: -len(REFINE_SUFFIX)], True
-        model = NetworkModel.load(resolve_model_path(path_or_name), dtype)
-        return cls(model, strict, shape, refine)
+        spec, options = str(path_or_name), {"refine": refine, "exact_band": exact_band}
+        while not Path(spec).is_dir():
+            suffix = next((x for x in OPTION_SUFFIXES if spec.endswith(x)), None)
+            if suffix is None:
+                break
+            spec, options[OPTION_SUFFIXES[suffix]] = spec[: -len(suffix)], True
+        model = NetworkModel.load(resolve_model_path(spec), dtype)
+        return cls(model, strict, shape, **options)
 
     def __repr__(self) -> str:
-        extra = ", refine=True" if self.refine else ""
+        extra = "".join(f", {o}=True" for o in ("refine", "exact_band") if getattr(self, o))
         return f"NetworkResolver({self.model.manifest.get('name')!r}, {self.model.shape!r}{extra})"
 
     def for_pair(self, shape1: Shape, shape2: Shape) -> NetworkResolver:
@@ -317,6 +338,7 @@ class NetworkResolver:
     def reset_counts(self) -> None:
         self.fallback_count = 0
         self.evaluated_count = 0
+        self.refined_count = 0
         self.refine_exact_count = 0
 
     def _fallback(self, mask: np.ndarray, what: str) -> None:
@@ -357,15 +379,20 @@ class NetworkResolver:
             args = (size1[sl], pose1[sl], size2[sl], pose2[sl])
             _net_kernels.pp_prepare(*args, *settings, x, code)
             o = out[sl]
-            rows, y, evaluated = _nets_on_block(nets, x, code, o)
-            exact = 0
+            rows, y, evaluated, band_apart = _nets_on_block(nets, x, code, o)
+            refined = exact = 0
             if len(rows):
                 _net_kernels.pp_finish(
                     *args, rows, y, nets.out_lo, nets.out_half_span, m.chord_rule, o
                 )
                 if self.refine:
+                    refined = len(rows)
                     exact = _seeded_kernels.refine_rows(*packed, *args, rows, o)
-            return evaluated, exact
+            if self.exact_band and len(band_apart):
+                _seeded_kernels.exact_rows(*packed, *args, band_apart, o)
+                refined += len(band_apart)
+                exact += len(band_apart)
+            return evaluated, refined, exact
 
         j = self._run_blocks(len(size1), m.n_inputs["pp"], block, "particle-particle pairs")
         if len(j):
@@ -388,10 +415,10 @@ class NetworkResolver:
                 *args, float(lo), float(hi), nets.in_lo, nets.in_gain, _RANGE_TOL, x, code
             )
             o = out[sl]
-            rows, y, evaluated = _nets_on_block(nets, x, code, o)
+            rows, y, evaluated, _ = _nets_on_block(nets, x, code, o)
             if len(rows):
                 _net_kernels.pw_finish(*args, rows, y, nets.out_lo, nets.out_half_span, o)
-            return evaluated, 0
+            return evaluated, 0, 0
 
         j = self._run_blocks(len(size), self.model.n_inputs["pw"], block, "particle-wall pairs")
         if len(j):
@@ -402,8 +429,8 @@ class NetworkResolver:
     def _run_blocks(self, n: int, n_in: int, block, what: str) -> np.ndarray:
         """Run ``block(slice, x, code)`` over blocks of BLOCK_ROWS cases, on all numba threads
         when there are several blocks (the kernels and numpy release the GIL); a block
-        returns (cases evaluated, refined rows that needed the exact kernel). Count those
-        and the fallback cases; return the fallback rows."""
+        returns (cases evaluated, rows refined, refined rows that needed the exact kernel).
+        Count those and the fallback cases; return the fallback rows."""
         x = np.empty((n, n_in), dtype=self.model.dtype)
         code = np.empty(n, dtype=np.int8)
         slices = [slice(i, min(i + BLOCK_ROWS, n)) for i in range(0, n, BLOCK_ROWS)]
@@ -414,7 +441,8 @@ class NetworkResolver:
         else:
             counts = [block(*w) for w in work]
         self.evaluated_count += sum(c[0] for c in counts)
-        self.refine_exact_count += sum(c[1] for c in counts)
+        self.refined_count += sum(c[1] for c in counts)
+        self.refine_exact_count += sum(c[2] for c in counts)
         fallback = code == _net_kernels.FALLBACK
         self._fallback(fallback, what)
         return np.flatnonzero(fallback)
@@ -422,15 +450,19 @@ class NetworkResolver:
 
 def _nets_on_block(nets: _KindNets, x: np.ndarray, code: np.ndarray, out: np.ndarray):
     """Zero ``out`` and classify the block's EVALUATE rows: (touching rows, with the rows
-    TOUCHING by rule, their scaled regressor outputs, number of rows evaluated)."""
+    TOUCHING by rule, their scaled regressor outputs, number of rows evaluated, the
+    EVALUATE rows the classifier calls apart)."""
     out[:] = 0.0
     ev = np.flatnonzero(code == _net_kernels.EVALUATE)
     touching = code == _net_kernels.TOUCHING
     n_evaluated = len(ev) + int(np.count_nonzero(touching))
+    apart = ev[:0]
     if len(ev):
-        touching[ev] = nets.touching(x[ev])
+        decision = nets.touching(x[ev])
+        touching[ev] = decision
+        apart = ev[~decision]
     rows = np.flatnonzero(touching)
-    return rows, (nets.regress(x[rows]) if len(rows) else None), n_evaluated
+    return rows, (nets.regress(x[rows]) if len(rows) else None), n_evaluated, apart
 
 
 @functools.cache

@@ -169,6 +169,7 @@ def main() -> None:
             "grain-1-gap",
             "grain-1+refine",
             "grain-1-gap+refine",
+            "grain-1-gap+refine+exact-band",
         ],
         help="NetDEM models to time against GeoDEM on the same pairs (none: skip)",
     )

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mldem.ml import NetworkModel
-from mldem.ml.evaluate import compute_metrics
+from mldem.ml.evaluate import compute_metrics, refined_metrics
 from mldem.ml.inference import resolve_model_path
 from mldem.ml.sampling import SamplingConfig, make_dataset
 
@@ -29,3 +29,23 @@ def test_shipped_model_scores_its_manifest_on_fresh_pairs(name):
         assert new["status_accuracy_percent"] >= old["status_accuracy_percent"] - 5 * sigma - 0.02
         for feature in ("overlap", "point"):
             assert new["mae"][feature] <= 1.15 * old["mae"][feature] + 1e-9, (kind, feature)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_refined_model_scores_its_manifest_on_fresh_pairs(name):
+    """The refined resolver (exact features from the nets' contact point): status as
+    above, no false contacts, overlap MAE within the issue's 1e-4 and normal MAE within
+    1e-3, point MAE within twice the manifest's. The feature MAEs come mostly from the
+    rare pairs with a second overlap region (a few dozen here), so they spread widely:
+    over six fresh samples of this size, grain-1-gap's overlap MAE ranged 0.4-1.6x and
+    its point MAE 0.5-1.2x the manifest's."""
+    model = NetworkModel.load(resolve_model_path(name), dtype=np.float32)
+    fresh = make_dataset(model.shape, SamplingConfig(n_pp=40000, n_pw=10, seed=20261216))
+    new = refined_metrics(model, fresh)["test"]
+    old = model.manifest["metrics"]["pp_refined"]["test"]
+    p = old["status_accuracy_percent"] / 100.0
+    sigma = 100.0 * math.sqrt(max(p * (1.0 - p), 1e-6) / new["n"])
+    assert new["status_accuracy_percent"] >= old["status_accuracy_percent"] - 5 * sigma - 0.02
+    assert new["false_contacts"] == 0
+    assert new["mae"]["overlap"] <= 1e-4 and new["mae"]["normal"] <= 1e-3
+    assert new["mae"]["point"] <= 2.0 * old["mae"]["point"] + 1e-9

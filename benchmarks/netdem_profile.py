@@ -12,7 +12,9 @@ one at a time, each timed as the best of ``repeats`` calls on one numba thread:
 - regressors: the stacked regressors on the touching rows;
 - block: all the net work of a block (zeroing the output rows, classifier,
   touching-row mask, regressors);
-- total: the whole call, including the frame change back to world.
+- total: the whole call, including the frame change back to world;
+- refine (models named with ``+refine``): the refinement of the pairs the nets
+  call touching, from their predicted features (``_seeded_kernels.refine_rows``).
 
 Times are ns per candidate pair of the block. The 1-minute load average is
 recorded: the machine may be shared.
@@ -28,6 +30,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from mldem.geometry import _seeded_kernels
 from mldem.geometry.records import OUT_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.ml import NetworkResolver, _net_kernels
@@ -58,7 +61,7 @@ def profile(name: str, repeats: int) -> dict:
 
     prepare()
     evaluate = np.flatnonzero(code == _net_kernels.EVALUATE)
-    rows, _, _ = _nets_on_block(nets, x, code, out)
+    rows, *_ = _nets_on_block(nets, x, code, out)
     times = {
         "prepare": _best(prepare, repeats),
         "classifier": _best(lambda: nets.touching(x[evaluate]), repeats),
@@ -66,6 +69,16 @@ def profile(name: str, repeats: int) -> dict:
         "regressors": _best(lambda: nets.regress(x[rows]), repeats),
         "total": _best(lambda: resolver.particle_particle_into(s1, p1, s2, p2, out), repeats),
     }
+    if resolver.refine:  # the refinement alone, from the plain resolver's seeds
+        plain = NetworkResolver(model)
+        seeds = np.empty_like(out)
+        plain.particle_particle_into(s1, p1, s2, p2, seeds)
+        refined = np.flatnonzero(seeds[:, 0] > 0)
+        packed = resolver._geo._packed
+        times["refine"] = _best(
+            lambda: _seeded_kernels.refine_rows(*packed, s1, p1, s2, p2, refined, seeds.copy()),
+            repeats,
+        )
     return {
         "model": name,
         "pairs": n,
@@ -79,7 +92,9 @@ def profile(name: str, repeats: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--models", nargs="+", default=["ellipse-0.5", "ellipse-0.5-gap", "grain-1", "grain-1-gap"]
+        "--models",
+        nargs="+",
+        default=["ellipse-0.5", "ellipse-0.5-gap", "grain-1", "grain-1-gap", "grain-1-gap+refine"],
     )
     parser.add_argument("--repeats", type=int, default=40)
     parser.add_argument("--out", type=Path, default=RESULTS)

@@ -381,3 +381,33 @@ def outlines_cross_all(tables, rel, x, y, theta, probes, tol, out):
         dist, phi = math.hypot(x[i], y[i]), math.atan2(y[i], x[i])
         margin = tol * (1.0 + rel[i])
         out[i] = outlines_cross(tables, x[i], y[i], dist, phi, rel[i], theta[i], probes, margin)
+
+
+# float32 tanh for the nets' hidden layers (scripts/fit_tanh.py): x P(x^2) / Q(x^2) on
+# |x| <= 9, largest error 2e-8 in exact arithmetic, 3.1e-7 in float32
+_TANH_CLAMP = np.float32(9.0)
+_TANH_P = (
+    0.9999999062605439,
+    0.1337322302615268,
+    0.0034866124737815704,
+    2.0472351446719928e-05,
+    1.318497078184322e-08,
+)  # x^1 .. x^9
+_TANH_Q = (0.46706519861921886, 0.025842094278204462, 0.0003271436195014262, 7.70296443915186e-07)
+_TP0, _TP1, _TP2, _TP3, _TP4 = (np.float32(c) for c in _TANH_P)
+_TQ1, _TQ2, _TQ3, _TQ4 = (np.float32(c) for c in _TANH_Q)  # x^2 .. x^8 (constant term 1)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+def tanh_f32(a):
+    """tanh of a C-contiguous float32 array, in place, to 3.1e-7 (numpy's float32 tanh:
+    6e-8). numpy's is SIMD only with AVX-512 (2.9 ns per element without it); this loop
+    vectorizes with AVX2 (0.6 ns), once numpy's error model drops the zero-division check
+    that keeps LLVM from vectorizing a division."""
+    flat = a.reshape(-1)
+    for i in range(flat.size):
+        x = min(max(flat[i], -_TANH_CLAMP), _TANH_CLAMP)
+        x2 = x * x
+        p = x * (_TP0 + x2 * (_TP1 + x2 * (_TP2 + x2 * (_TP3 + x2 * _TP4))))
+        q = np.float32(1.0) + x2 * (_TQ1 + x2 * (_TQ2 + x2 * (_TQ3 + x2 * _TQ4)))
+        flat[i] = min(max(p / q, np.float32(-1.0)), np.float32(1.0))

@@ -77,10 +77,19 @@ class _NetStack:
         for W, b in zip(self.W[:-1], self.b[:-1], strict=True):
             h = np.matmul(h, W)
             h += b(len(x))
-            np.tanh(h, out=h)
+            _tanh(h)
         z = np.matmul(h, self.W[-1])
         z += self.b[-1](len(x))
         return np.concatenate(list(z), axis=1) if len(z) > 1 else z[0]
+
+
+def _tanh(h: np.ndarray) -> None:
+    """tanh in place: the AVX2-vectorized kernel for float32 (about 5x faster than
+    np.tanh on hosts without AVX-512), np.tanh otherwise."""
+    if h.dtype == np.float32 and h.flags.c_contiguous:
+        _net_kernels.tanh_f32(h)
+    else:
+        np.tanh(h, out=h)
 
 
 class _BiasTile:
@@ -128,7 +137,7 @@ class _KindNets:
         for W, b in self.status_layers[:-1]:
             h = h @ W
             h += b(len(x))
-            np.tanh(h, out=h)
+            _tanh(h)
         W, b = self.status_layers[-1]
         z = h @ W
         z += b(len(x))

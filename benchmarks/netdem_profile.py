@@ -74,7 +74,7 @@ def profile(name: str, repeats: int) -> dict:
         seeds = np.empty_like(out)
         plain.particle_particle_into(s1, p1, s2, p2, seeds)
         refined = np.flatnonzero(seeds[:, 0] > 0)
-        packed = resolver._geo._packed
+        packed = resolver._geo.packed_shapes
         times["refine"] = _best(
             lambda: _seeded_kernels.refine_rows(*packed, s1, p1, s2, p2, refined, seeds.copy()),
             repeats,

@@ -102,6 +102,12 @@ class GeometricResolver:
 
         return tuple(_generic_kernels.pack_shape(s) for s in self.shapes)
 
+    @property
+    def packed_shapes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Both shapes packed for the generic kernels (``_generic_kernels.pack_shape``),
+        for kernels outside this module (NetDEM's refinement)."""
+        return self._packed
+
     def particle_particle(self, size1, pose1, size2, pose2) -> Contact | None | ContactBatch:
         """Contact between particle 1 (shape_1) and particle 2 (shape_2), sizes in metres."""
         s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)

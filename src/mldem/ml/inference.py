@@ -16,7 +16,9 @@ rule, and the classifier runs only on the others.
 A predicted overlap below zero on a touching pair is clipped to 0, and the
 predicted normal is normalized to unit length. A model whose pw method is
 "support_table" resolves walls from its support table (``wall_table``): no
-nets, no trained range, no fallback.
+nets, no trained range, no fallback. ``refine`` and ``exact_band``
+(``NetworkResolver``) replace the nets' features, and for -gap models the
+classifier's "apart", by exact geometry (``geometry._seeded_kernels``).
 
 Speed: the frame changes run in numba kernels (``_net_kernels``), the
 regressors of equal widths are evaluated together (one batched float32 matmul
@@ -382,7 +384,7 @@ class NetworkResolver:
         """
         m = self.model
         nets, settings = m.nets["pp"], m.pp_prepare_settings
-        packed = self._geo._packed
+        packed = self._geo.packed_shapes
 
         def block(sl, x, code):
             args = (size1[sl], pose1[sl], size2[sl], pose2[sl])

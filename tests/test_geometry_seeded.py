@@ -77,8 +77,9 @@ def test_grain_seeded_features_match_the_full_walk(sigma):
     assert np.array_equal(got[:, 0] > 0, touching)
     agree = _worst(got[touching], exact[touching], size[touching]) < 1e-9
     assert agree.mean() >= 0.995
-    # seeds outside particle 2 go to the exact kernel: few from exact seeds
-    assert n_exact < (0.02 if sigma == 0.0 else 0.15) * touching.sum()
+    # seeds outside particle 2, and arcs with another crossing within reach of their ends,
+    # go to the exact kernel: few from exact seeds (2.9 % here), more from perturbed ones
+    assert n_exact < (0.05 if sigma == 0.0 else 0.15) * touching.sum()
 
 
 def test_seeds_of_apart_pairs_come_out_apart():

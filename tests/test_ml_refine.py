@@ -41,15 +41,17 @@ def test_suffix_loads_a_refined_resolver(pairs_and_results):
 
 
 def test_refined_features_are_the_exact_ones(pairs_and_results):
-    """Pairs touching in both: features within 1e-9 of exact geometry on >= 99.5 % of them,
-    and MAEs below the issue's targets (overlap, point 1e-4; normal 1e-3), where the nets
-    alone are far above them."""
+    """Pairs touching in both: features within 1e-9 of exact geometry on >= 99.5 % of them
+    (100000 pairs: 99.99 %; this sample holds 3 of the rare pairs whose reported region
+    lies beyond the local search), overlap and normal MAEs below the issue's targets (1e-4,
+    1e-3) and the point MAE below 1e-3, where the nets alone are far above them."""
     cases, _, _, net, ref, geo = pairs_and_results
     size = np.minimum(cases[0], cases[2])
     refined, plain = feature_errors(ref, geo, size), feature_errors(net, geo, size)
     assert refined["features_within_1e-9"] >= 0.995
     assert refined["overlap_mae"] <= 1e-4 and plain["overlap_mae"] > 1e-3
-    assert refined["point_mae"] <= 1e-3 and refined["normal_mae"] <= 1e-3
+    assert refined["normal_mae"] <= 1e-3 and plain["normal_mae"] > 1e-2
+    assert refined["point_mae"] <= 1e-3 and plain["point_mae"] > 1e-2
 
 
 def test_refined_status_has_no_false_positives(pairs_and_results):

@@ -8,18 +8,22 @@ outlines) and marches outward on both sides until particle 2's gauge changes
 sign: steps double from the exact kernel's walk step h, are held to just past
 the secant's estimate of the crossing once the gauge rises toward zero, and
 stay within ``_CAP_STEPS`` h unless the gauge's Lipschitz bound certifies a
-longer one. Each crossing is refined by safeguarded secant steps; n and M
-follow from I1, I2 by the exact rule (``_generic_kernels._chord``), and N1, N2
-by marching along the line through M (the exact ``_line_hit`` where the first
-hit is not inside the other particle). Where the overlap region has exactly
-these two crossings the features are the exact kernel's, to the root tolerance
-(tests/test_geometry_seeded.py: all of 1420 grain pairs within 1e-9).
+longer one. Each crossing is refined by safeguarded secant steps. Beyond
+each end, boundary 1 is then walked for ``_REACH_STEPS`` h as the exact kernel
+walks it. A crossing there means that the overlap region has more crossings,
+or that a second region lies next to it, and the exact rule might report a
+wider chord or the other region, so such a pair goes to the exact kernel. n
+and M follow from I1, I2 by the exact rule (``_generic_kernels._chord``), and
+N1, N2 by marching along the line through M (the exact ``_line_hit`` where the
+first hit is not inside the other particle). Where the overlap region has
+exactly these two crossings, the features are the exact kernel's to the root
+tolerance (tests/test_geometry_seeded.py).
 
-The search is local: it can miss crossings that the exact kernel's walk finds
-(a second overlap region, an arc of boundary 1 that leaves particle 2 and
-comes back within one step). A pair whose seed is not usable (M's boundary
-point outside particle 2, no sign change within half a turn, a polygon) gets
-the exact kernel instead, and is counted.
+The search is local. It can still miss crossings that the exact kernel's walk
+finds: a second overlap region farther than the reach, or an arc of boundary
+1 that leaves particle 2 and comes back within one step. A pair whose seed is
+not usable (M's boundary point outside particle 2, no sign change within half
+a turn, a polygon) gets the exact kernel instead, and is counted.
 """
 
 from __future__ import annotations
@@ -48,11 +52,13 @@ from ._generic_kernels import (
     _point,
     _to_unit,
     _unit1_to_unit2,
+    _walk,
 )
 
 _CAP_STEPS = 8.0  # largest march step, in walk steps of boundary 1 (unless certified)
 _OVERSHOOT = 1.3  # a march step goes this far past the secant's estimate of the crossing
 _SECANT_TOL = 1e-12  # relative step at which a secant refinement stops
+_REACH_STEPS = 32.0  # walk steps checked for other crossings beyond each end of the arc
 
 
 @numba.njit(cache=True)
@@ -78,8 +84,9 @@ def _secant_root(mode, sa, sb, xf, a, ga, b, gb):
 
 @numba.njit(cache=True)
 def _arc_end(s1, s2, xf, lip, u, g, step, half):
-    """Parameter where boundary 1 leaves particle 2, marching from u (gauge g < 0) by
-    ``step`` (signed) with doubling steps; NaN when none within ``half`` of u."""
+    """(crossing, outer end of its bracket): where boundary 1 leaves particle 2, marching
+    from u (gauge g < 0) by ``step`` (signed) with doubling steps; NaN when none within
+    ``half`` of u."""
     a, ga = u, g
     h = abs(step)
     cap = h * _CAP_STEPS
@@ -87,16 +94,16 @@ def _arc_end(s1, s2, xf, lip, u, g, step, half):
     for _ in range(200):
         b = a + step
         if abs(b - u) > half:
-            return np.nan
+            return np.nan, np.nan
         gb = _eval(0, s1, s2, xf, 0, b)
         if gb > 0.0:
-            return _secant_root(0, s1, s2, xf, a, ga, b, gb)
+            return _secant_root(0, s1, s2, xf, a, ga, b, gb), b
         grow = 2.0 * abs(step)
         if gb > ga:  # rising toward the crossing: a step just past the secant's estimate
             grow = min(grow, _OVERSHOOT * abs(step) * gb / (ga - gb))
         a, ga = b, gb
         step = sgn * max(min(max(grow, h), cap), -gb / lip)
-    return np.nan
+    return np.nan, np.nan
 
 
 @numba.njit(cache=True)
@@ -133,7 +140,7 @@ def _seeded_hit(sp, so, frame_p, frame_o, mx, my, nx, ny, sg):
 
 
 @numba.njit(cache=True)
-def _seeded_one(s1, s2, size1, pose1, size2, pose2, row, roots):
+def _seeded_one(s1, s2, size1, pose1, size2, pose2, row, roots, known):
     """Exact features of one touching pair from the seed point M in ``row`` (world
     coordinates, records.py layout), written back into row. False: seed not usable."""
     kind = s1[_KIND]
@@ -155,10 +162,17 @@ def _seeded_one(s1, s2, size1, pose1, size2, pose2, row, roots):
     h = s1[_STEP]
     gauge_lip = s2[_LIP] * (size1 / size2)
     lip = gauge_lip * s1[_SPEED]
-    lo = _arc_end(s1, s2, xf, lip, u, g, -h, half)
-    hi = _arc_end(s1, s2, xf, lip, u, g, h, half)
-    if np.isnan(lo) or np.isnan(hi) or hi - lo >= 2.0 * half:
+    lo, out_lo = _arc_end(s1, s2, xf, lip, u, g, -h, half)
+    hi, out_hi = _arc_end(s1, s2, xf, lip, u, g, h, half)
+    if np.isnan(lo) or np.isnan(hi) or out_hi - out_lo >= 2.0 * half:
         return False
+    # beyond each end, boundary 1 walked as the exact kernel walks it for _REACH_STEPS h:
+    # a crossing there means a region of more crossings or a neighbouring region, which
+    # the exact rule may report instead
+    reach = _REACH_STEPS * h
+    for a, b in ((out_hi, out_hi + reach), (out_lo - reach, out_lo)):
+        if _walk(0, s1, s2, xf, 0, a, b, h, lip, gauge_lip, roots, 0, known, 0, 1) > 0:
+            return False
     px, py = _point(s1, 0, lo)
     ix, iy = _from_unit(px, py, 0.0, 0.0, c1, n1, size1)
     px, py = _point(s1, 0, hi)
@@ -190,7 +204,7 @@ def refine_rows(s1, s2, size1, pose1, size2, pose2, rows, out):
     exact = 0
     for j in range(len(rows)):
         i = rows[j]
-        if not _seeded_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots):
+        if not _seeded_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots, known):
             _pair_one(
                 s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots, cross, known, True
             )

@@ -36,7 +36,7 @@ def test_refined_model_scores_its_manifest_on_fresh_pairs(name):
     """The refined resolver (exact features from the nets' contact point): status as
     above, no false contacts, overlap MAE within the issue's 1e-4 and normal MAE within
     1e-3. The point MAE is not compared: it comes mostly from the rare pairs whose
-    reported overlap region lies beyond the local search (about 1 in 7000 touching grain
+    reported overlap region lies beyond the local search (about 1 in 3000-7000 touching grain
     pairs), of which a sample this size holds only a few, so the manifest's figure (on
     the whole test half) is the measurement."""
     model = NetworkModel.load(resolve_model_path(name), dtype=np.float32)

@@ -82,6 +82,7 @@ def test_a_simulation_reports_its_refined_pairs():
     info = common.run_info(result)
     assert info["netdem_refine_exact"] == net.refine_exact_count
     assert info["netdem_refined"] == net.refined_count > 0
+    assert "'grain-1-gap'" in info["netdem"] and "refine=True" in info["netdem"]
     pose = np.column_stack([sim.state.pos, sim.state.angle])
     got = net.particle_particle(1.0, pose[0], 1.0, pose[1])
     want = GeometricResolver(shape).particle_particle(1.0, pose[0], 1.0, pose[1])

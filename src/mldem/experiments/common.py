@@ -139,7 +139,8 @@ class RunResult:
     """One timed run: record (mldem Record), wall_s (s), steps, steps_per_s,
     fallbacks (NetDEM pairs resolved exactly because outside the trained ranges),
     refined, refine_exact (NetDEM with refine or exact_band: the pairs given exact
-    features, and how many of them needed the exact kernel; None without)."""
+    features, and how many of them needed the exact kernel; None without), netdem
+    (the NetworkResolver's repr: model, shape and options; None for GeoDEM)."""
 
     record: Any
     wall_s: float
@@ -148,6 +149,7 @@ class RunResult:
     fallbacks: int | None = None
     refined: int | None = None
     refine_exact: int | None = None
+    netdem: str | None = None
 
 
 def _refines(resolver) -> bool:
@@ -174,6 +176,7 @@ def timed_run(sim, duration: float, record_every: float, progress: bool = False)
         fallbacks=getattr(resolver, "fallback_count", None),
         refined=resolver.refined_count if _refines(resolver) else None,
         refine_exact=resolver.refine_exact_count if _refines(resolver) else None,
+        netdem=repr(resolver) if hasattr(resolver, "model") else None,
     )
 
 
@@ -186,6 +189,8 @@ def run_info(result: RunResult) -> dict[str, Any]:
     }
     if result.fallbacks is not None:
         info["netdem_fallbacks"] = int(result.fallbacks)
+    if result.netdem is not None:
+        info["netdem"] = result.netdem
     if result.refined is not None:
         info["netdem_refined"] = int(result.refined)
         info["netdem_refine_exact"] = int(result.refine_exact)

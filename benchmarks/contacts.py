@@ -165,6 +165,7 @@ def main() -> None:
         default=[
             "ellipse-0.5",
             "ellipse-0.5-gap",
+            "ellipse-0.5-gap+refine",
             "grain-1",
             "grain-1-gap",
             "grain-1+refine",

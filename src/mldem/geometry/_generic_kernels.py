@@ -1047,11 +1047,15 @@ def _chunks(n: int) -> np.ndarray:
     return np.linspace(0, n, k + 1).astype(np.int64)
 
 
+@numba.njit(cache=True, inline="always")
+def _pair_scratch():
+    """(roots, cross, known): the scratch buffers of ``_pair_one``."""
+    return np.empty(2 * _MAX_CROSS), np.empty((2 * _MAX_CROSS, _CROSS_W)), np.empty((_MAX_CROSS, 2))
+
+
 @numba.njit(cache=True)
 def _pair_rows(s1, s2, size1, pose1, size2, pose2, out, start, stop, regions):
-    roots = np.empty(2 * _MAX_CROSS)
-    cross = np.empty((2 * _MAX_CROSS, _CROSS_W))
-    known = np.empty((_MAX_CROSS, 2))
+    roots, cross, known = _pair_scratch()
     for i in range(start, stop):
         _pair_one(
             s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots, cross, known, regions

@@ -32,10 +32,8 @@ import numba
 import numpy as np
 
 from ._generic_kernels import (
-    _CROSS_W,
     _KIND,
     _LIP,
-    _MAX_CROSS,
     _N_STEPS,
     _RB,
     _SPEED,
@@ -49,6 +47,7 @@ from ._generic_kernels import (
     _gauge,
     _line_hit,
     _pair_one,
+    _pair_scratch,
     _point,
     _to_unit,
     _unit1_to_unit2,
@@ -198,9 +197,7 @@ def refine_rows(s1, s2, size1, pose1, size2, pose2, rows, out):
     """Replace the rows ``rows`` of out (n, 6), touching pairs with a predicted contact
     point, by exact features: seeded search, else the exact kernel. Returns the number of
     rows that needed the exact kernel. s1, s2 from ``_generic_kernels.pack_shape``."""
-    roots = np.empty(2 * _MAX_CROSS)
-    cross = np.empty((2 * _MAX_CROSS, _CROSS_W))
-    known = np.empty((_MAX_CROSS, 2))
+    roots, cross, known = _pair_scratch()
     exact = 0
     for j in range(len(rows)):
         i = rows[j]
@@ -215,9 +212,7 @@ def refine_rows(s1, s2, size1, pose1, size2, pose2, rows, out):
 @numba.njit(cache=True, nogil=True)
 def exact_rows(s1, s2, size1, pose1, size2, pose2, rows, out):
     """The exact kernel's features for the rows ``rows`` of out (n, 6)."""
-    roots = np.empty(2 * _MAX_CROSS)
-    cross = np.empty((2 * _MAX_CROSS, _CROSS_W))
-    known = np.empty((_MAX_CROSS, 2))
+    roots, cross, known = _pair_scratch()
     for j in range(len(rows)):
         i = rows[j]
         _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], roots, cross, known, True)

@@ -64,9 +64,9 @@ def profile(name: str, repeats: int) -> dict:
     rows, *_ = _nets_on_block(nets, x, code, out)
     times = {
         "prepare": _best(prepare, repeats),
-        "classifier": _best(lambda: nets.touching(x[evaluate]), repeats),
+        "classifier": _best(lambda: nets.touching(x, evaluate), repeats),
         "block": _best(lambda: _nets_on_block(nets, x, code, out), repeats),
-        "regressors": _best(lambda: nets.regress(x[rows]), repeats),
+        "regressors": _best(lambda: nets.regress(x, rows), repeats),
         "total": _best(lambda: resolver.particle_particle_into(s1, p1, s2, p2, out), repeats),
     }
     if resolver.refine:  # the refinement alone, from the plain resolver's seeds

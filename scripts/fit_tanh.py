@@ -1,4 +1,4 @@
-"""Coefficients of NetDEM's float32 tanh (``ml._net_kernels.tanh_f32``).
+"""Coefficients of NetDEM's float32 tanh (``ml._mlp_kernels.tanh_f32``).
 
 tanh(x) ~ x P(x^2) / Q(x^2) on [0, CLAMP] (odd, so on [-CLAMP, CLAMP]), P of
 degree 4 and Q of degree 4 with Q(0) = 1, fitted by linearized least squares

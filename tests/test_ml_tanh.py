@@ -1,30 +1,18 @@
-"""NetDEM's float32 tanh (``_net_kernels.tanh_f32``) against numpy's float64 tanh."""
+"""NetDEM's float32 tanh (``_mlp_kernels.tanh_f32``) against numpy's float64 tanh."""
 
 import numpy as np
 
-from mldem.ml import _net_kernels
-from mldem.ml.inference import _tanh
+from mldem.ml import _mlp_kernels
 
 
 def test_float32_tanh_is_within_a_few_ulps_everywhere():
     x = np.linspace(-30.0, 30.0, 1_200_001).astype(np.float32)
     got = x.copy()
-    _net_kernels.tanh_f32(got)
+    _mlp_kernels.tanh_f32(got)
     want = np.tanh(x.astype(np.float64))
     assert np.abs(got - want).max() <= 4e-7
     np.testing.assert_array_equal(got[::-1], -got)  # odd
     assert np.all(np.abs(got) <= 1.0)
-
-
-def test_nets_use_it_for_float32_and_numpy_otherwise():
-    rng = np.random.default_rng(0)
-    h32 = rng.normal(0.0, 3.0, (3, 50, 15)).astype(np.float32)
-    h64 = h32.astype(np.float64)
-    want = np.tanh(h64)
-    _tanh(h32)
-    _tanh(h64)
-    assert h32.dtype == np.float32 and np.abs(h32 - want).max() <= 4e-7
-    np.testing.assert_array_equal(h64, want)
 
 
 def test_coefficients_come_from_the_fit_script():
@@ -37,6 +25,6 @@ def test_coefficients_come_from_the_fit_script():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     p, q, worst = module.fit()
-    np.testing.assert_allclose(p, _net_kernels._TANH_P, rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(q[1:], _net_kernels._TANH_Q, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(p, _mlp_kernels._TANH_P, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(q[1:], _mlp_kernels._TANH_Q, rtol=1e-9, atol=1e-15)
     assert worst < 3e-8

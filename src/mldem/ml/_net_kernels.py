@@ -22,6 +22,8 @@ import math
 import numba
 import numpy as np
 
+from ._sincos import sincos
+
 APART, EVALUATE, FALLBACK, TOUCHING = 0, 1, 2, 3
 _TWO_PI = 2.0 * math.pi
 
@@ -97,7 +99,7 @@ def pp_prepare(
             if hull_gap > 0.0:
                 code[i] = APART
                 continue
-        c, s = math.cos(oa), math.sin(oa)
+        s, c = sincos(oa)
         xs = (c * dx + s * dy) / os
         ys = (-s * dx + c * dy) / os
         if use_gaps:
@@ -122,8 +124,9 @@ def pp_prepare(
         _scale_into(x, i, 0, rel, lo, gain)
         _scale_into(x, i, 1, xs, lo, gain)
         _scale_into(x, i, 2, ys, lo, gain)
-        _scale_into(x, i, 3, math.cos(theta), lo, gain)
-        _scale_into(x, i, 4, math.sin(theta), lo, gain)
+        sin_theta, cos_theta = sincos(theta)
+        _scale_into(x, i, 3, cos_theta, lo, gain)
+        _scale_into(x, i, 4, sin_theta, lo, gain)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
@@ -135,9 +138,9 @@ def pp_finish(s1, p1, s2, p2, rows, y, out_lo, out_half_span, chord_rule, out):
     (legacy "chord" models). The normal is normalized, a negative overlap
     clipped to 0; the record's normal points toward world particle 1.
     """
+    f = np.empty(5)
     for j in range(len(rows)):
         i = rows[j]
-        f = np.empty(5)
         for c in range(5):
             f[c] = (y[j, c] + 1.0) * out_half_span[c] + out_lo[c]
         nx, ny = f[3], f[4]
@@ -151,7 +154,7 @@ def pp_finish(s1, p1, s2, p2, rows, y, out_lo, out_half_span, chord_rule, out):
             nx, ny = -nx, -ny
         else:
             os, ox, oy, oa = s1[i], p1[i, 0], p1[i, 1], p1[i, 2]
-        c, s = math.cos(oa), math.sin(oa)
+        s, c = sincos(oa)
         out[i, 0] = 1.0
         out[i, 1] = max(f[2], 0.0) * os
         out[i, 2] = ox + (c * f[0] - s * f[1]) * os
@@ -164,7 +167,8 @@ def pp_finish(s1, p1, s2, p2, rows, y, out_lo, out_half_span, chord_rule, out):
 def _wall_local(s, p, wall, i):
     """(alpha_rel in [0, pi), d_rel) of case i in the particle's standardized frame."""
     al, do = wall[i, 0], wall[i, 1]
-    d = (do - (p[i, 0] * math.sin(al) - p[i, 1] * math.cos(al))) / s[i]
+    sin_al, cos_al = sincos(al)
+    d = (do - (p[i, 0] * sin_al - p[i, 1] * cos_al)) / s[i]
     rel = (al - p[i, 2]) % _TWO_PI
     if rel >= math.pi:  # w(rel - pi) = -w(rel)
         return rel - math.pi, -d
@@ -190,8 +194,9 @@ def pw_prepare(s, p, wall, d_lower, d_upper, lo, gain, tol, x, code):
             continue
         code[i] = EVALUATE
         sign = 1.0 if d >= 0.0 else -1.0
-        _scale_into(x, i, 0, sign * math.sin(a), lo, gain)
-        _scale_into(x, i, 1, -sign * math.cos(a), lo, gain)
+        sin_a, cos_a = sincos(a)
+        _scale_into(x, i, 0, sign * sin_a, lo, gain)
+        _scale_into(x, i, 1, -sign * cos_a, lo, gain)
         _scale_into(x, i, 2, dist, lo, gain)
 
 
@@ -208,8 +213,9 @@ def pw_finish(s, p, wall, rows, y, out_lo, out_half_span, out):
         py = (y[j, 1] + 1.0) * out_half_span[1] + out_lo[1]
         ov = (y[j, 2] + 1.0) * out_half_span[2] + out_lo[2]
         sign = -1.0 if d > 0.0 else (1.0 if d < 0.0 else 0.0)
-        nx, ny = sign * math.sin(a), -sign * math.cos(a)
-        c, sn = math.cos(p[i, 2]), math.sin(p[i, 2])
+        sin_a, cos_a = sincos(a)
+        nx, ny = sign * sin_a, -sign * cos_a
+        sn, c = sincos(p[i, 2])
         out[i, 0] = 1.0
         out[i, 1] = max(ov, 0.0) * s[i]
         out[i, 2] = p[i, 0] + (c * px - sn * py) * s[i]
@@ -237,10 +243,11 @@ def pw_table_contacts(s, p, wall, table, out):
         h = _lookup(table, 0, j, f)
         if h <= dist:
             continue
-        ux, uy = sign * math.sin(a), -sign * math.cos(a)
+        sin_a, cos_a = sincos(a)
+        ux, uy = sign * sin_a, -sign * cos_a
         t = 0.5 * (1.0 + dist / h)
         px, py = t * _lookup(table, 1, j, f), t * _lookup(table, 2, j, f)
-        c, sn = math.cos(p[i, 2]), math.sin(p[i, 2])
+        sn, c = sincos(p[i, 2])
         out[i, 0] = 1.0
         out[i, 1] = (h - dist) * s[i]
         out[i, 2] = p[i, 0] + (c * px - sn * py) * s[i]
@@ -290,7 +297,7 @@ def hull_test(sup, cx, cy, dist, phi, rel, theta, tol):
     hulls within about tol of touching, or no decision in _HULL_ITERATIONS steps).
     """
     m = sup.shape[1] - 1
-    ct, st = math.cos(theta), math.sin(theta)
+    st, ct = sincos(theta)
     if dist == 0.0:
         return HULLS_OVERLAP  # both centroids, inside both hulls, coincide
     ux, uy = cx / dist, cy / dist
@@ -381,33 +388,3 @@ def outlines_cross_all(tables, rel, x, y, theta, probes, tol, out):
         dist, phi = math.hypot(x[i], y[i]), math.atan2(y[i], x[i])
         margin = tol * (1.0 + rel[i])
         out[i] = outlines_cross(tables, x[i], y[i], dist, phi, rel[i], theta[i], probes, margin)
-
-
-# float32 tanh for the nets' hidden layers (scripts/fit_tanh.py): x P(x^2) / Q(x^2) on
-# |x| <= 9, largest error 2e-8 in exact arithmetic, 3.1e-7 in float32
-_TANH_CLAMP = np.float32(9.0)
-_TANH_P = (
-    0.9999999062605439,
-    0.1337322302615268,
-    0.0034866124737815704,
-    2.0472351446719928e-05,
-    1.318497078184322e-08,
-)  # x^1 .. x^9
-_TANH_Q = (0.46706519861921886, 0.025842094278204462, 0.0003271436195014262, 7.70296443915186e-07)
-_TP0, _TP1, _TP2, _TP3, _TP4 = (np.float32(c) for c in _TANH_P)
-_TQ1, _TQ2, _TQ3, _TQ4 = (np.float32(c) for c in _TANH_Q)  # x^2 .. x^8 (constant term 1)
-
-
-@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
-def tanh_f32(a):
-    """tanh of a C-contiguous float32 array, in place, to 3.1e-7 (numpy's float32 tanh:
-    6e-8). numpy's is SIMD only with AVX-512 (2.9 ns per element without it); this loop
-    vectorizes with AVX2 (0.6 ns), once numpy's error model drops the zero-division check
-    that keeps LLVM from vectorizing a division."""
-    flat = a.reshape(-1)
-    for i in range(flat.size):
-        x = min(max(flat[i], -_TANH_CLAMP), _TANH_CLAMP)
-        x2 = x * x
-        p = x * (_TP0 + x2 * (_TP1 + x2 * (_TP2 + x2 * (_TP3 + x2 * _TP4))))
-        q = np.float32(1.0) + x2 * (_TQ1 + x2 * (_TQ2 + x2 * (_TQ3 + x2 * _TQ4)))
-        flat[i] = min(max(p / q, np.float32(-1.0)), np.float32(1.0))

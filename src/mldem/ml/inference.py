@@ -20,11 +20,11 @@ nets, no trained range, no fallback. ``refine`` and ``exact_band``
 (``NetworkResolver``) replace the nets' features, and for -gap models the
 classifier's "apart", by exact geometry (``geometry._seeded_kernels``).
 
-Speed: the frame changes run in numba kernels (``_net_kernels``), the
-regressors of equal widths are evaluated together (one batched float32 matmul
-per layer), and cases go through in blocks of ``BLOCK_ROWS`` so that the
-activations stay in cache, on all numba threads when there are several
-blocks. ``tests/reference/net_resolver.py`` is the slow reference.
+Speed: the frame changes run in numba kernels (``_net_kernels``), the nets
+in float32 numba forward passes (``_mlp_kernels``) that take the rows to
+evaluate by index, the regressors of equal widths together, and cases go
+through in blocks of ``BLOCK_ROWS``, on all numba threads when there are
+several blocks. ``tests/reference/net_resolver.py`` is the slow reference.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from ..geometry import ContactBatch, GeometricResolver, _seeded_kernels
 from ..geometry.records import OUT_WIDTH
 from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Shape
-from . import _net_kernels, export, features, wall_table
+from . import _mlp_kernels, _net_kernels, export, features, wall_table
 
 _RANGE_TOL = 1e-9  # relative slack on the trained ranges
 # model-name suffixes that load a NetworkResolver with refine=True / exact_band=True
@@ -51,61 +51,27 @@ BLOCK_ROWS = 2048  # cases per pass through the nets: activations stay in cache
 
 
 class _NetStack:
-    """Nets of equal widths evaluated together: one batched matmul per layer for all of them.
+    """Nets of equal layer shapes evaluated together by ``_mlp_kernels.forward_rows``.
 
     ``columns`` (g * n_out,) are the feature columns of the stacked outputs,
     ``out_lo`` / ``out_half_span`` their output scalers (mapminmax inverse:
     (y + 1) half_span + lo).
     """
 
-    def __init__(self, nets, dtype):
-        self.W = [
-            np.ascontiguousarray(np.stack([n.layers[i][0].T for n in nets]), dtype=dtype)
-            for i in range(len(nets[0].layers))
-        ]
-        self.b = [
-            _BiasTile(np.stack([n.layers[i][1] for n in nets])[:, None, :].astype(dtype))
-            for i in range(len(nets[0].layers))
-        ]
-        self.columns = np.concatenate([np.asarray(n.columns, dtype=np.int64) for n in nets])
-        self.out_lo = np.concatenate([n.output_scaler.lo for n in nets])
-        self.out_half_span = np.concatenate(
-            [0.5 * (n.output_scaler.hi - n.output_scaler.lo) for n in nets]
+    def __init__(self, nets, dtype, columns=None):
+        self.W, self.b, self.widths = _mlp_kernels.pack_nets(nets, dtype)
+        if columns is None:
+            columns = np.concatenate([np.asarray(n.columns, dtype=np.int64) for n in nets])
+        self.columns = np.asarray(columns, dtype=np.int64)
+        scalers = [n.output_scaler for n in nets if n.output_scaler is not None]
+        self.out_lo = np.concatenate([s.lo for s in scalers]) if scalers else None
+        self.out_half_span = (
+            np.concatenate([0.5 * (s.hi - s.lo) for s in scalers]) if scalers else None
         )
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """Scaled outputs (m, g * n_out) for scaled inputs x (m, n_in)."""
-        h = x
-        for W, b in zip(self.W[:-1], self.b[:-1], strict=True):
-            h = np.matmul(h, W)
-            h += b(len(x))
-            _tanh(h)
-        z = np.matmul(h, self.W[-1])
-        z += self.b[-1](len(x))
-        return np.concatenate(list(z), axis=1) if len(z) > 1 else z[0]
-
-
-def _tanh(h: np.ndarray) -> None:
-    """tanh in place: the AVX2-vectorized kernel for float32 (about 5x faster than
-    np.tanh on hosts without AVX-512), np.tanh otherwise."""
-    if h.dtype == np.float32 and h.flags.c_contiguous:
-        _net_kernels.tanh_f32(h)
-    else:
-        np.tanh(h, out=h)
-
-
-class _BiasTile:
-    """A bias b (..., 1, w) and its copy repeated over BLOCK_ROWS rows: adding a contiguous
-    tile is about 4x faster than numpy's broadcast over rows of 15 values (measured)."""
-
-    def __init__(self, b: np.ndarray):
-        self.b = b
-        shape = (*b.shape[:-2], BLOCK_ROWS, b.shape[-1])
-        self.tile = np.ascontiguousarray(np.broadcast_to(b, shape))
-
-    def __call__(self, rows: int) -> np.ndarray:
-        """The bias to add to an (..., rows, w) array."""
-        return self.tile[..., :rows, :] if rows <= BLOCK_ROWS else self.b
+    def into(self, x: np.ndarray, rows: np.ndarray, y: np.ndarray) -> None:
+        """Write the scaled outputs for rows ``rows`` of x (n, n_in) into y[:, columns]."""
+        _mlp_kernels.forward_rows(x, rows, self.W, self.b, self.widths, self.columns, y)
 
 
 class _KindNets:
@@ -117,11 +83,7 @@ class _KindNets:
         self.in_lo = np.asarray(scaler.lo, dtype=float)
         self.in_gain = np.asarray(scaler.gain, dtype=float)
         nets = loaded.nets[kind]
-        status = next(n for n in nets if n.name == "status")
-        self.status_layers = [
-            (np.ascontiguousarray(W.T, dtype=dtype), _BiasTile(b[None, :].astype(dtype)))
-            for W, b in status.layers
-        ]  # C order: BLAS is ~2x faster on these small products than on the transposed view
+        self.status = _NetStack([n for n in nets if n.name == "status"], dtype, columns=[0, 1])
         groups: dict[tuple, list] = {}
         for n in nets:
             if n.name != "status":
@@ -133,23 +95,21 @@ class _KindNets:
             self.out_lo[st.columns] = st.out_lo
             self.out_half_span[st.columns] = st.out_half_span
 
-    def touching(self, x: np.ndarray) -> np.ndarray:
-        """Classifier decision (m,) bool on scaled inputs: softmax p(touching) > 0.5."""
-        h = x
-        for W, b in self.status_layers[:-1]:
-            h = h @ W
-            h += b(len(x))
-            _tanh(h)
-        W, b = self.status_layers[-1]
-        z = h @ W
-        z += b(len(x))
+    def touching(self, x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """Classifier decision on rows ``rows`` (default all) of scaled inputs x:
+        softmax p(touching) > 0.5."""
+        rows = np.arange(len(x)) if rows is None else rows
+        z = np.empty((len(rows), 2), dtype=x.dtype)
+        self.status.into(x, rows, z)
         return z[:, 1] > z[:, 0]
 
-    def regress(self, x: np.ndarray) -> np.ndarray:
-        """Scaled regressor outputs (m, n_out) in feature-column order."""
-        y = np.empty((len(x), self.n_out), dtype=x.dtype)
+    def regress(self, x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """Scaled regressor outputs (m, n_out) in feature-column order for rows ``rows``
+        (default all) of scaled inputs x."""
+        rows = np.arange(len(x)) if rows is None else rows
+        y = np.empty((len(rows), self.n_out), dtype=x.dtype)
         for st in self.stacks:
-            y[:, st.columns] = st(x)
+            st.into(x, rows, y)
         return y
 
 
@@ -469,11 +429,11 @@ def _nets_on_block(nets: _KindNets, x: np.ndarray, code: np.ndarray, out: np.nda
     n_evaluated = len(ev) + int(np.count_nonzero(touching))
     apart = ev[:0]
     if len(ev):
-        decision = nets.touching(x[ev])
+        decision = nets.touching(x, ev)
         touching[ev] = decision
         apart = ev[~decision]
     rows = np.flatnonzero(touching)
-    return rows, (nets.regress(x[rows]) if len(rows) else None), n_evaluated, apart
+    return rows, (nets.regress(x, rows) if len(rows) else None), n_evaluated, apart
 
 
 @functools.cache

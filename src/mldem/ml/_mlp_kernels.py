@@ -1,0 +1,135 @@
+"""numba forward passes of NetDEM's small tanh MLPs, and their float32 tanh.
+
+``forward_rows`` evaluates a stack of nets of equal layer widths on chosen rows
+of an input array. Rows go through in chunks of ``CHUNK``, copied to a
+feature-major tile so that every layer is a loop over the chunk's rows that
+LLVM vectorizes (8 float32 lanes with AVX2); the tanh is applied while the
+layer's outputs are still in L1. Compared with numpy (a BLAS matmul per layer,
+a bias add and a tanh pass over each block), this is about 1.3x faster for the
+15-unit nets of Table 1 and needs no gathered copies of the rows.
+
+float32 nets use ``tanh_rational``, a rational fit (``scripts/fit_tanh.py``,
+3.1e-7 from tanh) that vectorizes, unlike numpy's tanh on hosts without
+AVX-512 (2.9 ns per element there against 0.6 ns); float64 nets use math.tanh.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import types
+from numba.extending import overload
+
+CHUNK = 128  # rows per tile: the widest layer's tile (15 x 128 float32) stays in L1
+
+# float32 tanh (scripts/fit_tanh.py): x P(x^2) / Q(x^2) on |x| <= 9, largest error
+# 2e-8 in exact arithmetic, 3.1e-7 in float32
+_TANH_CLAMP = np.float32(9.0)
+_TANH_P = (
+    0.9999999062605439,
+    0.1337322302615268,
+    0.0034866124737815704,
+    2.0472351446719928e-05,
+    1.318497078184322e-08,
+)  # x^1 .. x^9
+_TANH_Q = (0.46706519861921886, 0.025842094278204462, 0.0003271436195014262, 7.70296443915186e-07)
+_TP0, _TP1, _TP2, _TP3, _TP4 = (np.float32(c) for c in _TANH_P)
+_TQ1, _TQ2, _TQ3, _TQ4 = (np.float32(c) for c in _TANH_Q)  # x^2 .. x^8 (constant term 1)
+_FLAGS = dict(cache=True, nogil=True, fastmath=True, error_model="numpy")
+# numpy's error model: Python's zero-division check keeps LLVM from vectorizing a division
+
+
+@numba.njit(inline="always", **_FLAGS)
+def tanh_rational(v):
+    """float32 tanh of one float32, to 3.1e-7, clamped to [-1, 1]."""
+    x = min(max(v, -_TANH_CLAMP), _TANH_CLAMP)
+    x2 = x * x
+    p = x * (_TP0 + x2 * (_TP1 + x2 * (_TP2 + x2 * (_TP3 + x2 * _TP4))))
+    q = np.float32(1.0) + x2 * (_TQ1 + x2 * (_TQ2 + x2 * (_TQ3 + x2 * _TQ4)))
+    return min(max(p / q, np.float32(-1.0)), np.float32(1.0))
+
+
+def _activation(v):
+    """tanh of one value: ``tanh_rational`` for float32, math.tanh otherwise (numba only)."""
+    raise NotImplementedError("called from numba kernels only")
+
+
+@overload(_activation, inline="always")
+def _activation_impl(v):
+    if isinstance(v, types.Float) and v.bitwidth == 32:
+        return lambda v: tanh_rational(v)
+    return lambda v: math.tanh(v)
+
+
+@numba.njit(**_FLAGS)
+def tanh_f32(a):
+    """``tanh_rational`` of a C-contiguous float32 array, in place."""
+    flat = a.reshape(-1)
+    for i in range(flat.size):
+        flat[i] = tanh_rational(flat[i])
+
+
+@numba.njit(inline="always", **_FLAGS)
+def _dense(h_in, W, b, n_in, n_out, h_out, hidden):
+    """h_out[j, :] = (tanh if hidden) (b[j] + sum_k W[k, j] h_in[k, :]) for j < n_out."""
+    for j in range(n_out):
+        bj = b[j]
+        for r in range(CHUNK):
+            h_out[j, r] = bj
+        for k in range(n_in):
+            w = W[k, j]
+            for r in range(CHUNK):
+                h_out[j, r] += w * h_in[k, r]
+        if hidden:
+            for r in range(CHUNK):
+                h_out[j, r] = _activation(h_out[j, r])
+
+
+@numba.njit(**_FLAGS)
+def forward_rows(x, rows, W, b, widths, columns, y):
+    """Outputs of g nets on rows ``rows`` (m,) of x (n, n_in) into y (m, n_cols).
+
+    W (g, L, K, J) and b (g, L, J) are the L layers of each net, as
+    (inputs, outputs) matrices zero-padded to the widest layer; widths (L + 1,)
+    the true widths, widths[0] = n_in and widths[L] = n_out; tanh on all but
+    the last layer. Output c of net q goes to y[:, columns[q * n_out + c]].
+    """
+    g, n_layers = W.shape[0], W.shape[1]
+    n_in, n_out, wide = widths[0], widths[n_layers], W.shape[2]
+    tile = np.zeros((n_in, CHUNK), dtype=x.dtype)
+    h_a = np.empty((wide, CHUNK), dtype=x.dtype)
+    h_b = np.empty((wide, CHUNK), dtype=x.dtype)
+    for start in range(0, len(rows), CHUNK):
+        count = min(CHUNK, len(rows) - start)
+        for r in range(count):
+            for k in range(n_in):
+                tile[k, r] = x[rows[start + r], k]
+        for q in range(g):
+            h_in = tile
+            for layer in range(n_layers):
+                h_out = h_a if layer % 2 == 0 else h_b
+                hidden = layer < n_layers - 1
+                _dense(
+                    h_in, W[q, layer], b[q, layer], widths[layer], widths[layer + 1], h_out,
+                    hidden,
+                )  # fmt: skip
+                h_in = h_out
+            for r in range(count):
+                for c in range(n_out):
+                    y[start + r, columns[q * n_out + c]] = h_in[c, r]
+
+
+def pack_nets(nets, dtype) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(W, b, widths) of ``forward_rows`` for nets of equal layer shapes (export.LoadedNet)."""
+    shapes = [W.shape for W, _ in nets[0].layers]  # (out, in) each
+    widths = np.array([shapes[0][1], *(s[0] for s in shapes)], dtype=np.int64)
+    wide = int(widths.max())
+    W = np.zeros((len(nets), len(shapes), wide, wide), dtype=dtype)
+    b = np.zeros((len(nets), len(shapes), wide), dtype=dtype)
+    for q, net in enumerate(nets):
+        for layer, (w, bias) in enumerate(net.layers):
+            W[q, layer, : w.shape[1], : w.shape[0]] = w.T
+            b[q, layer, : len(bias)] = bias
+    return W, b, widths

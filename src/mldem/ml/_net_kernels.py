@@ -75,15 +75,19 @@ def pp_prepare(
     use_hull = hull.shape[0] > 0
     m = tables.shape[1] - 1
     for i in range(len(s1)):
-        if s2[i] < s1[i]:  # the smaller particle is the object
-            os, ox, oy, oa = s2[i], p2[i, 0], p2[i, 1], p2[i, 2]
-            cs, cx, cy, ca = s1[i], p1[i, 0], p1[i, 1], p1[i, 2]
-        else:
-            os, ox, oy, oa = s1[i], p1[i, 0], p1[i, 1], p1[i, 2]
-            cs, cx, cy, ca = s2[i], p2[i, 0], p2[i, 1], p2[i, 2]
+        swap = s2[i] < s1[i]  # the smaller particle is the object; selects, not branches
+        os = s2[i] if swap else s1[i]
+        cs = s1[i] if swap else s2[i]
+        ox = p2[i, 0] if swap else p1[i, 0]
+        oy = p2[i, 1] if swap else p1[i, 1]
+        oa = p2[i, 2] if swap else p1[i, 2]
+        cx = p1[i, 0] if swap else p2[i, 0]
+        cy = p1[i, 1] if swap else p2[i, 1]
+        ca = p1[i, 2] if swap else p2[i, 2]
         dx, dy = cx - ox, cy - oy
-        rel = cs / os
-        dist = math.hypot(dx, dy) / os  # the frame's rotation keeps distances: no trig yet
+        inv_os = 1.0 / os
+        rel = cs * inv_os
+        dist = math.sqrt(dx * dx + dy * dy) * inv_os  # the frame's rotation keeps distances
         if rel > rel_max * (1.0 + tol) or dist < (r_lower[0] + r_lower[1] * rel) * (1.0 - tol):
             code[i] = FALLBACK
             continue
@@ -100,8 +104,8 @@ def pp_prepare(
                 code[i] = APART
                 continue
         s, c = sincos(oa)
-        xs = (c * dx + s * dy) / os
-        ys = (-s * dx + c * dy) / os
+        xs = (c * dx + s * dy) * inv_os
+        ys = (-s * dx + c * dy) * inv_os
         if use_gaps:
             radial_gap = dist - _lookup(tables, 0, j1, f1) - rel * _lookup(tables, 0, j2, f2)
             _scale_into(x, i, 5, radial_gap, lo, gain)

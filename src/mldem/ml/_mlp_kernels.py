@@ -3,10 +3,12 @@
 ``forward_rows`` evaluates a stack of nets of equal layer widths on chosen rows
 of an input array. Rows go through in chunks of ``CHUNK``, copied to a
 feature-major tile so that every layer is a loop over the chunk's rows that
-LLVM vectorizes (8 float32 lanes with AVX2); the tanh is applied while the
-layer's outputs are still in L1. Compared with numpy (a BLAS matmul per layer,
-a bias add and a tanh pass over each block), this is about 1.3x faster for the
-15-unit nets of Table 1 and needs no gathered copies of the rows.
+LLVM vectorizes (8 float32 lanes with AVX2), taking five inputs per pass
+(``_dense``); the tanh is applied while the layer's outputs are still in L1.
+For the 15-unit nets of Table 1 this is 1.6x (classifier) to 1.75x (stacked
+regressors) faster than numpy's BLAS matmul, bias add and tanh pass per layer
+(``benchmarks/netdem_profile.py``, AMD EPYC without AVX-512), and it needs no
+gathered copies of the rows.
 
 float32 nets use ``tanh_rational``, a rational fit (``scripts/fit_tanh.py``,
 3.1e-7 from tanh) that vectorizes, unlike numpy's tanh on hosts without
@@ -23,6 +25,7 @@ from numba import types
 from numba.extending import overload
 
 CHUNK = 128  # rows per tile: the widest layer's tile (15 x 128 float32) stays in L1
+UNROLL = 5  # inputs per pass over a tile (_dense)
 
 # float32 tanh (scripts/fit_tanh.py): x P(x^2) / Q(x^2) on |x| <= 9, largest error
 # 2e-8 in exact arithmetic, 3.1e-7 in float32
@@ -73,18 +76,35 @@ def tanh_f32(a):
 
 @numba.njit(inline="always", **_FLAGS)
 def _dense(h_in, W, b, n_in, n_out, h_out, hidden):
-    """h_out[j, :] = (tanh if hidden) (b[j] + sum_k W[k, j] h_in[k, :]) for j < n_out."""
+    """h_out[j, :] = (tanh if hidden) (b[j] + sum_k W[k, j] h_in[k, :]) for j < n_out.
+
+    Inputs are taken ``UNROLL`` at a time (W and h_in are zero-padded to a
+    multiple): one load and store of h_out per UNROLL multiply-adds, the bias
+    added in the first pass and the tanh applied in the last (the tile loop is
+    load/store bound, not arithmetic bound)."""
+    n_blocks = (n_in + UNROLL - 1) // UNROLL
     for j in range(n_out):
         bj = b[j]
-        for r in range(CHUNK):
-            h_out[j, r] = bj
-        for k in range(n_in):
-            w = W[k, j]
-            for r in range(CHUNK):
-                h_out[j, r] += w * h_in[k, r]
+        for block in range(n_blocks):
+            k = block * UNROLL
+            w0, w1, w2, w3, w4 = W[k, j], W[k + 1, j], W[k + 2, j], W[k + 3, j], W[k + 4, j]
+            if block == 0:
+                for r in range(CHUNK):
+                    h_out[j, r] = bj + _taps(h_in, k, r, w0, w1, w2, w3, w4)
+            else:
+                for r in range(CHUNK):
+                    h_out[j, r] += _taps(h_in, k, r, w0, w1, w2, w3, w4)
         if hidden:
             for r in range(CHUNK):
                 h_out[j, r] = _activation(h_out[j, r])
+
+
+@numba.njit(inline="always", **_FLAGS)
+def _taps(h, k, r, w0, w1, w2, w3, w4):
+    """sum over i < 5 of w_i h[k + i, r]."""
+    pair_01 = w0 * h[k, r] + w1 * h[k + 1, r]
+    pair_23 = w2 * h[k + 2, r] + w3 * h[k + 3, r]
+    return (pair_01 + pair_23) + w4 * h[k + 4, r]
 
 
 @numba.njit(**_FLAGS)
@@ -94,13 +114,15 @@ def forward_rows(x, rows, W, b, widths, columns, y):
     W (g, L, K, J) and b (g, L, J) are the L layers of each net, as
     (inputs, outputs) matrices zero-padded to the widest layer; widths (L + 1,)
     the true widths, widths[0] = n_in and widths[L] = n_out; tanh on all but
-    the last layer. Output c of net q goes to y[:, columns[q * n_out + c]].
+    the last layer; K = J is a multiple of UNROLL. Output c of net q goes to
+    y[:, columns[q * n_out + c]]. x must be finite: the padding relies on
+    0 * (a stale finite activation) = 0.
     """
     g, n_layers = W.shape[0], W.shape[1]
     n_in, n_out, wide = widths[0], widths[n_layers], W.shape[2]
-    tile = np.zeros((n_in, CHUNK), dtype=x.dtype)
-    h_a = np.empty((wide, CHUNK), dtype=x.dtype)
-    h_b = np.empty((wide, CHUNK), dtype=x.dtype)
+    tile = np.zeros((wide, CHUNK), dtype=x.dtype)  # zeros: rows past a layer's width
+    h_a = np.zeros((wide, CHUNK), dtype=x.dtype)  # meet zero weights (_dense)
+    h_b = np.zeros((wide, CHUNK), dtype=x.dtype)
     for start in range(0, len(rows), CHUNK):
         count = min(CHUNK, len(rows) - start)
         for r in range(count):
@@ -125,7 +147,7 @@ def pack_nets(nets, dtype) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(W, b, widths) of ``forward_rows`` for nets of equal layer shapes (export.LoadedNet)."""
     shapes = [W.shape for W, _ in nets[0].layers]  # (out, in) each
     widths = np.array([shapes[0][1], *(s[0] for s in shapes)], dtype=np.int64)
-    wide = int(widths.max())
+    wide = -(-int(widths.max()) // UNROLL) * UNROLL
     W = np.zeros((len(nets), len(shapes), wide, wide), dtype=dtype)
     b = np.zeros((len(nets), len(shapes), wide), dtype=dtype)
     for q, net in enumerate(nets):

@@ -22,9 +22,9 @@ classifier's "apart", by exact geometry (``geometry._seeded_kernels``).
 
 Speed: the frame changes run in numba kernels (``_net_kernels``), the nets
 in float32 numba forward passes (``_mlp_kernels``) that take the rows to
-evaluate by index, the regressors of equal widths together, and cases go
-through in blocks of ``BLOCK_ROWS``, on all numba threads when there are
-several blocks. ``tests/reference/net_resolver.py`` is the slow reference.
+evaluate by index, the regressors of equal widths together, and a large
+call is split into a few blocks per numba thread that run on a thread pool.
+``tests/reference/net_resolver.py`` is the slow reference.
 """
 
 from __future__ import annotations
@@ -47,7 +47,10 @@ from . import _mlp_kernels, _net_kernels, export, features, wall_table
 _RANGE_TOL = 1e-9  # relative slack on the trained ranges
 # model-name suffixes that load a NetworkResolver with refine=True / exact_band=True
 OPTION_SUFFIXES = {"+refine": "refine", "+exact-band": "exact_band"}
-BLOCK_ROWS = 2048  # cases per pass through the nets: activations stay in cache
+BLOCK_ROWS = 2048  # fewest cases per block (a thread-pool task)
+# blocks per numba thread of a large call: fewer, longer blocks spend less time in Python
+# (200000 grain pairs, 2 threads: 169 ns per pair with blocks of 2048, 133 with 4 blocks)
+BLOCKS_PER_THREAD = 2
 
 
 class _NetStack:
@@ -398,15 +401,17 @@ class NetworkResolver:
             out[j] = exact
 
     def _run_blocks(self, n: int, n_in: int, block, what: str) -> np.ndarray:
-        """Run ``block(slice, x, code)`` over blocks of BLOCK_ROWS cases, on all numba threads
-        when there are several blocks (the kernels and numpy release the GIL); a block
-        returns (cases evaluated, rows refined, refined rows that needed the exact kernel).
-        Count those and the fallback cases; return the fallback rows."""
+        """Run ``block(slice, x, code)`` over blocks of at least BLOCK_ROWS cases, about
+        BLOCKS_PER_THREAD per numba thread, on all numba threads when there are several
+        blocks (the kernels and numpy release the GIL); a block returns (cases evaluated,
+        rows refined, refined rows that needed the exact kernel). Count those and the
+        fallback cases; return the fallback rows."""
         x = np.empty((n, n_in), dtype=self.model.dtype)
         code = np.empty(n, dtype=np.int8)
-        slices = [slice(i, min(i + BLOCK_ROWS, n)) for i in range(0, n, BLOCK_ROWS)]
-        work = [(sl, x[sl], code[sl]) for sl in slices]
         threads = numba.get_num_threads()
+        rows = max(BLOCK_ROWS, -(-n // (BLOCKS_PER_THREAD * threads)))
+        slices = [slice(i, min(i + rows, n)) for i in range(0, n, rows)]
+        work = [(sl, x[sl], code[sl]) for sl in slices]
         if len(work) > 1 and threads > 1:
             counts = list(_pool(threads).map(lambda w: block(*w), work))
         else:

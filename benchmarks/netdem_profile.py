@@ -10,8 +10,8 @@ one at a time, each timed as the best of ``repeats`` calls on one numba thread:
   scales the inputs (with the centre-line gaps and rules for ``-gap`` models);
 - classifier: the status net on the rows it has to decide;
 - regressors: the stacked regressors on the touching rows;
-- block: all the net work of a block (zeroing the output rows, classifier,
-  touching-row mask, regressors);
+- block: all the net work of a block (``_block_kernels._nets``: zeroing the
+  output rows, classifier, touching rows, regressors);
 - total: the whole call, including the frame change back to world;
 - refine (models named with ``+refine``): the refinement of the pairs the nets
   call touching, from their predicted features (``_seeded_kernels.refine_rows``).
@@ -35,7 +35,8 @@ from mldem.geometry.records import OUT_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.ml import NetworkResolver, _net_kernels
 from mldem.ml.bench import best_alternating
-from mldem.ml.inference import BLOCK_ROWS, _nets_on_block
+from mldem.ml._block_kernels import _nets
+from mldem.ml.inference import BLOCK_ROWS
 
 RESULTS = Path(__file__).resolve().parent / "results" / "netdem_profile.json"
 
@@ -61,11 +62,12 @@ def profile(name: str, repeats: int) -> dict:
 
     prepare()
     evaluate = np.flatnonzero(code == _net_kernels.EVALUATE)
-    rows, *_ = _nets_on_block(nets, x, code, out)
+    args = (nets.status.args, nets.regressors.args)
+    rows, *_ = _nets(x, code.copy(), *args, out)  # _nets rewrites the EVALUATE codes
     times = {
         "prepare": _best(prepare, repeats),
         "classifier": _best(lambda: nets.touching(x, evaluate), repeats),
-        "block": _best(lambda: _nets_on_block(nets, x, code, out), repeats),
+        "block": _best(lambda: _nets(x, code.copy(), *args, out), repeats),
         "regressors": _best(lambda: nets.regress(x, rows), repeats),
         "total": _best(lambda: resolver.particle_particle_into(s1, p1, s2, p2, out), repeats),
     }

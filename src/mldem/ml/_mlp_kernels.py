@@ -111,15 +111,14 @@ def _taps(h, k, r, w0, w1, w2, w3, w4):
 def forward_rows(x, rows, W, b, widths, columns, y):
     """Outputs of g nets on rows ``rows`` (m,) of x (n, n_in) into y (m, n_cols).
 
-    W (g, L, K, J) and b (g, L, J) are the L layers of each net, as
-    (inputs, outputs) matrices zero-padded to the widest layer; widths (L + 1,)
-    the true widths, widths[0] = n_in and widths[L] = n_out; tanh on all but
-    the last layer; K = J is a multiple of UNROLL. Output c of net q goes to
-    y[:, columns[q * n_out + c]]. x must be finite: the padding relies on
-    0 * (a stale finite activation) = 0.
+    W (g, L, K, K) and b (g, L, K) are the L layers of each net, as (inputs,
+    outputs) matrices zero-padded to K, a multiple of UNROLL; widths (g, L + 1)
+    the true widths of each net, widths[:, 0] = n_in for all; tanh on all but
+    the last layer. Output c of net q goes to y[:, columns[widths[:q, L].sum() + c]].
+    x must be finite: the padding relies on 0 * (a stale finite activation) = 0.
     """
-    g, n_layers = W.shape[0], W.shape[1]
-    n_in, n_out, wide = widths[0], widths[n_layers], W.shape[2]
+    g, n_layers, wide = W.shape[0], W.shape[1], W.shape[2]
+    n_in = widths[0, 0]
     tile = np.zeros((wide, CHUNK), dtype=x.dtype)  # zeros: rows past a layer's width
     h_a = np.zeros((wide, CHUNK), dtype=x.dtype)  # meet zero weights (_dense)
     h_b = np.zeros((wide, CHUNK), dtype=x.dtype)
@@ -128,28 +127,39 @@ def forward_rows(x, rows, W, b, widths, columns, y):
         for r in range(count):
             for k in range(n_in):
                 tile[k, r] = x[rows[start + r], k]
+        first_column = 0
         for q in range(g):
             h_in = tile
             for layer in range(n_layers):
                 h_out = h_a if layer % 2 == 0 else h_b
                 hidden = layer < n_layers - 1
                 _dense(
-                    h_in, W[q, layer], b[q, layer], widths[layer], widths[layer + 1], h_out,
-                    hidden,
+                    h_in, W[q, layer], b[q, layer], widths[q, layer], widths[q, layer + 1],
+                    h_out, hidden,
                 )  # fmt: skip
                 h_in = h_out
+            n_out = widths[q, n_layers]
             for r in range(count):
                 for c in range(n_out):
-                    y[start + r, columns[q * n_out + c]] = h_in[c, r]
+                    y[start + r, columns[first_column + c]] = h_in[c, r]
+            first_column += n_out
 
 
 def pack_nets(nets, dtype) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(W, b, widths) of ``forward_rows`` for nets of equal layer shapes (export.LoadedNet)."""
-    shapes = [W.shape for W, _ in nets[0].layers]  # (out, in) each
-    widths = np.array([shapes[0][1], *(s[0] for s in shapes)], dtype=np.int64)
+    """(W, b, widths) of ``forward_rows`` for nets with the same inputs and depth
+    (export.LoadedNet); their widths may differ."""
+    depths = {len(net.layers) for net in nets}
+    inputs = {net.layers[0][0].shape[1] for net in nets}
+    if len(depths) != 1 or len(inputs) != 1:
+        raise ValueError(f"nets of one stack need one depth and one input width, got "
+                         f"depths {sorted(depths)} and inputs {sorted(inputs)}")  # fmt: skip
+    widths = np.array(
+        [[net.layers[0][0].shape[1], *(W.shape[0] for W, _ in net.layers)] for net in nets],
+        dtype=np.int64,
+    )
     wide = -(-int(widths.max()) // UNROLL) * UNROLL
-    W = np.zeros((len(nets), len(shapes), wide, wide), dtype=dtype)
-    b = np.zeros((len(nets), len(shapes), wide), dtype=dtype)
+    W = np.zeros((len(nets), widths.shape[1] - 1, wide, wide), dtype=dtype)
+    b = np.zeros((len(nets), widths.shape[1] - 1, wide), dtype=dtype)
     for q, net in enumerate(nets):
         for layer, (w, bias) in enumerate(net.layers):
             W[q, layer, : w.shape[1], : w.shape[0]] = w.T

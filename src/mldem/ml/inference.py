@@ -22,8 +22,8 @@ classifier's "apart", by exact geometry (``geometry._seeded_kernels``).
 
 Speed: the frame changes run in numba kernels (``_net_kernels``), the nets
 in float32 numba forward passes (``_mlp_kernels``) that take the rows to
-evaluate by index, the regressors of equal widths together, and a large
-call is split into a few blocks per numba thread that run on a thread pool.
+evaluate by index, all regressors in one stack, and the whole call runs in
+numba (``_block_kernels``), a few blocks per numba thread.
 ``tests/reference/net_resolver.py`` is the slow reference.
 """
 
@@ -31,54 +31,44 @@ from __future__ import annotations
 
 import functools
 import os
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numba
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import ContactBatch, GeometricResolver, _seeded_kernels
+from ..geometry import ContactBatch, GeometricResolver
 from ..geometry.records import OUT_WIDTH
 from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Shape
-from . import _mlp_kernels, _net_kernels, export, features, wall_table
+from . import _block_kernels, _mlp_kernels, _net_kernels, export, features, wall_table
 
 _RANGE_TOL = 1e-9  # relative slack on the trained ranges
 # model-name suffixes that load a NetworkResolver with refine=True / exact_band=True
 OPTION_SUFFIXES = {"+refine": "refine", "+exact-band": "exact_band"}
-BLOCK_ROWS = 2048  # fewest cases per block (a thread-pool task)
-# blocks per numba thread of a large call: fewer, longer blocks spend less time in Python
-# (200000 grain pairs, 2 threads: 169 ns per pair with blocks of 2048, 133 with 4 blocks)
-BLOCKS_PER_THREAD = 2
+BLOCK_ROWS = 2048  # fewest cases per block (a prange iteration of _block_kernels)
+BLOCKS_PER_THREAD = 2  # blocks per numba thread in a large call: some balance, little overhead
 
 
 class _NetStack:
-    """Nets of equal layer shapes evaluated together by ``_mlp_kernels.forward_rows``.
+    """Nets with the same inputs and depth, evaluated together by
+    ``_mlp_kernels.forward_rows``; ``args`` = (W, b, widths, columns) for the kernels,
+    ``columns`` the feature column of each of the nets' outputs in turn."""
 
-    ``columns`` (g * n_out,) are the feature columns of the stacked outputs,
-    ``out_lo`` / ``out_half_span`` their output scalers (mapminmax inverse:
-    (y + 1) half_span + lo).
-    """
-
-    def __init__(self, nets, dtype, columns=None):
-        self.W, self.b, self.widths = _mlp_kernels.pack_nets(nets, dtype)
-        if columns is None:
-            columns = np.concatenate([np.asarray(n.columns, dtype=np.int64) for n in nets])
-        self.columns = np.asarray(columns, dtype=np.int64)
-        scalers = [n.output_scaler for n in nets if n.output_scaler is not None]
-        self.out_lo = np.concatenate([s.lo for s in scalers]) if scalers else None
-        self.out_half_span = (
-            np.concatenate([0.5 * (s.hi - s.lo) for s in scalers]) if scalers else None
-        )
+    def __init__(self, nets, dtype, columns):
+        W, b, widths = _mlp_kernels.pack_nets(nets, dtype)
+        self.args = (W, b, widths, np.asarray(columns, dtype=np.int64))
 
     def into(self, x: np.ndarray, rows: np.ndarray, y: np.ndarray) -> None:
         """Write the scaled outputs for rows ``rows`` of x (n, n_in) into y[:, columns]."""
-        _mlp_kernels.forward_rows(x, rows, self.W, self.b, self.widths, self.columns, y)
+        _mlp_kernels.forward_rows(x, rows, *self.args, y)
 
 
 class _KindNets:
-    """The classifier and the regressors of one kind ("pp" or "pw"), ready to evaluate."""
+    """The classifier and the regressors of one kind ("pp" or "pw"), ready to evaluate.
+
+    ``out_lo`` / ``out_half_span`` (n_out,) are the regressors' output scalers by
+    feature column (mapminmax inverse: (y + 1) half_span + lo)."""
 
     def __init__(self, loaded: export.LoadedModel, kind: str, dtype):
         self.n_out = len(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS)
@@ -86,17 +76,18 @@ class _KindNets:
         self.in_lo = np.asarray(scaler.lo, dtype=float)
         self.in_gain = np.asarray(scaler.gain, dtype=float)
         nets = loaded.nets[kind]
-        self.status = _NetStack([n for n in nets if n.name == "status"], dtype, columns=[0, 1])
-        groups: dict[tuple, list] = {}
-        for n in nets:
-            if n.name != "status":
-                groups.setdefault(tuple(W.shape for W, _ in n.layers), []).append(n)
-        self.stacks = [_NetStack(g, dtype) for g in groups.values()]
+        self.status = _NetStack([n for n in nets if n.name == "status"], dtype, [0, 1])
+        regressors = [n for n in nets if n.name != "status"]
+        columns = np.concatenate([np.asarray(n.columns, dtype=np.int64) for n in regressors])
+        try:
+            self.regressors = _NetStack(regressors, dtype, columns)
+        except ValueError as exc:  # a hand-made model: train gives all regressors one depth
+            raise InputError(f"{kind} regressors of this model: {exc}") from exc
         self.out_lo = np.zeros(self.n_out)
         self.out_half_span = np.zeros(self.n_out)
-        for st in self.stacks:
-            self.out_lo[st.columns] = st.out_lo
-            self.out_half_span[st.columns] = st.out_half_span
+        for n in regressors:
+            self.out_lo[n.columns] = n.output_scaler.lo
+            self.out_half_span[n.columns] = 0.5 * (n.output_scaler.hi - n.output_scaler.lo)
 
     def touching(self, x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """Classifier decision on rows ``rows`` (default all) of scaled inputs x:
@@ -111,8 +102,7 @@ class _KindNets:
         (default all) of scaled inputs x."""
         rows = np.arange(len(x)) if rows is None else rows
         y = np.empty((len(rows), self.n_out), dtype=x.dtype)
-        for st in self.stacks:
-            st.into(x, rows, y)
+        self.regressors.into(x, rows, y)
         return y
 
 
@@ -346,29 +336,15 @@ class NetworkResolver:
         length (the engine, records.py layout), as GeometricResolver's.
         """
         m = self.model
-        nets, settings = m.nets["pp"], m.pp_prepare_settings
-        packed = self._geo.packed_shapes
-
-        def block(sl, x, code):
-            args = (size1[sl], pose1[sl], size2[sl], pose2[sl])
-            _net_kernels.pp_prepare(*args, *settings, x, code)
-            o = out[sl]
-            rows, y, evaluated, band_apart = _nets_on_block(nets, x, code, o)
-            refined = exact = 0
-            if len(rows):
-                _net_kernels.pp_finish(
-                    *args, rows, y, nets.out_lo, nets.out_half_span, m.chord_rule, o
-                )
-                if self.refine:
-                    refined = len(rows)
-                    exact = _seeded_kernels.refine_rows(*packed, *args, rows, o)
-            if self.exact_band and len(band_apart):
-                _seeded_kernels.exact_rows(*packed, *args, band_apart, o)
-                refined += len(band_apart)
-                exact += len(band_apart)
-            return evaluated, refined, exact
-
-        j = self._run_blocks(len(size1), m.n_inputs["pp"], block, "particle-particle pairs")
+        nets = m.nets["pp"]
+        n = len(size1)
+        x, code, bounds, counts = self._work_arrays(n, m.n_inputs["pp"])
+        _block_kernels.pp_blocks(
+            bounds, size1, pose1, size2, pose2, m.pp_prepare_settings, nets.status.args,
+            nets.regressors.args, nets.out_lo, nets.out_half_span, m.chord_rule, self.refine,
+            self.exact_band, self._geo.packed_shapes, x, code, out, counts,
+        )  # fmt: skip
+        j = self._count(counts, code, "particle-particle pairs")
         if len(j):
             exact = np.empty((len(j), OUT_WIDTH))
             self._geo.particle_particle_into(size1[j], pose1[j], size2[j], pose2[j], exact)
@@ -382,66 +358,33 @@ class NetworkResolver:
             return
         lo, hi = self.model.ranges["pw"]["distance"]
         nets = self.model.nets["pw"]
-
-        def block(sl, x, code):
-            args = (size[sl], pose[sl], wall[sl])
-            _net_kernels.pw_prepare(
-                *args, float(lo), float(hi), nets.in_lo, nets.in_gain, _RANGE_TOL, x, code
-            )
-            o = out[sl]
-            rows, y, evaluated, _ = _nets_on_block(nets, x, code, o)
-            if len(rows):
-                _net_kernels.pw_finish(*args, rows, y, nets.out_lo, nets.out_half_span, o)
-            return evaluated, 0, 0
-
-        j = self._run_blocks(len(size), self.model.n_inputs["pw"], block, "particle-wall pairs")
+        x, code, bounds, counts = self._work_arrays(len(size), self.model.n_inputs["pw"])
+        _block_kernels.pw_blocks(
+            bounds, size, pose, wall, float(lo), float(hi), nets.in_lo, nets.in_gain,
+            _RANGE_TOL, nets.status.args, nets.regressors.args, nets.out_lo,
+            nets.out_half_span, x, code, out, counts,
+        )  # fmt: skip
+        j = self._count(counts, code, "particle-wall pairs")
         if len(j):
             exact = np.empty((len(j), OUT_WIDTH))
             self._geo.particle_wall_into(size[j], pose[j], np.ascontiguousarray(wall[j]), exact)
             out[j] = exact
 
-    def _run_blocks(self, n: int, n_in: int, block, what: str) -> np.ndarray:
-        """Run ``block(slice, x, code)`` over blocks of at least BLOCK_ROWS cases, about
-        BLOCKS_PER_THREAD per numba thread, on all numba threads when there are several
-        blocks (the kernels and numpy release the GIL); a block returns (cases evaluated,
-        rows refined, refined rows that needed the exact kernel). Count those and the
-        fallback cases; return the fallback rows."""
+    def _work_arrays(self, n: int, n_in: int):
+        """(x (n, n_in), codes (n,), block bounds, counts (blocks, 3)) of a call of n cases:
+        blocks of at least BLOCK_ROWS cases, about BLOCKS_PER_THREAD per numba thread."""
+        rows = max(BLOCK_ROWS, -(-n // (BLOCKS_PER_THREAD * numba.get_num_threads())))
+        bounds = np.append(np.arange(0, n, rows), n).astype(np.int64)  # [0] for n = 0
         x = np.empty((n, n_in), dtype=self.model.dtype)
         code = np.empty(n, dtype=np.int8)
-        threads = numba.get_num_threads()
-        rows = max(BLOCK_ROWS, -(-n // (BLOCKS_PER_THREAD * threads)))
-        slices = [slice(i, min(i + rows, n)) for i in range(0, n, rows)]
-        work = [(sl, x[sl], code[sl]) for sl in slices]
-        if len(work) > 1 and threads > 1:
-            counts = list(_pool(threads).map(lambda w: block(*w), work))
-        else:
-            counts = [block(*w) for w in work]
-        self.evaluated_count += sum(c[0] for c in counts)
-        self.refined_count += sum(c[1] for c in counts)
-        self.refine_exact_count += sum(c[2] for c in counts)
+        return x, code, bounds, np.zeros((len(bounds) - 1, 3), dtype=np.int64)
+
+    def _count(self, counts: np.ndarray, code: np.ndarray, what: str) -> np.ndarray:
+        """Add the blocks' counts (evaluated, refined, refined by the exact kernel) and the
+        fallback cases to the resolver's counts; return the fallback rows."""
+        self.evaluated_count += int(counts[:, 0].sum())
+        self.refined_count += int(counts[:, 1].sum())
+        self.refine_exact_count += int(counts[:, 2].sum())
         fallback = code == _net_kernels.FALLBACK
         self._fallback(fallback, what)
         return np.flatnonzero(fallback)
-
-
-def _nets_on_block(nets: _KindNets, x: np.ndarray, code: np.ndarray, out: np.ndarray):
-    """Zero ``out`` and classify the block's EVALUATE rows: (touching rows, with the rows
-    TOUCHING by rule, their scaled regressor outputs, number of rows evaluated, the
-    EVALUATE rows the classifier calls apart)."""
-    out[:] = 0.0
-    ev = np.flatnonzero(code == _net_kernels.EVALUATE)
-    touching = code == _net_kernels.TOUCHING
-    n_evaluated = len(ev) + int(np.count_nonzero(touching))
-    apart = ev[:0]
-    if len(ev):
-        decision = nets.touching(x, ev)
-        touching[ev] = decision
-        apart = ev[~decision]
-    rows = np.flatnonzero(touching)
-    return rows, (nets.regress(x, rows) if len(rows) else None), n_evaluated, apart
-
-
-@functools.cache
-def _pool(threads: int) -> ThreadPoolExecutor:
-    """A process-wide thread pool for NetDEM blocks."""
-    return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="mldem-netdem")

@@ -34,8 +34,8 @@ from mldem.geometry import _seeded_kernels
 from mldem.geometry.records import OUT_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.ml import NetworkResolver, _net_kernels
-from mldem.ml.bench import best_alternating
 from mldem.ml._block_kernels import _nets
+from mldem.ml.bench import best_alternating
 from mldem.ml.inference import BLOCK_ROWS
 
 RESULTS = Path(__file__).resolve().parent / "results" / "netdem_profile.json"

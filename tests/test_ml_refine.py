@@ -109,3 +109,36 @@ def test_exact_band_makes_the_status_exact(pairs_and_results):
 def test_exact_band_needs_a_model_with_rules():
     with pytest.raises(InputError, match="centre-line rules"):
         NetworkResolver.load("grain-1+exact-band")
+
+
+@pytest.mark.parametrize("name", ["grain-1-gap+refine+exact-band", "grain-1"])
+def test_threads_and_blocks_do_not_change_the_records(name):
+    """A call gives the same records and counts on 1 and 2 numba threads (2 and 4 blocks)."""
+    import numba
+
+    from mldem.geometry.records import OUT_WIDTH
+    from mldem.geometry.sampling_region import sample_wall_cases
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 numba threads")
+    resolver = NetworkResolver.load(name)
+    shape = resolver.model.shape
+    rng = np.random.default_rng(3)
+    pairs = sample_pair_cases(shape, shape, 20000, rng)
+    size, pose, alpha, d_o = sample_wall_cases(shape, 20000, rng)
+    wall = np.ascontiguousarray(np.column_stack([alpha, d_o]))
+    runs = []
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        resolver.reset_counts()
+        pp, pw = np.empty((20000, OUT_WIDTH)), np.empty((20000, OUT_WIDTH))
+        resolver.particle_particle_into(*pairs, pp)
+        resolver.particle_wall_into(size, pose, wall, pw)
+        counts = (resolver.evaluated_count, resolver.refined_count, resolver.refine_exact_count)
+        runs.append((pp, pw, counts))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert len(resolver._block_bounds(20000)) - 1 == 4
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert runs[0][2] == runs[1][2] and runs[0][2][0] > 0
+    assert runs[0][0][:, 0].sum() > 1000

@@ -25,8 +25,8 @@ import numba
 import numpy as np
 
 from ..geometry import _seeded_kernels
+from . import _net_kernels as nk
 from ._mlp_kernels import forward_rows
-from ._net_kernels import EVALUATE, TOUCHING, pp_finish, pp_prepare, pw_finish, pw_prepare
 
 CLASSIFIED_APART = 4  # an EVALUATE row the classifier calls apart
 
@@ -37,13 +37,13 @@ def _nets(x, code, status, regress, out):
     and run the regressors on the touching rows: (touching rows, their scaled outputs,
     number of rows the nets evaluated)."""
     out[:, :] = 0.0
-    n_by_rule = np.count_nonzero(code == TOUCHING)
-    evaluate = np.flatnonzero(code == EVALUATE)
+    n_by_rule = np.count_nonzero(code == nk.TOUCHING)
+    evaluate = np.flatnonzero(code == nk.EVALUATE)
     z = np.empty((len(evaluate), 2), dtype=x.dtype)
     forward_rows(x, evaluate, status[0], status[1], status[2], status[3], z)
     for j in range(len(evaluate)):
-        code[evaluate[j]] = TOUCHING if z[j, 1] > z[j, 0] else CLASSIFIED_APART
-    rows = np.flatnonzero(code == TOUCHING)
+        code[evaluate[j]] = nk.TOUCHING if z[j, 1] > z[j, 0] else CLASSIFIED_APART
+    rows = np.flatnonzero(code == nk.TOUCHING)
     y = np.empty((len(rows), len(regress[3])), dtype=x.dtype)
     forward_rows(x, rows, regress[0], regress[1], regress[2], regress[3], y)
     return rows, y, len(evaluate) + n_by_rule
@@ -57,9 +57,9 @@ def _pp_block(
     """One block of pp_blocks: (cases evaluated, rows refined, rows sent to the exact kernel)."""
     a1, b1, a2, b2 = s1[lo:hi], p1[lo:hi], s2[lo:hi], p2[lo:hi]
     xb, cb, ob = x[lo:hi], code[lo:hi], out[lo:hi]
-    pp_prepare(a1, b1, a2, b2, *settings, xb, cb)
+    nk.pp_prepare(a1, b1, a2, b2, *settings, xb, cb)
     rows, y, evaluated = _nets(xb, cb, status, regress, ob)
-    pp_finish(a1, b1, a2, b2, rows, y, out_lo, out_half_span, chord_rule, ob)
+    nk.pp_finish(a1, b1, a2, b2, rows, y, out_lo, out_half_span, chord_rule, ob)
     refined = exact = 0
     if refine:
         refined = len(rows)
@@ -103,7 +103,16 @@ def pw_blocks(
         lo, hi = bounds[b], bounds[b + 1]
         sb, pb, wb = s[lo:hi], p[lo:hi], wall[lo:hi]
         xb, cb, ob = x[lo:hi], code[lo:hi], out[lo:hi]
-        pw_prepare(sb, pb, wb, d_lower, d_upper, in_lo, in_gain, tol, xb, cb)
+        nk.pw_prepare(sb, pb, wb, d_lower, d_upper, in_lo, in_gain, tol, xb, cb)
         rows, y, evaluated = _nets(xb, cb, status, regress, ob)
-        pw_finish(sb, pb, wb, rows, y, out_lo, out_half_span, ob)
+        nk.pw_finish(sb, pb, wb, rows, y, out_lo, out_half_span, ob)
         counts[b, 0] = evaluated
+
+
+@numba.njit(cache=True, parallel=True)
+def pw_table_blocks(bounds, s, p, wall, table, out):
+    """``_net_kernels.pw_table_contacts`` (walls from a support table, no nets) on the blocks
+    ``bounds`` in a prange."""
+    for b in numba.prange(len(bounds) - 1):
+        lo, hi = bounds[b], bounds[b + 1]
+        nk.pw_table_contacts(s[lo:hi], p[lo:hi], wall[lo:hi], table, out[lo:hi])

@@ -353,7 +353,8 @@ class NetworkResolver:
     def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:
         """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""
         if self.model.pw_table is not None:
-            _net_kernels.pw_table_contacts(size, pose, wall, self.model.pw_table, out)
+            bounds = self._block_bounds(len(size))
+            _block_kernels.pw_table_blocks(bounds, size, pose, wall, self.model.pw_table, out)
             self.evaluated_count += len(size)
             return
         lo, hi = self.model.ranges["pw"]["distance"]
@@ -370,11 +371,16 @@ class NetworkResolver:
             self._geo.particle_wall_into(size[j], pose[j], np.ascontiguousarray(wall[j]), exact)
             out[j] = exact
 
-    def _work_arrays(self, n: int, n_in: int):
-        """(x (n, n_in), codes (n,), block bounds, counts (blocks, 3)) of a call of n cases:
-        blocks of at least BLOCK_ROWS cases, about BLOCKS_PER_THREAD per numba thread."""
+    @staticmethod
+    def _block_bounds(n: int) -> np.ndarray:
+        """Bounds of the blocks of a call of n cases: at least BLOCK_ROWS cases each,
+        about BLOCKS_PER_THREAD blocks per numba thread ([0] for n = 0)."""
         rows = max(BLOCK_ROWS, -(-n // (BLOCKS_PER_THREAD * numba.get_num_threads())))
-        bounds = np.append(np.arange(0, n, rows), n).astype(np.int64)  # [0] for n = 0
+        return np.append(np.arange(0, n, rows), n).astype(np.int64)
+
+    def _work_arrays(self, n: int, n_in: int):
+        """(x (n, n_in), codes (n,), block bounds, counts (blocks, 3)) of a call of n cases."""
+        bounds = self._block_bounds(n)
         x = np.empty((n, n_in), dtype=self.model.dtype)
         code = np.empty(n, dtype=np.int8)
         return x, code, bounds, np.zeros((len(bounds) - 1, 3), dtype=np.int64)

@@ -27,54 +27,56 @@ def _sci(x):
     return f"{x:.2g}" if x is not None else ""
 
 
+def _ratio(by, r):
+    """NetDEM / GeoDEM of a one-thread row, with the two-thread row's in brackets."""
+    two = by.get((r["model"], r["kind"], 2))
+    return f"{r['speedup']:.2f}" + (f" ({two['speedup']:.2f})" if two else "")
+
+
+def _markdown(columns: list[str], lines: list[str]) -> str:
+    """A markdown table: header row, separator, then the body lines."""
+    head = "| " + " | ".join(columns) + " |"
+    return "\n".join([head, "|" + "---|" * len(columns), *lines])
+
+
 def speed_table(rows) -> str:
     by = _rows_by_key(rows)
-    lines = [
-        "| model | pairs | GeoDEM pairs/s | NetDEM pairs/s | NetDEM / GeoDEM, 1 (2) threads "
-        "| status agrees | target |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    lines = []
     for (model, kind, threads), r in by.items():
         if threads != 1 or "+" in model:
             continue
-        two = by.get((model, kind, 2))
         wall = "table" if r["features_within_1e-9"] and kind == "wall" else "nets"
         pairs = "particle-particle" if kind == "pair" else f"particle-wall ({wall})"
-        ratio = f"{r['speedup']:.2f}" + (f" ({two['speedup']:.2f})" if two else "")
+        ratio = _ratio(by, r)
         target = TARGETS.get(model, "") if kind == "pair" else ""
         lines.append(
             f"| {model} | {pairs} | {r['geometric_pairs_per_s']:.3g} | "
             f"{r['network_pairs_per_s']:.3g} | {ratio} | {_pct(r['status_agreement'])} | {target} |"
         )
-    return "\n".join(lines)
+    columns = ["model", "pairs", "GeoDEM pairs/s", "NetDEM pairs/s"]
+    columns += ["NetDEM / GeoDEM, 1 (2) threads", "status agrees", "target"]
+    return _markdown(columns, lines)
 
 
 def refine_table(rows) -> str:
     by = _rows_by_key(rows)
-    lines = [
-        "| model | NetDEM pairs/s | vs GeoDEM, 1 (2) threads | status agrees | overlap MAE "
-        "| point MAE | normal MAE | features within 1e-9 | refined pairs to the exact kernel |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
+    lines = []
     for (model, kind, threads), r in by.items():
         if threads != 1 or kind != "pair" or not (r["refine"] or model.startswith("grain")):
             continue
-        two = by.get((model, kind, 2))
-        ratio = f"{r['speedup']:.2f}" + (f" ({two['speedup']:.2f})" if two else "")
         lines.append(
-            f"| {model} | {r['network_pairs_per_s']:.3g} | {ratio} | "
+            f"| {model} | {r['network_pairs_per_s']:.3g} | {_ratio(by, r)} | "
             f"{_pct(r['status_agreement'])} | {_sci(r['overlap_mae'])} | {_sci(r['point_mae'])} | "
             f"{_sci(r['normal_mae'])} | {_pct(r['features_within_1e-9'])} | "
             f"{_pct(r['refine_exact_fraction'])} |"
         )
-    return "\n".join(lines)
+    columns = ["model", "NetDEM pairs/s", "vs GeoDEM, 1 (2) threads", "status agrees"]
+    columns += ["overlap MAE", "point MAE", "normal MAE", "features within 1e-9"]
+    return _markdown(columns + ["refined pairs to the exact kernel"], lines)
 
 
 def profile_table(profile) -> str:
-    lines = [
-        "| ns per pair | prepare | classifier | regressors | block (nets) | whole call | refine |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    lines = []
     for r in profile["rows"]:
         t = r["ns_per_pair"]
         refine = f"{t['refine']:.0f}" if "refine" in t else ""
@@ -83,7 +85,8 @@ def profile_table(profile) -> str:
             f"pairs) | {t['regressors']:.0f} ({r['touching']} pairs) | {t['block']:.0f} | "
             f"{t['total']:.0f} | {refine} |"
         )
-    return "\n".join(lines)
+    columns = ["ns per pair", "prepare", "classifier", "regressors", "block (nets)"]
+    return _markdown(columns + ["whole call", "refine"], lines)
 
 
 def main() -> None:

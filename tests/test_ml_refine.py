@@ -118,6 +118,7 @@ def test_threads_and_blocks_do_not_change_the_records(name):
 
     from mldem.geometry.records import OUT_WIDTH
     from mldem.geometry.sampling_region import sample_wall_cases
+    from mldem.ml.inference import _block_rows
 
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs 2 numba threads")
@@ -136,8 +137,9 @@ def test_threads_and_blocks_do_not_change_the_records(name):
         resolver.particle_wall_into(size, pose, wall, pw)
         counts = (resolver.evaluated_count, resolver.refined_count, resolver.refine_exact_count)
         runs.append((pp, pw, counts))
+        if threads == 2:  # 4 blocks of 5000 cases (2 of 10000 on one thread)
+            assert _block_rows(20000) == 5000
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    assert len(resolver._block_bounds(20000)) - 1 == 4
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
     assert runs[0][2] == runs[1][2] and runs[0][2][0] > 0

@@ -1,7 +1,7 @@
 """A whole NetDEM call in numba, block by block on numba's threads.
 
-``pp_blocks`` / ``pw_blocks`` run the blocks ``bounds[b]:bounds[b + 1]`` of n
-cases in a prange, each through ``_pp_block`` / ``_pw_block``: the frame
+``pp_blocks`` / ``pw_blocks`` split n cases into blocks and run them in a
+prange, each through ``_pp_block`` / ``_pw_block``: the frame
 change (``_net_kernels.pp_prepare`` / ``pw_prepare``), the classifier on the
 rows to evaluate (``_mlp_kernels.forward_rows``; its decision is written into
 the codes: TOUCHING or CLASSIFIED_APART), the regressors on the touching rows,
@@ -13,10 +13,12 @@ while after each call, and a second pool of NetDEM threads competed with them
 (200000 grain-1 pairs, 2 threads, right after a GeoDEM call: 190 ns per pair
 with a Python thread pool, 133 ns without the GeoDEM call before it).
 
-A net stack is the tuple (W, b, widths, columns) of ``forward_rows``. Each
-block writes (cases evaluated, rows refined, refined rows that needed the
-exact kernel) into its row of ``counts``. FALLBACK rows are left zero for the
-caller.
+A net stack is the tuple (W, b, widths, columns) of ``forward_rows``. A call
+returns its totals (cases evaluated, rows refined, refined rows that needed
+the exact kernel, fallback cases) and its FALLBACK rows, which it leaves zero
+for the caller. Everything a call needs is allocated here, so that a small
+call (the engine's single-particle experiments) costs little Python; a call
+of one block runs ``pp_one_block`` / ``pw_one_block`` on the calling thread.
 """
 
 from __future__ import annotations
@@ -72,47 +74,118 @@ def _pp_block(
     return evaluated, refined, exact
 
 
+@numba.njit(cache=True)
+def _work(n, n_blocks, regress):
+    """Work arrays of a call: scaled inputs x (n, n_in), codes (n,), counts (n_blocks, 3)."""
+    x = np.empty((n, regress[2][0, 0]), dtype=regress[0].dtype)
+    return x, np.empty(n, dtype=np.int8), np.zeros((n_blocks, 3), dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def _totals(counts, code):
+    """(evaluated, refined, sent to the exact kernel, fallback) of a call, and its
+    FALLBACK rows."""
+    fallback = np.flatnonzero(code == nk.FALLBACK)
+    totals = np.zeros(4, dtype=np.int64)
+    for c in range(3):
+        totals[c] = counts[:, c].sum()
+    totals[3] = len(fallback)
+    return totals, fallback
+
+
 @numba.njit(cache=True, parallel=True)
 def pp_blocks(
-    bounds, s1, p1, s2, p2, settings, status, regress, out_lo, out_half_span, chord_rule,
-    refine, exact_band, packed, x, code, out, counts,
+    rows, s1, p1, s2, p2, settings, status, regress, out_lo, out_half_span, chord_rule,
+    refine, exact_band, packed, out,
 ):  # fmt: skip
-    """Particle-particle records of n world pairs into out (n, 6).
+    """Particle-particle records of n world pairs into out (n, 6), in blocks of ``rows``
+    cases on numba's threads; returns ``_totals``.
 
     s1, p1, s2, p2 the pairs (records.py layout); settings the model's
     pp_prepare arguments between the pairs and x; status, regress net stacks;
     out_lo, out_half_span the regressors' output scalers; chord_rule as
     pp_finish; refine, exact_band as NetworkResolver; packed the two shapes
-    for the refinement kernels; x (n, n_in), code (n,) int8 work arrays.
+    for the refinement kernels. FALLBACK rows of out are left zero.
     """
-    for b in numba.prange(len(bounds) - 1):
+    n = len(s1)
+    n_blocks = -(-n // rows)
+    x, code, counts = _work(n, n_blocks, regress)
+    for b in numba.prange(n_blocks):
         counts[b, 0], counts[b, 1], counts[b, 2] = _pp_block(
-            bounds[b], bounds[b + 1], s1, p1, s2, p2, settings, status, regress, out_lo,
-            out_half_span, chord_rule, refine, exact_band, packed, x, code, out,
+            b * rows, min(n, (b + 1) * rows), s1, p1, s2, p2, settings, status, regress,
+            out_lo, out_half_span, chord_rule, refine, exact_band, packed, x, code, out,
         )  # fmt: skip
+    return _totals(counts, code)
+
+
+@numba.njit(cache=True, nogil=True)
+def pp_one_block(
+    rows, s1, p1, s2, p2, settings, status, regress, out_lo, out_half_span, chord_rule,
+    refine, exact_band, packed, out,
+):  # fmt: skip
+    """pp_blocks as a single block on the calling thread, for calls of at most ``rows``
+    cases: a parallel function costs 20-30 us more per call even when it runs one block."""
+    n = len(s1)
+    x, code, counts = _work(n, 1, regress)
+    counts[0, 0], counts[0, 1], counts[0, 2] = _pp_block(
+        0, n, s1, p1, s2, p2, settings, status, regress, out_lo, out_half_span, chord_rule,
+        refine, exact_band, packed, x, code, out,
+    )  # fmt: skip
+    return _totals(counts, code)
+
+
+@numba.njit(cache=True, nogil=True)
+def _pw_block(
+    lo, hi, s, p, wall, d_lower, d_upper, in_lo, in_gain, tol, status, regress, out_lo,
+    out_half_span, x, code, out,
+):  # fmt: skip
+    """One block of pw_blocks: the number of cases evaluated."""
+    sb, pb, wb = s[lo:hi], p[lo:hi], wall[lo:hi]
+    xb, cb, ob = x[lo:hi], code[lo:hi], out[lo:hi]
+    nk.pw_prepare(sb, pb, wb, d_lower, d_upper, in_lo, in_gain, tol, xb, cb)
+    rows, y, evaluated = _nets(xb, cb, status, regress, ob)
+    nk.pw_finish(sb, pb, wb, rows, y, out_lo, out_half_span, ob)
+    return evaluated
 
 
 @numba.njit(cache=True, parallel=True)
 def pw_blocks(
-    bounds, s, p, wall, d_lower, d_upper, in_lo, in_gain, tol, status, regress, out_lo,
-    out_half_span, x, code, out, counts,
+    rows, s, p, wall, d_lower, d_upper, in_lo, in_gain, tol, status, regress, out_lo,
+    out_half_span, out,
 ):  # fmt: skip
     """Particle-wall records of n cases (walls (n, 2) = [alpha, d_o]) into out (n, 6),
-    with the nets; arguments as pp_blocks and pw_prepare. Refinement is for pairs only."""
-    for b in numba.prange(len(bounds) - 1):
-        lo, hi = bounds[b], bounds[b + 1]
-        sb, pb, wb = s[lo:hi], p[lo:hi], wall[lo:hi]
-        xb, cb, ob = x[lo:hi], code[lo:hi], out[lo:hi]
-        nk.pw_prepare(sb, pb, wb, d_lower, d_upper, in_lo, in_gain, tol, xb, cb)
-        rows, y, evaluated = _nets(xb, cb, status, regress, ob)
-        nk.pw_finish(sb, pb, wb, rows, y, out_lo, out_half_span, ob)
-        counts[b, 0] = evaluated
+    with the nets, in blocks of ``rows`` cases; arguments as pp_blocks and pw_prepare,
+    returns ``_totals``. Refinement is for pairs only."""
+    n = len(s)
+    n_blocks = -(-n // rows)
+    x, code, counts = _work(n, n_blocks, regress)
+    for b in numba.prange(n_blocks):
+        counts[b, 0] = _pw_block(
+            b * rows, min(n, (b + 1) * rows), s, p, wall, d_lower, d_upper, in_lo, in_gain,
+            tol, status, regress, out_lo, out_half_span, x, code, out,
+        )  # fmt: skip
+    return _totals(counts, code)
+
+
+@numba.njit(cache=True, nogil=True)
+def pw_one_block(
+    rows, s, p, wall, d_lower, d_upper, in_lo, in_gain, tol, status, regress, out_lo,
+    out_half_span, out,
+):  # fmt: skip
+    """pw_blocks as a single block on the calling thread (pp_one_block)."""
+    x, code, counts = _work(len(s), 1, regress)
+    counts[0, 0] = _pw_block(
+        0, len(s), s, p, wall, d_lower, d_upper, in_lo, in_gain, tol, status, regress, out_lo,
+        out_half_span, x, code, out,
+    )  # fmt: skip
+    return _totals(counts, code)
 
 
 @numba.njit(cache=True, parallel=True)
-def pw_table_blocks(bounds, s, p, wall, table, out):
-    """``_net_kernels.pw_table_contacts`` (walls from a support table, no nets) on the blocks
-    ``bounds`` in a prange."""
-    for b in numba.prange(len(bounds) - 1):
-        lo, hi = bounds[b], bounds[b + 1]
+def pw_table_blocks(rows, s, p, wall, table, out):
+    """``_net_kernels.pw_table_contacts`` (walls from a support table, no nets) in blocks
+    of ``rows`` cases on numba's threads."""
+    n = len(s)
+    for b in numba.prange(-(-n // rows)):
+        lo, hi = b * rows, min(n, (b + 1) * rows)
         nk.pw_table_contacts(s[lo:hi], p[lo:hi], wall[lo:hi], table, out[lo:hi])

@@ -26,6 +26,7 @@ from numba.extending import overload
 
 CHUNK = 128  # rows per tile: the widest layer's tile (15 x 128 float32) stays in L1
 UNROLL = 5  # inputs per pass over a tile (_dense)
+LANES = 8  # a tile's rows are processed in multiples of this (float32 AVX2 lanes)
 
 # float32 tanh (scripts/fit_tanh.py): x P(x^2) / Q(x^2) on |x| <= 9, largest error
 # 2e-8 in exact arithmetic, 3.1e-7 in float32
@@ -75,8 +76,9 @@ def tanh_f32(a):
 
 
 @numba.njit(inline="always", **_FLAGS)
-def _dense(h_in, W, b, n_in, n_out, h_out, hidden):
-    """h_out[j, :] = (tanh if hidden) (b[j] + sum_k W[k, j] h_in[k, :]) for j < n_out.
+def _dense(h_in, W, b, n_in, n_out, h_out, hidden, tile_rows):
+    """h_out[j, :tile_rows] = (tanh if hidden) (b[j] + sum_k W[k, j] h_in[k, :tile_rows]) for
+    j < n_out.
 
     Inputs are taken ``UNROLL`` at a time (W and h_in are zero-padded to a
     multiple): one load and store of h_out per UNROLL multiply-adds, the bias
@@ -89,13 +91,13 @@ def _dense(h_in, W, b, n_in, n_out, h_out, hidden):
             k = block * UNROLL
             w0, w1, w2, w3, w4 = W[k, j], W[k + 1, j], W[k + 2, j], W[k + 3, j], W[k + 4, j]
             if block == 0:
-                for r in range(CHUNK):
+                for r in range(tile_rows):
                     h_out[j, r] = bj + _taps(h_in, k, r, w0, w1, w2, w3, w4)
             else:
-                for r in range(CHUNK):
+                for r in range(tile_rows):
                     h_out[j, r] += _taps(h_in, k, r, w0, w1, w2, w3, w4)
         if hidden:
-            for r in range(CHUNK):
+            for r in range(tile_rows):
                 h_out[j, r] = _activation(h_out[j, r])
 
 
@@ -124,6 +126,7 @@ def forward_rows(x, rows, W, b, widths, columns, y):
     h_b = np.zeros((wide, CHUNK), dtype=x.dtype)
     for start in range(0, len(rows), CHUNK):
         count = min(CHUNK, len(rows) - start)
+        tile_rows = -(-count // LANES) * LANES  # a short last tile: little padding work
         for r in range(count):
             for k in range(n_in):
                 tile[k, r] = x[rows[start + r], k]
@@ -135,7 +138,7 @@ def forward_rows(x, rows, W, b, widths, columns, y):
                 hidden = layer < n_layers - 1
                 _dense(
                     h_in, W[q, layer], b[q, layer], widths[q, layer], widths[q, layer + 1],
-                    h_out, hidden,
+                    h_out, hidden, tile_rows,
                 )  # fmt: skip
                 h_in = h_out
             n_out = widths[q, n_layers]

@@ -50,6 +50,12 @@ BLOCK_ROWS = 2048  # fewest cases per block (a prange iteration of _block_kernel
 BLOCKS_PER_THREAD = 2  # blocks per numba thread in a large call: some balance, little overhead
 
 
+def _block_rows(n: int) -> int:
+    """Cases per block of a call of n cases: at least BLOCK_ROWS, about BLOCKS_PER_THREAD
+    blocks per numba thread."""
+    return max(BLOCK_ROWS, -(-n // (BLOCKS_PER_THREAD * numba.get_num_threads())))
+
+
 class _NetStack:
     """Nets with the same inputs and depth, evaluated together by
     ``_mlp_kernels.forward_rows``; ``args`` = (W, b, widths, columns) for the kernels,
@@ -305,14 +311,6 @@ class NetworkResolver:
         self.refined_count = 0
         self.refine_exact_count = 0
 
-    def _fallback(self, mask: np.ndarray, what: str) -> None:
-        n = int(mask.sum())
-        if n and self.strict:
-            raise InputError(
-                f"{n} {what} outside the trained ranges {self.model.ranges} (strict mode)"
-            )
-        self.fallback_count += n
-
     def particle_particle(self, size1, pose1, size2, pose2):
         """Contact between particle 1 and particle 2 (sizes in metres, poses (x, y, angle))."""
         s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)
@@ -337,14 +335,14 @@ class NetworkResolver:
         """
         m = self.model
         nets = m.nets["pp"]
-        n = len(size1)
-        x, code, bounds, counts = self._work_arrays(n, m.n_inputs["pp"])
-        _block_kernels.pp_blocks(
-            bounds, size1, pose1, size2, pose2, m.pp_prepare_settings, nets.status.args,
+        rows = _block_rows(len(size1))
+        kernel = _block_kernels.pp_blocks if len(size1) > rows else _block_kernels.pp_one_block
+        totals, j = kernel(
+            rows, size1, pose1, size2, pose2, m.pp_prepare_settings, nets.status.args,
             nets.regressors.args, nets.out_lo, nets.out_half_span, m.chord_rule, self.refine,
-            self.exact_band, self._geo.packed_shapes, x, code, out, counts,
+            self.exact_band, self._geo.packed_shapes, out,
         )  # fmt: skip
-        j = self._count(counts, code, "particle-particle pairs")
+        self._count(totals, "particle-particle pairs")
         if len(j):
             exact = np.empty((len(j), OUT_WIDTH))
             self._geo.particle_particle_into(size1[j], pose1[j], size2[j], pose2[j], exact)
@@ -352,45 +350,36 @@ class NetworkResolver:
 
     def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:
         """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""
+        rows = _block_rows(len(size))
         if self.model.pw_table is not None:
-            bounds = self._block_bounds(len(size))
-            _block_kernels.pw_table_blocks(bounds, size, pose, wall, self.model.pw_table, out)
+            if len(size) > rows:
+                _block_kernels.pw_table_blocks(rows, size, pose, wall, self.model.pw_table, out)
+            else:
+                _net_kernels.pw_table_contacts(size, pose, wall, self.model.pw_table, out)
             self.evaluated_count += len(size)
             return
         lo, hi = self.model.ranges["pw"]["distance"]
         nets = self.model.nets["pw"]
-        x, code, bounds, counts = self._work_arrays(len(size), self.model.n_inputs["pw"])
-        _block_kernels.pw_blocks(
-            bounds, size, pose, wall, float(lo), float(hi), nets.in_lo, nets.in_gain,
-            _RANGE_TOL, nets.status.args, nets.regressors.args, nets.out_lo,
-            nets.out_half_span, x, code, out, counts,
+        kernel = _block_kernels.pw_blocks if len(size) > rows else _block_kernels.pw_one_block
+        totals, j = kernel(
+            rows, size, pose, wall, float(lo), float(hi), nets.in_lo, nets.in_gain, _RANGE_TOL,
+            nets.status.args, nets.regressors.args, nets.out_lo, nets.out_half_span, out,
         )  # fmt: skip
-        j = self._count(counts, code, "particle-wall pairs")
+        self._count(totals, "particle-wall pairs")
         if len(j):
             exact = np.empty((len(j), OUT_WIDTH))
             self._geo.particle_wall_into(size[j], pose[j], np.ascontiguousarray(wall[j]), exact)
             out[j] = exact
 
-    @staticmethod
-    def _block_bounds(n: int) -> np.ndarray:
-        """Bounds of the blocks of a call of n cases: at least BLOCK_ROWS cases each,
-        about BLOCKS_PER_THREAD blocks per numba thread ([0] for n = 0)."""
-        rows = max(BLOCK_ROWS, -(-n // (BLOCKS_PER_THREAD * numba.get_num_threads())))
-        return np.append(np.arange(0, n, rows), n).astype(np.int64)
-
-    def _work_arrays(self, n: int, n_in: int):
-        """(x (n, n_in), codes (n,), block bounds, counts (blocks, 3)) of a call of n cases."""
-        bounds = self._block_bounds(n)
-        x = np.empty((n, n_in), dtype=self.model.dtype)
-        code = np.empty(n, dtype=np.int8)
-        return x, code, bounds, np.zeros((len(bounds) - 1, 3), dtype=np.int64)
-
-    def _count(self, counts: np.ndarray, code: np.ndarray, what: str) -> np.ndarray:
-        """Add the blocks' counts (evaluated, refined, refined by the exact kernel) and the
-        fallback cases to the resolver's counts; return the fallback rows."""
-        self.evaluated_count += int(counts[:, 0].sum())
-        self.refined_count += int(counts[:, 1].sum())
-        self.refine_exact_count += int(counts[:, 2].sum())
-        fallback = code == _net_kernels.FALLBACK
-        self._fallback(fallback, what)
-        return np.flatnonzero(fallback)
+    def _count(self, totals: np.ndarray, what: str) -> None:
+        """Add a call's totals (evaluated, refined, refined by the exact kernel, fallback)
+        to the resolver's counts; in strict mode, refuse fallback cases."""
+        evaluated, refined, exact, fallback = totals.tolist()
+        if fallback and self.strict:
+            raise InputError(
+                f"{fallback} {what} outside the trained ranges {self.model.ranges} (strict mode)"
+            )
+        self.evaluated_count += evaluated
+        self.refined_count += refined
+        self.refine_exact_count += exact
+        self.fallback_count += fallback

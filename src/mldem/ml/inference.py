@@ -172,7 +172,7 @@ class NetworkModel:
             status = (status | ruled_touching) & ~ruled_apart
         idx = np.flatnonzero(status)
         if len(idx):
-            y = nets.regress(x[idx]).astype(float)
+            y = nets.regress(x, idx).astype(float)  # rows by index: no gathered copy
             feats[idx] = (y + 1.0) * nets.out_half_span + nets.out_lo
         if kind == "pp" and self.chord_rule:
             # nets predict the centroid-side normal; re-apply the labels' rule (features.py)

@@ -25,7 +25,7 @@ import numba
 import numpy as np
 
 from mldem import Ellipse, FourierShape, GeometricResolver, Polygon
-from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.records import FEATURE_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases, sample_wall_cases
 
 RESULTS = Path(__file__).resolve().parent / "results" / "contacts.json"
@@ -63,7 +63,7 @@ def wall_cases(shape, n: int, seed: int):
 def kernel_call(kind: str, shapes, cases):
     """A zero-argument callable running the exact kernel on ``cases``, and its output array."""
     n = len(cases[0])
-    out = np.zeros((n, OUT_WIDTH))
+    out = np.zeros((n, FEATURE_WIDTH))
     ellipses = all(isinstance(s, Ellipse) for s in shapes)
     if ellipses:
         from mldem.geometry import _ellipse_kernels as k

@@ -35,7 +35,7 @@ import numpy as np
 
 from mldem import Ellipse
 from mldem.geometry import _ellipse_kernels as k
-from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.records import FEATURE_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 
 HERE = Path(__file__).resolve().parent
@@ -65,7 +65,7 @@ def packing_pairs(steps: int) -> tuple:
 def time_kernel(cases: tuple, repeats: int) -> tuple[dict, np.ndarray]:
     semi = np.array([Ellipse(0.5).a, Ellipse(0.5).b])
     n = len(cases[0])
-    out = np.zeros((n, OUT_WIDTH))
+    out = np.zeros((n, FEATURE_WIDTH))
     k.ellipse_ellipse(semi, semi, *(a[:4] for a in cases), out[:4])  # compile / load
     wall, cpu = np.inf, np.inf
     for _ in range(repeats):

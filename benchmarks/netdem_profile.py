@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from mldem.geometry import _seeded_kernels
-from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.records import FEATURE_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.ml import NetworkResolver, _net_kernels
 from mldem.ml._block_kernels import _nets
@@ -55,7 +55,7 @@ def profile(name: str, repeats: int) -> dict:
     s1, p1, s2, p2 = sample_pair_cases(model.shape, model.shape, n, np.random.default_rng(0))
     x = np.empty((n, model.n_inputs["pp"]), dtype=model.dtype)
     code = np.empty(n, dtype=np.int8)
-    out = np.empty((n, OUT_WIDTH))
+    out = np.empty((n, FEATURE_WIDTH))
 
     def prepare():
         _net_kernels.pp_prepare(s1, p1, s2, p2, *model.pp_prepare_settings, x, code)

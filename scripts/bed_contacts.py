@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from mldem import GeometricResolver, NetworkResolver
-from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.records import FEATURE_WIDTH
 from mldem.ml.bench import best_alternating, feature_errors
 
 DEFAULT_MODELS = ["grain-1-gap", "grain-1-gap+refine", "grain-1-gap+refine+exact-band"]
@@ -53,7 +53,7 @@ def main(path: str, models: list[str]) -> dict:
     cases = candidate_pairs(state, shape.bounding_radius)
     size = np.minimum(cases[0], cases[2])
     want = geo.particle_particle(*cases)
-    out = np.empty((len(size), OUT_WIDTH))
+    out = np.empty((len(size), FEATURE_WIDTH))
     resolvers = [geo, *nets]
     calls = [lambda r=r: r.particle_particle_into(*cases, out) for r in resolvers]
     times = best_alternating(calls, 5)

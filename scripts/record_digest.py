@@ -39,7 +39,12 @@ RUNS = [
     ("packing-net", "packing", 0.15, "ellipse-0.5"),
     ("compression-net", "compression", 0.05, "ellipse-0.5-gap+refine"),
     ("irregular_compression-net", "irregular_compression", 0.02, "grain-1"),
-    ("irregular_compression-net-refine", "irregular_compression", 0.02, "grain-1-gap+refine+exact-band"),
+    (
+        "irregular_compression-net-refine",
+        "irregular_compression",
+        0.02,
+        "grain-1-gap+refine+exact-band",
+    ),
 ]
 
 

@@ -18,7 +18,7 @@ from scipy.optimize import minimize_scalar
 from mldem import Ellipse, GeometricResolver
 from mldem.geometry import _ellipse_kernels
 from mldem.geometry._ellipse_kernels import _quartic_real_roots
-from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.records import FEATURE_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 
 EPS = np.finfo(float).eps
@@ -205,7 +205,7 @@ def test_threaded_and_serial_paths_agree_bitwise():
     cases = sample_pair_cases(e, e, 5000, np.random.default_rng(6))
     cases = tuple(np.ascontiguousarray(a, dtype=float) for a in cases)
     semi = np.array([e.a, e.b])
-    serial, threaded = np.zeros((5000, OUT_WIDTH)), np.zeros((5000, OUT_WIDTH))
+    serial, threaded = np.zeros((5000, FEATURE_WIDTH)), np.zeros((5000, FEATURE_WIDTH))
     _ellipse_kernels._ellipse_ellipse_rows(semi, semi, *cases, serial, 0, 5000)
     _ellipse_kernels._ellipse_ellipse_parallel(semi, semi, *cases, threaded)
     assert serial[:, 0].sum() > 500

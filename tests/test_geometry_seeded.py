@@ -9,7 +9,7 @@ import pytest
 
 from mldem import GeometricResolver
 from mldem.geometry import _generic_kernels, _seeded_kernels
-from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.records import FEATURE_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.shapes import Ellipse, FourierShape, Polygon
 
@@ -22,7 +22,7 @@ def _cases(shape, n, seed):
 
 
 def _exact(shape, cases):
-    out = np.zeros((len(cases[0]), OUT_WIDTH))
+    out = np.zeros((len(cases[0]), FEATURE_WIDTH))
     GeometricResolver(shape).particle_particle_into(*cases, out)
     return out
 
@@ -88,7 +88,7 @@ def test_seeds_of_apart_pairs_come_out_apart():
     exact = _exact(GRAIN, cases)
     apart = np.flatnonzero(exact[:, 0] == 0)
     sub = tuple(np.ascontiguousarray(c[apart]) for c in cases)
-    seeds = np.zeros((len(apart), OUT_WIDTH))
+    seeds = np.zeros((len(apart), FEATURE_WIDTH))
     seeds[:, 0] = 1.0
     seeds[:, 2:4] = 0.5 * (sub[1][:, :2] + sub[3][:, :2])  # midpoint of the centroids
     got, n_exact = _refined(GRAIN, sub, seeds)

@@ -116,7 +116,7 @@ def test_threads_and_blocks_do_not_change_the_records(name):
     """A call gives the same records and counts on 1 and 2 numba threads (2 and 4 blocks)."""
     import numba
 
-    from mldem.geometry.records import OUT_WIDTH
+    from mldem.geometry.records import FEATURE_WIDTH
     from mldem.geometry.sampling_region import sample_wall_cases
     from mldem.ml.inference import _block_rows
 
@@ -132,7 +132,7 @@ def test_threads_and_blocks_do_not_change_the_records(name):
     for threads in (1, 2):
         numba.set_num_threads(threads)
         resolver.reset_counts()
-        pp, pw = np.empty((20000, OUT_WIDTH)), np.empty((20000, OUT_WIDTH))
+        pp, pw = np.empty((20000, FEATURE_WIDTH)), np.empty((20000, FEATURE_WIDTH))
         resolver.particle_particle_into(*pairs, pp)
         resolver.particle_wall_into(size, pose, wall, pw)
         counts = (resolver.evaluated_count, resolver.refined_count, resolver.refine_exact_count)

@@ -298,7 +298,7 @@ def _check_against_reference(got, ref, code, margin, s, atol_rel, exact_rows):
 def test_fast_path_matches_the_slow_reference(request, model, dtype, atol):
     """The numba + stacked-net path against one float64 MLP per net through frame.py,
     for a model of the paper's inputs and one with the centre-line inputs and rules."""
-    from mldem.geometry.records import OUT_WIDTH
+    from mldem.geometry.records import FEATURE_WIDTH
     from mldem.ml import export
     from tests.reference.net_resolver import reference_pairs, reference_walls
 
@@ -308,7 +308,7 @@ def test_fast_path_matches_the_slow_reference(request, model, dtype, atol):
     geo = GeometricResolver(SHAPE)
     rng = np.random.default_rng(12)
     s1, p1, s2, p2 = _mixed_world_pairs(rng, 4000)
-    got = np.full((len(s1), OUT_WIDTH), np.nan)
+    got = np.full((len(s1), FEATURE_WIDTH), np.nan)
     net.particle_particle_into(s1, p1, s2, p2, got)
     ref, code, margin = reference_pairs(loaded, s1, p1, s2, p2)
     exact = np.zeros_like(got)
@@ -328,7 +328,7 @@ def test_fast_path_matches_the_slow_reference(request, model, dtype, atol):
     dist = rng.choice([-1, 1], n) * rng.uniform(0.0, 0.8, n) * s
     d_o = p[:, 0] * np.sin(al) - p[:, 1] * np.cos(al) - dist
     wall = np.ascontiguousarray(np.column_stack([al, d_o]))
-    got = np.full((n, OUT_WIDTH), np.nan)
+    got = np.full((n, FEATURE_WIDTH), np.nan)
     net.particle_wall_into(s, p, wall, got)
     ref, code, margin = reference_walls(loaded, s, p, al, d_o)
     exact = np.zeros_like(got)

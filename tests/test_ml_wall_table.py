@@ -7,7 +7,7 @@ import pytest
 
 from mldem import Ellipse, FourierShape, GeometricResolver, Polygon
 from mldem.errors import InputError
-from mldem.geometry.records import OUT_WIDTH
+from mldem.geometry.records import FEATURE_WIDTH
 from mldem.ml import NetworkModel, NetworkResolver, _net_kernels, features, wall_table
 from mldem.ml.sampling import SamplingConfig, make_dataset
 
@@ -50,7 +50,7 @@ def test_table_walls_match_the_geometric_resolver(shape):
     n = 20000
     reach = float(np.max(wall_table.support_table(shape, 256)[0])) * 1.1
     s, p, wall = _world_walls(rng, n, reach)
-    got, exact = np.full((n, OUT_WIDTH), np.nan), np.full((n, OUT_WIDTH), np.nan)
+    got, exact = np.full((n, FEATURE_WIDTH), np.nan), np.full((n, FEATURE_WIDTH), np.nan)
     _net_kernels.pw_table_contacts(s, p, wall, wall_table.support_table(shape), got)
     GeometricResolver(shape).particle_wall_into(s, p, wall, exact)
     touching = exact[:, 0] == 1
@@ -134,7 +134,7 @@ def test_inputs_round_trip_through_the_table_path():
     rng = np.random.default_rng(6)
     alpha, d = rng.uniform(0, np.pi, 500), rng.uniform(-1.2, 1.2, 500)
     status, feats = wall_table.pw_contacts(table, features.pw_inputs(alpha, d))
-    rec = np.zeros((500, OUT_WIDTH))
+    rec = np.zeros((500, FEATURE_WIDTH))
     wall = np.ascontiguousarray(np.column_stack([alpha, d]))  # the frame: p = 0, unit size
     _net_kernels.pw_table_contacts(np.ones(500), np.zeros((500, 3)), wall, table, rec)
     np.testing.assert_array_equal(status, rec[:, 0] == 1)

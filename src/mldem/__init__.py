@@ -1,11 +1,10 @@
 """mldem: 2D DEM for irregular particles with exact (GeoDEM) or learned (NetDEM) contacts."""
 
+from ._version import __version__
 from .engine import LinearSpring, LocalDamping, Record, Simulation, Wall
 from .geometry import Contact, ContactBatch, GeometricResolver
 from .ml import NetworkResolver
 from .shapes import Ellipse, FourierShape, Polygon, Shape
-
-__version__ = "0.1.0"
 
 __all__ = [
     "Contact",

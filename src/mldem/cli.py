@@ -52,7 +52,7 @@ app = typer.Typer(
 @app.command()
 def version() -> None:
     """Print the mldem version."""
-    from . import __version__
+    from ._version import __version__
 
     typer.echo(f"mldem {__version__}")
 

@@ -28,16 +28,16 @@ import math
 import numba
 import numpy as np
 
-from ..geometry._ellipse_kernels import _pair_cs, _wall_trig
+from ..geometry.kernels import ellipse_pair_features, ellipse_wall_features
 from .buffers import (
     ACC_DAMPING,
     ACC_FRICTION,
     ACC_STRAIN,
     ACC_TSTRAIN,
     ACC_WALL_WORK,
-    OUT_FN,
-    OUT_FS,
-    OUT_TOUCH,
+    LAW_OUT_FN,
+    LAW_OUT_FS,
+    LAW_OUT_TOUCH,
     PRM_ALPHA,
     PRM_CORRECT,
     PRM_DT,
@@ -322,7 +322,7 @@ def _ellipse_rows(p, pb, semi, trig, lo, hi):
         c = act[k]
         i = pairs[c, 0]
         j = pairs[c, 1]
-        row = _pair_cs(
+        row = ellipse_pair_features(
             semi[s1, 0] * size[i], semi[s1, 1] * size[i], pos[i, 0], pos[i, 1],
             trig[i, 0], trig[i, 1],
             semi[s2, 0] * size[j], semi[s2, 1] * size[j], pos[j, 0], pos[j, 1],
@@ -341,7 +341,7 @@ def _ellipse_walls(p, wb, semi, trig):
         i = idx[k, 0]
         s = shape_id[i]
         alpha = line[k, 0]
-        row = _wall_trig(
+        row = ellipse_wall_features(
             semi[s, 0] * size[i], semi[s, 1] * size[i], pos[i, 0], pos[i, 1],
             trig[i, 0], trig[i, 1], np.sin(alpha), -np.cos(alpha), line[k, 1],
         )  # fmt: skip
@@ -460,9 +460,9 @@ def _pair_rows(p, law, pb, lo, hi, dt, inc):
         pb_hist[c] = fs
         fx = fn * nx + fs * tx
         fy = fn * ny + fs * ty
-        pb_out[k, OUT_TOUCH] = 1.0
-        pb_out[k, OUT_FN] = fn
-        pb_out[k, OUT_FS] = fs
+        pb_out[k, LAW_OUT_TOUCH] = 1.0
+        pb_out[k, LAW_OUT_FN] = fn
+        pb_out[k, LAW_OUT_FS] = fs
         pb_fbuf[k, 0] = fx
         pb_fbuf[k, 1] = fy
         pb_fbuf[k, 2] = rix * fy - riy * fx
@@ -529,7 +529,7 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, strain, strain_t):
         for q in range(6):
             p_nc[i, q] = 0.0
     for k in range(n_act):
-        if pb_out[k, OUT_TOUCH] > 0.5:
+        if pb_out[k, LAW_OUT_TOUCH] > 0.5:
             c = pb_act[k]
             i = pb_pairs[c, 0]
             j = pb_pairs[c, 1]
@@ -547,7 +547,7 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, strain, strain_t):
                 nx = pb_geo[k, 4]
                 ny = pb_geo[k, 5]
                 if dashpot:  # dissipative part of the normal force, same lever arms
-                    fd = pb_out[k, OUT_FN] - kn * pb_geo[k, 1]
+                    fd = pb_out[k, LAW_OUT_FN] - kn * pb_geo[k, 1]
                     p_nc[i, 0] += fd * nx
                     p_nc[i, 1] += fd * ny
                     p_nc[i, 2] += rix * (fd * ny) - riy * (fd * nx)
@@ -555,7 +555,7 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, strain, strain_t):
                     p_nc[j, 1] += -fd * ny
                     p_nc[j, 2] += rjx * (-fd * ny) - rjy * (-fd * nx)
                 if tangential:
-                    fs = pb_out[k, OUT_FS]
+                    fs = pb_out[k, LAW_OUT_FS]
                     p_nc[i, 3] += -fs * ny
                     p_nc[i, 4] += fs * nx
                     p_nc[i, 5] += rix * (fs * nx) - riy * (-fs * ny)
@@ -603,9 +603,9 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, strain, strain_t):
         wb_hist[i, w] = fs
         fx = fn * nx + fs * tx
         fy = fn * ny + fs * ty
-        wb_out[k, OUT_TOUCH] = 1.0
-        wb_out[k, OUT_FN] = fn
-        wb_out[k, OUT_FS] = fs
+        wb_out[k, LAW_OUT_TOUCH] = 1.0
+        wb_out[k, LAW_OUT_FN] = fn
+        wb_out[k, LAW_OUT_FS] = fs
         p_force[i, 0] += fx
         p_force[i, 1] += fy
         p_torque[i] += rx * fy - ry * fx

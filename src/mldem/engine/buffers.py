@@ -9,8 +9,8 @@ import numpy as np
 # geometry columns copied from a ContactBatch: touching, overlap, px, py, nx, ny
 GEO_WIDTH = 6
 # per-contact outputs: touching (after the segment-extent check), normal force, shear force
-OUT_TOUCH, OUT_FN, OUT_FS = range(3)
-OUT_WIDTH = 3
+LAW_OUT_TOUCH, LAW_OUT_FN, LAW_OUT_FS = range(3)
+LAW_OUT_WIDTH = 3
 # per-contact force buffer of the parallel pair loop: Fx, Fy, torque on i, torque on j
 FBUF_WIDTH = 4
 
@@ -54,7 +54,7 @@ class PairBuffers(NamedTuple):
             np.zeros(m),
             np.zeros((m, 3)),
             np.zeros((m, GEO_WIDTH)),
-            np.zeros((m, OUT_WIDTH)),
+            np.zeros((m, LAW_OUT_WIDTH)),
             np.zeros((m, FBUF_WIDTH)),
         )
 
@@ -93,7 +93,7 @@ class WallBuffers(NamedTuple):
             np.zeros((m, 3)),
             np.zeros((m, 2)),
             np.zeros((m, GEO_WIDTH)),
-            np.zeros((m, OUT_WIDTH)),
+            np.zeros((m, LAW_OUT_WIDTH)),
             np.zeros((w, 2)),
         )
 

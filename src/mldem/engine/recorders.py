@@ -76,7 +76,7 @@ def write_hdf5(record, path: str | Path, attrs: dict[str, str] | None = None) ->
 
     ``attrs``: extra root attributes (strings), e.g. ``{"deck": toml_text}``.
     """
-    from .. import __version__
+    from .._version import __version__
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

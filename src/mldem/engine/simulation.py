@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from ..errors import InputError, require_finite
-from ..geometry._threads import use_threads
+from ..geometry.kernels import use_threads
 from ..geometry.resolver import GeometricResolver
 from ..shapes import Ellipse, Shape
 from . import _kernels
@@ -35,9 +35,9 @@ from .buffers import (
     ACC_STRAIN,
     ACC_WALL_WORK,
     ACC_WIDTH,
-    OUT_FN,
-    OUT_FS,
-    OUT_TOUCH,
+    LAW_OUT_FN,
+    LAW_OUT_FS,
+    LAW_OUT_TOUCH,
     PRM_ALPHA,
     PRM_CORRECT,
     PRM_DT,
@@ -589,8 +589,8 @@ class Simulation:
         """Touching contacts now (see ContactSnapshot)."""
         pb, wb = self._pb, self._wb
         na, nw = self._n_act, self._n_w
-        tp = pb.out[:na, OUT_TOUCH] > 0.5
-        tw = wb.out[:nw, OUT_TOUCH] > 0.5
+        tp = pb.out[:na, LAW_OUT_TOUCH] > 0.5
+        tw = wb.out[:nw, LAW_OUT_TOUCH] > 0.5
         pp = pb.pairs[pb.act[:na][tp]]
         pw = wb.idx[:nw][tw].copy()
         pw[:, 1] = -1 - pw[:, 1]
@@ -598,8 +598,8 @@ class Simulation:
             np.concatenate([pp, pw]),
             np.concatenate([pb.geo[:na][tp, 2:4], wb.geo[:nw][tw, 2:4]]),
             np.concatenate([pb.geo[:na][tp, 4:6], wb.geo[:nw][tw, 4:6]]),
-            np.concatenate([pb.out[:na][tp, OUT_FN], wb.out[:nw][tw, OUT_FN]]),
-            np.concatenate([pb.out[:na][tp, OUT_FS], wb.out[:nw][tw, OUT_FS]]),
+            np.concatenate([pb.out[:na][tp, LAW_OUT_FN], wb.out[:nw][tw, LAW_OUT_FN]]),
+            np.concatenate([pb.out[:na][tp, LAW_OUT_FS], wb.out[:nw][tw, LAW_OUT_FS]]),
         )
 
     def _frame(self) -> tuple:
@@ -661,7 +661,7 @@ class Simulation:
                     "active": bool(row[W_ACTIVE] > 0.5),
                 }
             )
-        from .. import __version__
+        from .._version import __version__
 
         return {
             "mldem_version": __version__,

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import InputError
 from ._threads import use_threads
-from .records import OUT_WIDTH
+from .records import FEATURE_WIDTH
 
 _CHUNK = 512  # pairs per parallel task (one scratch array each)
 _R = 0.5 * np.sqrt(2.0)
@@ -436,7 +436,7 @@ def ellipse_ellipse(semi1, semi2, size1, pose1, size2, pose2, out) -> None:
     for name, arr, shape in (
         ("semi1", semi1, (2,)), ("semi2", semi2, (2,)), ("size1", size1, (n,)),
         ("pose1", pose1, (n, 3)), ("size2", size2, (n,)), ("pose2", pose2, (n, 3)),
-        ("out", out, (n, OUT_WIDTH)),
+        ("out", out, (n, FEATURE_WIDTH)),
     ):  # fmt: skip
         _check(name, arr, shape)
     if use_threads(n):
@@ -450,7 +450,7 @@ def ellipse_wall(semi, size, pose, wall, out) -> None:
     n = out.shape[0]
     for name, arr, shape in (
         ("semi", semi, (2,)), ("size", size, (n,)), ("pose", pose, (n, 3)),
-        ("wall", wall, (n, 2)), ("out", out, (n, OUT_WIDTH)),
+        ("wall", wall, (n, 2)), ("out", out, (n, FEATURE_WIDTH)),
     ):  # fmt: skip
         _check(name, arr, shape)
     if use_threads(n):

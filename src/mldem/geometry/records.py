@@ -14,8 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 # column layout of the (n, 6) float array that kernels fill
+# (names FEATURE_COLUMNS; engine/buffers.py has the LAW_OUT_* columns of the contact law)
 OUT_TOUCHING, OUT_OVERLAP, OUT_PX, OUT_PY, OUT_NX, OUT_NY = range(6)
-OUT_WIDTH = 6
+FEATURE_COLUMNS = ("touching", "overlap", "px", "py", "nx", "ny")
+FEATURE_WIDTH = 6
 
 
 def rotate_ccw(v: np.ndarray) -> np.ndarray:

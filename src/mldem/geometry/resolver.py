@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..shapes import Ellipse, Shape
-from .records import OUT_WIDTH, Contact, ContactBatch
+from .records import FEATURE_WIDTH, Contact, ContactBatch
 
 
 def _as_pairs(size, pose, name: str) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -112,7 +112,7 @@ class GeometricResolver:
         """Contact between particle 1 (shape_1) and particle 2 (shape_2), sizes in metres."""
         s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)
         n = len(s1)
-        out = np.zeros((n, OUT_WIDTH))
+        out = np.zeros((n, FEATURE_WIDTH))
         self.particle_particle_into(s1, p1, s2, p2, out)
         batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
         return batch[0] if scalar else batch
@@ -121,7 +121,7 @@ class GeometricResolver:
         """Contact between a particle of shape_1 and the wall line (alpha, d_o)."""
         s, p, wall, scalar = wall_inputs(size, pose, alpha, d_o)
         n = len(s)
-        out = np.zeros((n, OUT_WIDTH))
+        out = np.zeros((n, FEATURE_WIDTH))
         self.particle_wall_into(s, p, wall, out)
         batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
         return batch[0] if scalar else batch

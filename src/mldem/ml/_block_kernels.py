@@ -26,7 +26,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..geometry import _seeded_kernels
+from ..geometry import kernels as geometry_kernels
 from . import _net_kernels as nk
 from ._mlp_kernels import forward_rows
 
@@ -65,10 +65,10 @@ def _pp_block(
     refined = exact = 0
     if refine:
         refined = len(rows)
-        exact = _seeded_kernels.refine_rows(packed[0], packed[1], a1, b1, a2, b2, rows, ob)
+        exact = geometry_kernels.refine_rows(packed[0], packed[1], a1, b1, a2, b2, rows, ob)
     if exact_band:
         band_apart = np.flatnonzero(cb == CLASSIFIED_APART)
-        _seeded_kernels.exact_rows(packed[0], packed[1], a1, b1, a2, b2, band_apart, ob)
+        geometry_kernels.exact_rows(packed[0], packed[1], a1, b1, a2, b2, band_apart, ob)
         refined += len(band_apart)
         exact += len(band_apart)
     return evaluated, refined, exact

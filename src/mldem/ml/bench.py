@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from ..geometry import GeometricResolver
-from ..geometry.records import OUT_WIDTH
+from ..geometry.records import FEATURE_WIDTH
 from ..geometry.sampling_region import sample_pair_cases, sample_wall_cases
 from .inference import NetworkResolver
 
@@ -42,7 +42,7 @@ def best_alternating(fns, repeats: int) -> list[float]:
 def _pair_call(cases):
     """(public call, engine-path call) of a resolver on pair cases."""
     s1, p1, s2, p2 = cases
-    out = np.empty((len(s1), OUT_WIDTH))
+    out = np.empty((len(s1), FEATURE_WIDTH))
     return (
         lambda r: r.particle_particle(*cases),
         lambda r: r.particle_particle_into(s1, p1, s2, p2, out),
@@ -53,7 +53,7 @@ def _wall_call(cases):
     """(public call, engine-path call) of a resolver on wall cases."""
     size, pose, alpha, d_o = cases
     wall = np.ascontiguousarray(np.column_stack([alpha, d_o]))
-    out = np.empty((len(size), OUT_WIDTH))
+    out = np.empty((len(size), FEATURE_WIDTH))
     return (
         lambda r: r.particle_wall(*cases),
         lambda r: r.particle_wall_into(size, pose, wall, out),

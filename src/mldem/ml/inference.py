@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry import ContactBatch, GeometricResolver
-from ..geometry.records import OUT_WIDTH
+from ..geometry.records import FEATURE_WIDTH
 from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Shape
 from . import _block_kernels, _mlp_kernels, _net_kernels, export, features, wall_table
@@ -314,7 +314,7 @@ class NetworkResolver:
     def particle_particle(self, size1, pose1, size2, pose2):
         """Contact between particle 1 and particle 2 (sizes in metres, poses (x, y, angle))."""
         s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)
-        out = np.empty((len(s1), OUT_WIDTH))
+        out = np.empty((len(s1), FEATURE_WIDTH))
         self.particle_particle_into(s1, p1, s2, p2, out)
         batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
         return batch[0] if scalar else batch
@@ -322,7 +322,7 @@ class NetworkResolver:
     def particle_wall(self, size, pose, alpha, d_o):
         """Contact between a particle and the wall x sin(alpha) - y cos(alpha) - d_o = 0."""
         s, p, wall, scalar = wall_inputs(size, pose, alpha, d_o)
-        out = np.empty((len(s), OUT_WIDTH))
+        out = np.empty((len(s), FEATURE_WIDTH))
         self.particle_wall_into(s, p, wall, out)
         batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
         return batch[0] if scalar else batch
@@ -344,7 +344,7 @@ class NetworkResolver:
         )  # fmt: skip
         self._count(totals, "particle-particle pairs")
         if len(j):
-            exact = np.empty((len(j), OUT_WIDTH))
+            exact = np.empty((len(j), FEATURE_WIDTH))
             self._geo.particle_particle_into(size1[j], pose1[j], size2[j], pose2[j], exact)
             out[j] = exact
 
@@ -367,7 +367,7 @@ class NetworkResolver:
         )  # fmt: skip
         self._count(totals, "particle-wall pairs")
         if len(j):
-            exact = np.empty((len(j), OUT_WIDTH))
+            exact = np.empty((len(j), FEATURE_WIDTH))
             self._geo.particle_wall_into(size[j], pose[j], np.ascontiguousarray(wall[j]), exact)
             out[j] = exact
 

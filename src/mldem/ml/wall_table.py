@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry import GeometricResolver
-from ..geometry.records import OUT_WIDTH
+from ..geometry.records import FEATURE_WIDTH
 from ..shapes import Shape
 from .features import periodic_lookup
 
@@ -41,7 +41,7 @@ def support_table(shape: Shape, n: int = TABLE_SIZE) -> np.ndarray:
     phi = np.arange(n) * (2.0 * np.pi / n)
     # the wall x sin(a) - y cos(a) = d has its foot point d (sin a, -cos a): a = phi + pi / 2
     wall = np.column_stack([phi + 0.5 * np.pi, np.full(n, _PROBE)])
-    rec = np.empty((n, OUT_WIDTH))
+    rec = np.empty((n, FEATURE_WIDTH))
     GeometricResolver(shape).particle_wall_into(np.ones(n), np.zeros((n, 3)), wall, rec)
     if not np.all(rec[:, 0] > 0.0):
         raise InputError(

@@ -1,0 +1,115 @@
+"""The resolver contract: what the engine, the analysis and the experiments may ask
+of a contact resolver (GeoDEM's :class:`GeometricResolver`, NetDEM's
+``NetworkResolver``, a test double).
+
+A :class:`Resolver` hands out one :class:`PairResolver` per (shape_1, shape_2)
+combination (``for_pair``); a pair resolver answers two questions:
+
+- ``particle_particle(size1, pose1, size2, pose2)``: sizes (n,) m, poses (n, 3)
+  = (x, y, angle); a Contact / None for scalars, a ContactBatch for arrays;
+- ``particle_wall(size, pose, alpha, d_o)``: the wall line
+  x sin(alpha) - y cos(alpha) - d_o = 0.
+
+and has ``_into`` twins that fill the engine's (n, 6) feature rows
+[touching, overlap, px, py, nx, ny] (``records.FEATURE_COLUMNS``) from trusted,
+C-contiguous float64 input without building records. :class:`BatchIntoMixin`
+derives them from the public methods for a resolver that has no faster way.
+
+The engine also asks two things of the top-level resolver:
+
+- ``exact_ellipse_kernel``: whether the engine may compute ellipse-ellipse and
+  ellipse-wall features itself with the closed-form kernels of
+  :mod:`mldem.geometry.kernels` (fused into its own narrow phase, the same
+  numbers bit for bit). Only exact geometry says yes.
+- ``counts()`` / ``reset_counts()``: the resolver's own counters (NetDEM: pairs
+  evaluated, sent to exact geometry, refined), for summaries; ``describe()``: a
+  JSON-able description (type, model, options) for records and summaries.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class PairResolver(Protocol):
+    """Contact features of particles of one shape pair (see the module docstring)."""
+
+    def particle_particle(self, size1, pose1, size2, pose2) -> Any: ...
+
+    def particle_wall(self, size, pose, alpha, d_o) -> Any: ...
+
+    def particle_particle_into(
+        self,
+        size1: np.ndarray,
+        pose1: np.ndarray,
+        size2: np.ndarray,
+        pose2: np.ndarray,
+        out: np.ndarray,
+    ) -> None:
+        """Fill ``out`` (n, 6) for n trusted pairs."""
+        ...
+
+    def particle_wall_into(
+        self, size: np.ndarray, pose: np.ndarray, wall: np.ndarray, out: np.ndarray
+    ) -> None:
+        """Fill ``out`` (n, 6) for n trusted cases, ``wall`` (n, 2) = (alpha, d_o)."""
+        ...
+
+
+@runtime_checkable
+class Resolver(PairResolver, Protocol):
+    """A resolver the engine can run on (see the module docstring)."""
+
+    @property
+    def exact_ellipse_kernel(self) -> bool:
+        """True when ellipse features may come from geometry.kernels' closed forms."""
+        ...
+
+    def for_pair(self, shape1, shape2) -> PairResolver: ...
+
+    def counts(self) -> dict[str, int]:
+        """Counters since the last reset (empty for exact geometry)."""
+        ...
+
+    def reset_counts(self) -> None: ...
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-able description: at least {"type": "geo" | "net" | ...}."""
+        ...
+
+
+def _store(batch, out: np.ndarray) -> None:
+    out[:, 0] = batch.touching
+    out[:, 1] = batch.overlap
+    out[:, 2:4] = batch.point
+    out[:, 4:6] = batch.normal
+
+
+class BatchIntoMixin:
+    """``_into`` methods from the public batch methods, for resolvers without a fast path."""
+
+    def particle_particle_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
+        _store(self.particle_particle(size1, pose1, size2, pose2), out)
+
+    def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:
+        _store(self.particle_wall(size, pose, wall[:, 0], wall[:, 1]), out)
+
+
+def check_resolver(resolver: object) -> Resolver:
+    """``resolver`` if it satisfies :class:`Resolver`; InputError naming what is missing."""
+    from ..errors import InputError
+
+    if isinstance(resolver, Resolver):
+        return resolver
+    needed = [
+        "exact_ellipse_kernel", "for_pair", "counts", "reset_counts", "describe",
+        "particle_particle", "particle_wall", "particle_particle_into", "particle_wall_into",
+    ]  # fmt: skip
+    missing = [m for m in needed if not hasattr(resolver, m)]
+    raise InputError(
+        f"resolver must satisfy mldem.geometry.protocol.Resolver; {resolver!r} lacks "
+        f"{', '.join(missing)}"
+    )

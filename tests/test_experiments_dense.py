@@ -12,11 +12,12 @@ import pytest
 from shapely.geometry import Polygon as ShapelyPolygon
 
 from mldem import Ellipse
+from mldem.deck import cvt as cvt_module
 from mldem.deck import parse_deck, place_particles
+from mldem.deck.state_file import load_state
 from mldem.engine.recorders import read_hdf5
 from mldem.errors import InputError
 from mldem.experiments import compression, packing, repose
-from mldem.experiments import cvt as cvt_module
 
 
 def _cvt_raw(count=40, box=(0.0, 0.0, 0.5, 0.5)):
@@ -116,7 +117,7 @@ def test_packing_writes_its_outputs(dense):
         assert (root / name).stat().st_size > 1000
     assert (root / "packing_geo.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
     assert len(list((root / "vtk_geo").glob("*.vtu"))) >= packing.VTK_INSTANTS
-    arrays, meta = packing.load_state(root / "state_geo.npz")
+    arrays, meta = load_state(root / "state_geo.npz")
     assert meta["signature"] == packing.signature(packing.packing_raw(True))
     assert len(arrays["sizes"]) == packing.QUICK["count"]
 

@@ -24,6 +24,7 @@ import numpy as np
 from ..analysis import forces
 from ..analysis.frame import world_outlines
 from ..deck import parse_deck
+from ..deck.state_file import load_state
 from ..errors import InputError
 from . import common, packing
 
@@ -37,7 +38,7 @@ MIN_CLEARANCE = 0.002
 
 def bed_top(state_file: Path, shapes) -> float:
     """Highest boundary point (m) of the particles in a packing state."""
-    a, _ = packing.load_state(state_file)
+    a, _ = load_state(state_file)
     n = len(a["sizes"])
     out = world_outlines(shapes, np.zeros(n, int), a["sizes"], a["positions"], a["angles"], 64)
     return float(out[..., 1].max())

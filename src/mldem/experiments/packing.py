@@ -8,7 +8,7 @@ the figures and summary.json, each run saves its final state
 ``packing_state`` deck generator registered here.
 
 This module also holds what the dense experiments share: deck variants, the
-saved-state generator, the per-run outputs (HDF5, VTK, GIF) and snapshots.
+per-run outputs (HDF5, VTK, GIF) and snapshots.
 """
 
 from __future__ import annotations
@@ -20,14 +20,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import Field
 
 from ..analysis import coordination, fabric, motion, packing, repose
-from ..deck import Deck, GeneratorBase, Placement, parse_deck, register_generator
+from ..deck import Deck, parse_deck
+from ..deck.state_file import load_state, save_state
 from ..errors import InputError
-from ..shapes import Shape
 from . import common
-from . import cvt as _cvt  # noqa: F401  (registers the "cvt" generator)
 
 DECK = "packing"
 #: --quick: 100 ellipses in a 0.5 m x 1.2 m box (the paper's number density), 1.5 s
@@ -36,59 +34,6 @@ QUICK: dict[str, float] = {"count": 100, "width": 0.5, "height": 1.2, "duration"
 QUICK_RECORD_EVERY = 0.02
 #: VTK files are written at this many instants of each run
 VTK_INSTANTS = 3
-
-# -- the saved-state generator ----------------------------------------------------------------
-
-STATE_KEYS = ("sizes", "positions", "angles", "velocities", "omegas")
-
-
-class StateParticles(GeneratorBase):
-    """``generator = "packing_state"``: the particles of a state file written by
-    :func:`save_state` (sizes m, positions m, angles rad, velocities m/s, omegas rad/s)."""
-
-    generator: str = "packing_state"
-    file: str = Field(description="path of a state .npz written by a packing run")
-
-
-def load_state(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """(arrays, metadata) of a state file; InputError naming the file if it is unusable."""
-    path = Path(path)
-    try:
-        with np.load(path) as z:
-            arrays = {k: np.asarray(z[k]) for k in STATE_KEYS}
-            meta = json.loads(str(z["meta"]))
-    except FileNotFoundError:
-        raise InputError(
-            f"file: packing state {str(path)!r} does not exist; run the packing"
-        ) from None
-    except (OSError, KeyError, ValueError) as exc:
-        raise InputError(f"file: {str(path)!r} is not a packing state ({exc})") from None
-    return arrays, meta
-
-
-def _place_state(spec: StateParticles, shape: Shape, rng: np.random.Generator) -> Placement:
-    a, _ = load_state(spec.file)
-    return Placement(a["sizes"], a["positions"], a["angles"], a["velocities"], a["omegas"])
-
-
-register_generator("packing_state", StateParticles, _place_state)
-
-
-def save_state(sim, path: str | Path, meta: dict[str, Any]) -> Path:
-    """Write the particles of ``sim`` now (arrays of STATE_KEYS) and ``meta`` to ``path``."""
-    st = sim.state
-    path = Path(path)
-    np.savez(
-        path,
-        sizes=st.size,
-        positions=st.pos,
-        angles=st.angle,
-        velocities=st.vel,
-        omegas=st.omega,
-        meta=json.dumps(meta, sort_keys=True),
-    )
-    return path
-
 
 # -- decks ------------------------------------------------------------------------------------
 
@@ -471,7 +416,7 @@ def run_packing(
 ) -> tuple[dict[str, Any], dict[str, common.RunResult]]:
     """Packing runs on ``resolvers`` ({"geo"/"net": resolver}): figures, outputs and states
     under ``folder``; returns (summary part, runs)."""
-    from . import cvt
+    from ..deck import cvt
 
     raw = packing_raw(quick, name, quick_spec)
     deck: Deck = parse_deck(raw)

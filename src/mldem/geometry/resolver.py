@@ -92,6 +92,20 @@ class GeometricResolver:
             self._pairs[key] = GeometricResolver((shape1, shape2))
         return self._pairs[key]
 
+    #: the engine may compute ellipse features with geometry.kernels (the same numbers)
+    exact_ellipse_kernel = True
+
+    def counts(self) -> dict[str, int]:
+        """No counters: exact geometry resolves every pair the same way."""
+        return {}
+
+    def reset_counts(self) -> None:
+        """Nothing to reset (see counts)."""
+
+    def describe(self) -> dict:
+        """{"type": "geo", "shapes": [descriptor, descriptor]} (JSON-able)."""
+        return {"type": "geo", "shapes": [s.descriptor() for s in self.shapes]}
+
     @cached_property
     def _both_ellipses(self) -> bool:
         return all(isinstance(s, Ellipse) for s in self.shapes)

@@ -305,6 +305,31 @@ class NetworkResolver:
             f"{self.model.shape!r} pairs, not ({shape1!r}, {shape2!r})"
         )
 
+    #: the engine must call the nets, never its own closed-form ellipse kernels
+    exact_ellipse_kernel = False
+
+    def counts(self) -> dict[str, int]:
+        """Pairs since the last reset: evaluated by the nets, sent to exact geometry as
+        outside the trained ranges (fallbacks), refined, and refined by the exact kernel."""
+        return {
+            "evaluated": int(self.evaluated_count),
+            "fallbacks": int(self.fallback_count),
+            "refined": int(self.refined_count),
+            "refine_exact": int(self.refine_exact_count),
+        }
+
+    def describe(self) -> dict:
+        """{"type": "net", "model": name, "shape": descriptor, "strict", "refine",
+        "exact_band"} (JSON-able)."""
+        return {
+            "type": "net",
+            "model": self.model.manifest.get("name"),
+            "shape": self.model.shape.descriptor(),
+            "strict": self.strict,
+            "refine": self.refine,
+            "exact_band": self.exact_band,
+        }
+
     def reset_counts(self) -> None:
         self.fallback_count = 0
         self.evaluated_count = 0

@@ -28,11 +28,12 @@ import math
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..deck import Box, GeneratorBase, Placement, Range, Real, register_generator
 from ..errors import InputError
 from ..geometry import GeometricResolver
 from ..placement import OverlapReport, box_walls, cvt_positions, resolve_initial_overlaps
 from ..shapes import Shape
+from .generators import GeneratorBase, Placement, register_generator
+from .types import Box, Range, Real
 
 log = logging.getLogger("mldem")
 

@@ -1,0 +1,176 @@
+"""Building a Simulation from a validated deck: particles, walls and their motion
+events, tethers, the contact law and the resolver; resuming from a checkpoint."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .generators import GENERATORS, Placement
+from .schema import Deck, LocalDampingSpec, SegmentWallSpec, WallEvent
+
+
+def place_particles(deck: Deck) -> list[tuple[str, Placement]]:
+    """Run every particle block's generator: (shape name, Placement) per block, in order.
+
+    Block i draws from ``default_rng(seed)`` if it sets ``seed``, else from
+    ``default_rng([run.seed, i])``.
+    """
+    shapes = {name: spec.build() for name, spec in deck.shapes.items()}
+    out = []
+    for i, block in enumerate(deck.blocks):
+        seed = getattr(block, "seed", None)
+        rng = np.random.default_rng(seed if seed is not None else [deck.run.seed, i])
+        try:
+            placement = GENERATORS[block.generator].place(block, shapes[block.shape], rng)
+        except InputError as exc:
+            raise InputError(f"particles[{i}].{exc}") from None
+        out.append((block.shape, placement))
+    return out
+
+
+def build_simulation(deck: Deck, resolver=None, model: str | None = None):
+    """Build the Simulation a deck describes.
+
+    resolver: a contact resolver (``geometry.protocol.Resolver``) to run on instead
+    of the deck's ``[resolver]``; model: a NetDEM model name or path that replaces
+    the deck's resolver (``mldem run --model``). Returns ``(sim, run_kwargs)``;
+    ``sim.run(**run_kwargs)`` runs the deck.
+    """
+    from .. import engine
+
+    shapes = {name: spec.build() for name, spec in deck.shapes.items()}
+    damping = (
+        engine.LocalDamping(deck.damping.alpha)
+        if isinstance(deck.damping, LocalDampingSpec)
+        else None
+    )
+    c = deck.contact
+    sim = engine.Simulation(
+        resolver=make_resolver(deck, model) if resolver is None else resolver,
+        dt=deck.run.dt,
+        gravity=deck.run.gravity,
+        contact=engine.LinearSpring(
+            kn=c.kn, kt=c.kt, friction=c.friction, damping_ratio=c.damping_ratio
+        ),
+        damping=damping,
+    )
+    for block, (name, p) in zip(deck.blocks, place_particles(deck), strict=True):
+        sim.add_particles(
+            shapes[name],
+            p.sizes,
+            p.positions,
+            p.angles,
+            density=block.density,
+            velocities=p.velocities,
+            omegas=p.omegas,
+        )
+    for spec in deck.walls:
+        wall = (
+            engine.Wall.segment(spec.p0, spec.p1)
+            if isinstance(spec, SegmentWallSpec)
+            else engine.Wall.line(spec.alpha, spec.d_o)
+        )
+        sim.add_wall(wall)
+    schedule_wall_events(sim, deck)
+    for t in deck.tethers:
+        sim.add_tether(t.particle, anchor=t.anchor, length=t.length, stiffness=t.stiffness)
+    return sim, {"duration": deck.run.duration, "record_every": deck.run.record_every}
+
+
+def deck_shapes(deck: Deck) -> list:
+    """The shapes the particle blocks use, in block order, each once."""
+    out = []
+    for block in deck.blocks:
+        shape = deck.shapes[block.shape].build()
+        if shape not in out:
+            out.append(shape)
+    return out
+
+
+def make_resolver(deck: Deck, model: str | None = None):
+    """The resolver of the deck's ``[resolver]`` table, or NetDEM on ``model`` if given.
+
+    GeoDEM: a GeometricResolver on the first block's shape (others via ``for_pair``).
+    NetDEM: ``NetworkResolver.load(model, strict)`` for the first block's shape;
+    every shape of the deck must be the model's. InputError naming ``resolver.model``
+    (or ``--model``) when the model cannot be loaded or does not cover the shapes.
+    """
+    spec = deck.resolver
+    shapes = deck_shapes(deck)
+    if model is None and spec.type == "geo":
+        from ..geometry import GeometricResolver
+
+        return GeometricResolver(shapes[0])
+    from ..ml.inference import NetworkResolver
+
+    where = "--model" if model is not None else "resolver.model"
+    name = model if model is not None else spec.model
+    try:
+        net = NetworkResolver.load(name, strict=spec.strict, shape=shapes[0])
+        for shape in shapes[1:]:
+            net.for_pair(shape, shape)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    return net
+
+
+def resume_simulation(deck: Deck, checkpoint: str | Path, model: str | None = None):
+    """Continue a run of ``deck`` from a checkpoint: ``(sim, run_kwargs)`` for the rest of it.
+
+    Wall events still ahead of the checkpoint's step are scheduled again (callbacks
+    are not part of a checkpoint); run_kwargs cover the remaining duration.
+    """
+    from ..engine import Simulation
+
+    sim = Simulation.load_checkpoint(checkpoint, make_resolver(deck, model))
+    if len(sim.walls) != len(deck.walls):
+        raise InputError(
+            f"checkpoint {str(checkpoint)!r} has {len(sim.walls)} walls, the deck has "
+            f"{len(deck.walls)}: it belongs to another deck"
+        )
+    remaining = round(deck.run.duration / sim.dt) - sim.step_count
+    if remaining <= 0:
+        raise InputError(
+            f"checkpoint {str(checkpoint)!r} is at t = {sim.time:.6g} s, at or after "
+            f"run.duration = {deck.run.duration!r} s: nothing left to run"
+        )
+    schedule_wall_events(sim, deck)
+    return sim, {"duration": remaining * sim.dt, "record_every": deck.run.record_every}
+
+
+def _apply(sim, wall, event: WallEvent) -> None:
+    if event.remove:
+        sim.remove_wall(wall)
+    else:
+        sim.set_wall_motion(
+            wall,
+            velocity=event.velocity if event.velocity is not None else (0.0, 0.0),
+            omega=event.omega if event.omega is not None else 0.0,
+            center=event.center,
+        )
+
+
+def schedule_wall_events(sim, deck: Deck) -> None:
+    """Schedule every wall's motion events still ahead of ``sim.step_count``.
+
+    An event at time ``at`` acts after step round(at / dt) (from a one-shot callback);
+    events at step 0 of a fresh simulation are applied at once. Wall w of the deck is
+    wall index w of ``sim``.
+    """
+    for wall, spec in enumerate(deck.walls):
+        for event in spec.motion:
+            step = round(event.at / sim.dt)
+            if step < sim.step_count or (step == sim.step_count and step > 0):
+                continue  # already applied before the checkpoint
+            if step == 0:
+                _apply(sim, wall, event)
+                continue
+
+            def fire(sim_, wall=wall, event=event, step=step) -> None:
+                if sim_.step_count == step:
+                    _apply(sim_, wall, event)
+
+            sim.add_callback(fire, every_steps=step)

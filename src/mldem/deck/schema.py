@@ -1,0 +1,340 @@
+"""The deck schema (pydantic v2) and its validation: ``parse_deck`` / ``load_deck``.
+
+Every error names the field and the value, e.g. ``walls[2].p0: expected 2 numbers, got [1]``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    Field,
+    PrivateAttr,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from ..errors import InputError
+from ..shapes import Ellipse, FourierShape, Polygon, Shape
+from .generators import ExplicitParticles, GeneratorBase, generator
+from .types import DeckModel, Real, Vec2
+
+# -- run, contact law, damping --------------------------------------------------------------------
+
+
+class RunSpec(DeckModel):
+    dt: Real = Field(gt=0, description="time step, s")
+    duration: Real = Field(gt=0, description="simulated time, s")
+    record_every: Real = Field(gt=0, description="interval between records, s")
+    gravity: Vec2 = (0.0, -9.81)
+    seed: int = Field(0, ge=0, description="base seed of the particle generators")
+
+    @field_validator("record_every")
+    @classmethod
+    def _record_after_dt(cls, v: float, info: ValidationInfo) -> float:
+        dt = info.data.get("dt")
+        if dt is not None and v < dt:
+            raise ValueError(f"must be >= dt ({dt!r} s), got {v!r}")
+        return v
+
+
+class ContactSpec(DeckModel):
+    law: Literal["linear_spring"] = "linear_spring"
+    kn: Real = Field(gt=0, description="normal stiffness, N/m")
+    kt: Real = Field(ge=0, description="tangential stiffness, N/m")
+    friction: Real = Field(0.0, ge=0, description="Coulomb friction coefficient")
+    damping_ratio: Real = Field(
+        0.0, ge=0, lt=1, description="viscous damping, fraction of critical"
+    )
+
+
+class ResolverSpec(DeckModel):
+    """``[resolver]``: exact geometry (``type = "geo"``, the default) or a trained model
+    (``type = "net"``, ``model`` = shipped name or directory with optional ``+refine`` /
+    ``+exact-band`` suffixes; ``strict`` makes pairs outside the trained ranges an error)."""
+
+    type: Literal["geo", "net"] = "geo"
+    model: str | None = Field(None, min_length=1)
+    strict: bool = False
+
+    @model_validator(mode="after")
+    def _model_for_net(self):
+        if self.type == "net" and self.model is None:
+            raise ValueError("type = 'net' needs model = '<shipped name or directory>'")
+        if self.type == "geo" and (self.model is not None or self.strict):
+            raise ValueError("model and strict are options of type = 'net'")
+        return self
+
+
+class NoDamping(DeckModel):
+    type: Literal["none"]
+
+
+class LocalDampingSpec(DeckModel):
+    type: Literal["local"]
+    alpha: Real = Field(ge=0, lt=1, description="PFC local damping coefficient")
+
+
+DampingSpec = Annotated[NoDamping | LocalDampingSpec, Field(discriminator="type")]
+
+# -- shapes ---------------------------------------------------------------------------------------
+
+
+class EllipseSpec(DeckModel):
+    type: Literal["ellipse"]
+    aspect: Real = Field(gt=0, le=1, description="minor / major axis")
+
+    def build(self) -> Shape:
+        return Ellipse(self.aspect)
+
+
+class FourierSpec(DeckModel):
+    """A shipped template by name, or a grain from morphology descriptors and a seed."""
+
+    type: Literal["fourier"]
+    template: str | None = None
+    elongation: Real | None = None
+    irregularity: Real | None = None
+    roughness: Real | None = None
+    seed: int | None = None
+    n_harmonics: int = Field(32, ge=8)
+
+    @model_validator(mode="after")
+    def _template_or_morphology(self):
+        morph = (self.elongation, self.irregularity, self.roughness, self.seed)
+        if self.template is not None and any(m is not None for m in morph):
+            raise ValueError("give either template or elongation/irregularity/roughness/seed")
+        if self.template is None and any(m is None for m in morph):
+            raise ValueError(
+                "needs template (e.g. 'grain-1') or all of elongation, irregularity, "
+                f"roughness, seed; got {morph} for those four"
+            )
+        return self
+
+    def build(self) -> Shape:
+        if self.template is not None:
+            return FourierShape.template(self.template)
+        return FourierShape.from_morphology(
+            self.elongation, self.irregularity, self.roughness, self.seed, self.n_harmonics
+        )
+
+
+class PolygonSpec(DeckModel):
+    type: Literal["polygon"]
+    vertices: list[Vec2] = Field(min_length=3)
+
+    def build(self) -> Shape:
+        return Polygon(np.asarray(self.vertices, dtype=float))
+
+
+ShapeSpec = Annotated[EllipseSpec | FourierSpec | PolygonSpec, Field(discriminator="type")]
+
+# -- walls and tethers ----------------------------------------------------------------------
+
+
+class WallEvent(DeckModel):
+    """From time ``at`` (s): move with ``velocity`` (m/s) and ``omega`` (rad/s) about
+    ``center`` (default: the wall's own reference point), or ``remove`` the wall."""
+
+    at: Real = Field(ge=0)
+    velocity: Vec2 | None = None
+    omega: Real | None = None
+    center: Vec2 | None = None
+    remove: bool = False
+
+    @model_validator(mode="after")
+    def _remove_alone(self):
+        moving = (self.velocity, self.omega, self.center)
+        if self.remove and any(m is not None for m in moving):
+            raise ValueError("an event with remove = true takes no velocity, omega or center")
+        if not self.remove and self.velocity is None and self.omega is None:
+            raise ValueError("an event needs velocity and/or omega, or remove = true")
+        return self
+
+
+class _WallBase(DeckModel):
+    motion: list[WallEvent] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _events_in_order(self):
+        times = [e.at for e in self.motion]
+        if times != sorted(times):
+            raise ValueError(f"motion events must be in increasing 'at' order, got {times}")
+        if any(e.remove for e in self.motion[:-1]):
+            raise ValueError("remove = true must be the last motion event")
+        return self
+
+
+class SegmentWallSpec(_WallBase):
+    type: Literal["segment"]
+    p0: Vec2
+    p1: Vec2
+
+    @model_validator(mode="after")
+    def _distinct(self):
+        if self.p0 == self.p1:
+            raise ValueError(f"p0 and p1 must differ, both are {list(self.p0)}")
+        return self
+
+
+class LineWallSpec(_WallBase):
+    type: Literal["line"]
+    alpha: Real = Field(ge=0, lt=math.pi, description="rad; x sin(alpha) - y cos(alpha) = d_o")
+    d_o: Real
+
+
+WallSpec = Annotated[SegmentWallSpec | LineWallSpec, Field(discriminator="type")]
+
+
+class TetherSpec(DeckModel):
+    particle: int = Field(ge=0, description="particle index in deck order")
+    anchor: Vec2
+    length: Real = Field(gt=0, description="m")
+    stiffness: Real = Field(gt=0, description="N/m")
+
+
+class OutputSpec(DeckModel):
+    hdf5: bool = True
+    vtk_every: int = Field(0, ge=0, description="VTK files every n-th record; 0: none")
+    checkpoint: bool = True
+
+
+# -- the deck -------------------------------------------------------------------------------------
+
+
+class Deck(DeckModel):
+    """A validated input deck. ``particles`` holds the validated generator blocks."""
+
+    run: RunSpec
+    contact: ContactSpec
+    resolver: ResolverSpec = ResolverSpec()
+    damping: DampingSpec = NoDamping(type="none")
+    shapes: dict[str, ShapeSpec] = Field(min_length=1)
+    particles: list[dict[str, Any]] = Field(min_length=1)
+    walls: list[WallSpec] = Field(default_factory=list)
+    tethers: list[TetherSpec] = Field(default_factory=list)
+    output: OutputSpec = OutputSpec()
+    _blocks: list[GeneratorBase] = PrivateAttr(default_factory=list)
+
+    @property
+    def blocks(self) -> list[GeneratorBase]:
+        """Validated ``[[particles]]`` blocks, one generator model each."""
+        return self._blocks
+
+
+def _loc_str(loc: tuple, raw: Any) -> str:
+    """Dotted path of a pydantic error location, without discriminator tags."""
+    out, node = "", raw
+    for part in loc:
+        if isinstance(part, int) and isinstance(node, list):
+            out += f"[{part}]"
+            node = node[part] if part < len(node) else None
+        elif isinstance(node, dict) and part in node:
+            out += f".{part}" if out else str(part)
+            node = node[part]
+        elif isinstance(node, dict) and part not in node and node.get("type") == part:
+            continue  # tag of a discriminated union
+        else:
+            out += f".{part}" if out else str(part)
+            node = None
+    return out
+
+
+def _message(err: dict) -> str:
+    kind, inp = err["type"], err.get("input")
+    if kind == "value_error":
+        return str(err["ctx"]["error"])
+    if kind == "missing":
+        return "required field is missing"
+    if kind == "extra_forbidden":
+        return f"unknown field (value {inp!r})"
+    if kind == "union_tag_invalid":
+        return f"expected one of {err['ctx']['expected_tags']}, got {err['ctx']['tag']!r}"
+    if kind == "union_tag_not_found":
+        return f"missing {err['ctx']['discriminator']} field"
+    return f"{err['msg'][0].lower()}{err['msg'][1:]}, got {inp!r}"
+
+
+def _format(exc: ValidationError, raw: Any, prefix: str = "") -> str:
+    lines = []
+    for err in exc.errors():
+        loc = _loc_str(tuple(err["loc"]), raw)
+        if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
+            loc += ".type"
+        loc = f"{prefix}.{loc}" if prefix and loc else (prefix or loc)
+        lines.append(f"{loc or 'deck'}: {_message(err)}")
+    return "; ".join(lines)
+
+
+def parse_deck(raw: dict[str, Any]) -> Deck:
+    """Validate a deck given as a dict (parsed TOML); raises InputError naming the field."""
+    try:
+        deck = Deck.model_validate(raw)
+    except ValidationError as exc:
+        raise InputError(_format(exc, raw)) from None
+    blocks = []
+    for i, block in enumerate(deck.particles):
+        loc = f"particles[{i}]"
+        gen = generator(block.get("generator", "explicit"), loc)
+        try:
+            spec = gen.model.model_validate(block)
+        except ValidationError as exc:
+            raise InputError(_format(exc, block, loc)) from None
+        if spec.shape not in deck.shapes:
+            raise InputError(
+                f"{loc}.shape: unknown shape {spec.shape!r}; defined: {sorted(deck.shapes)}"
+            )
+        blocks.append(spec)
+    deck._blocks = blocks
+    _check_cross_fields(deck)
+    return deck
+
+
+def _check_cross_fields(deck: Deck) -> None:
+    for i, wall in enumerate(deck.walls):
+        for j, ev in enumerate(wall.motion):
+            if ev.at > deck.run.duration:
+                raise InputError(
+                    f"walls[{i}].motion[{j}].at: {ev.at!r} s is after run.duration "
+                    f"({deck.run.duration!r} s)"
+                )
+    n = _count_known(deck)
+    for i, tether in enumerate(deck.tethers):
+        if n is not None and tether.particle >= n:
+            raise InputError(
+                f"tethers[{i}].particle: {tether.particle} is not a particle index; the deck "
+                f"defines {n} particles (0..{n - 1})"
+            )
+
+
+def _count_known(deck: Deck) -> int | None:
+    """Number of particles if every block states it (explicit lists, count), else None."""
+    total = 0
+    for b in deck.blocks:
+        if isinstance(b, ExplicitParticles):
+            total += len(b.positions)
+        elif isinstance(getattr(b, "count", None), int):
+            total += b.count
+        else:
+            return None
+    return total
+
+
+def load_deck(path: str | Path) -> Deck:
+    """Read and validate a TOML deck file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"cannot read deck {str(path)!r}: {exc.strerror}") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"deck {str(path)!r} is not valid TOML: {exc}") from None
+    return parse_deck(raw)

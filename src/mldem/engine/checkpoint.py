@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..shapes.base import shape_from_descriptor
+from ..shapes import shape_from_descriptor
 from .buffers import ACC_WIDTH, PairBuffers, WallBuffers
 from .contact_law import LinearSpring, LocalDamping
 from .state import ParticleState

@@ -18,6 +18,7 @@ from mldem.deck.state_file import load_state
 from mldem.engine.recorders import read_hdf5
 from mldem.errors import InputError
 from mldem.experiments import compression, packing, repose
+from mldem.experiments.dense import VTK_INSTANTS, load_raw, packing_raw, signature
 
 
 def _cvt_raw(count=40, box=(0.0, 0.0, 0.5, 0.5)):
@@ -80,7 +81,7 @@ def dense(tmp_path_factory):
 def test_packing_settles_inside_the_box_at_a_plausible_density(dense):
     root = dense["root"] / "packing"
     rec = read_hdf5(root / "record_geo.h5")
-    deck = parse_deck(packing.packing_raw(True))
+    deck = parse_deck(packing_raw(True))
     x0, y0, x1, y1 = deck.blocks[0].box
     pos, size = rec.position[-1], rec.size
     shape = rec.shapes[0]
@@ -116,9 +117,9 @@ def test_packing_writes_its_outputs(dense):
     for name in summary["figures"]:
         assert (root / name).stat().st_size > 1000
     assert (root / "packing_geo.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
-    assert len(list((root / "vtk_geo").glob("*.vtu"))) >= packing.VTK_INSTANTS
+    assert len(list((root / "vtk_geo").glob("*.vtu"))) >= VTK_INSTANTS
     arrays, meta = load_state(root / "state_geo.npz")
-    assert meta["signature"] == packing.signature(packing.packing_raw(True))
+    assert meta["signature"] == signature(packing_raw(True))
     assert len(arrays["sizes"]) == packing.QUICK["count"]
 
 
@@ -135,7 +136,7 @@ def test_compression_stress_rises_with_lid_kinematics_and_coulomb_bound(dense):
 
 def test_compression_stress_history_rises(dense):
     rec = read_hdf5(dense["root"] / "compression" / "record_geo.h5")
-    raw = packing.load_raw(compression.DECK)
+    raw = load_raw(compression.DECK)
     s = compression.stresses(rec, compression.lid_index(raw))
     n = len(s["axial"])
     assert np.mean(s["axial"][-n // 5 :]) > 5 * np.mean(s["axial"][: n // 5] + 1.0)
@@ -174,12 +175,12 @@ def test_tangent_scan_geodem_reports_no_overlap_at_tangency():
 
 
 def test_report_tables_and_inline_figures(dense, tmp_path):
-    from mldem.experiments import report
+    from mldem.experiments import report_render
 
     results = {k: dense[k] for k in ("packing", "compression", "repose")}
     for k in results:  # the report reads figures relative to its folder
         (tmp_path / k).symlink_to(dense["root"] / k)
-    md, page = report.write_report(results, tmp_path, quick=True, total_s=1.0)
+    md, page = report_render.write_report(results, tmp_path, quick=True, total_s=1.0)
     text = md.read_text()
     assert "Table 2" in text and "angle of repose" in text and "41,760" in text
     assert "fig17_snapshots.png" in text and "fig27_tangent_scan.png" in text
@@ -201,7 +202,7 @@ def test_irregular_quick_packing_and_compression(tmp_path):
 
 
 def test_collect_merges_a_separate_netdem_run_and_skips_the_other_mode(tmp_path):
-    from mldem.experiments import report
+    from mldem.experiments import report, report_render
 
     def write(folder, runs, quick, figures=()):
         (tmp_path / folder).mkdir()
@@ -218,7 +219,7 @@ def test_collect_merges_a_separate_netdem_run_and_skips_the_other_mode(tmp_path)
     assert set(got) == {"repose"}  # the quick packing is not mixed into a full report
     assert got["repose"]["runs"]["NetDEM"]["wall_s"] == 5.0
     assert got["repose"]["_folders"] == ["repose", "repose_net"]
-    md, _ = report.write_report(got, tmp_path, quick=False, total_s=0.0)
+    md, _ = report_render.write_report(got, tmp_path, quick=False, total_s=0.0)
     text = md.read_text()
     assert "repose/a.png" in text and "repose_net/b.png" in text
 
@@ -226,7 +227,7 @@ def test_collect_merges_a_separate_netdem_run_and_skips_the_other_mode(tmp_path)
 def test_irregular_rows_and_explanation_use_both_stages():
     """The irregular experiment's numbers reach the comparison table and the explanations,
     with the stresses in kPa and the expanded coordination in brackets."""
-    from mldem.experiments import report
+    from mldem.experiments import report, report_render
 
     pack = {
         label: {"mean_coordination": c, "mean_coordination_expanded_1pct": e,
@@ -243,5 +244,5 @@ def test_irregular_rows_and_explanation_use_both_stages():
         "1.8 (4.2)",
     ]
     assert rows["irregular compression: peak axial stress (kPa)"][2:4] == ["312", "83"]
-    text = " ".join(report.explanations(results))
+    text = " ".join(report_render.explanations(results))
     assert "83 kPa against GeoDEM's 312 kPa" in text and "1.252 m vs 1.345 m" in text

@@ -1,4 +1,6 @@
-"""``mldem experiment pendulum|rockfall [--resolver geo|net|both] [--out DIR] [--quick]``."""
+"""The experiment commands: ``mldem experiment
+pendulum|rockfall|packing|compression|repose|irregular [--resolver geo|net|both] [--out DIR]
+[--quick]`` and ``mldem paper`` (every experiment, then the report)."""
 
 from __future__ import annotations
 
@@ -7,6 +9,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+
+from .report import EXPERIMENTS
 
 
 class ResolverChoice(StrEnum):
@@ -23,6 +27,7 @@ OutOpt = Annotated[
     Path | None, typer.Option("--out", "-o", help="output folder (default results/<name>)")
 ]
 QuickOpt = Annotated[bool, typer.Option(help="shortened run (0.6 s) for tests and demos")]
+Progress = Annotated[bool, typer.Option(help="show a progress bar")]
 ModelOpt = Annotated[
     str,
     typer.Option(
@@ -74,7 +79,61 @@ def register(app: typer.Typer) -> None:
         folder = common.output_dir("rockfall", out)
         _report(exp.run(resolver.value, folder, quick, model=model), folder)
 
-    from .report import register_commands  # experiments 3-6 and `mldem paper`
+    def dense(name: str, doc: str, default_model: str = "ellipse-0.5") -> None:
+        def command(
+            resolver: ResolverOpt = ResolverChoice.both,
+            out: OutOpt = None,
+            quick: QuickOpt = False,
+            model: ModelOpt = default_model,
+            progress: Progress = False,
+        ) -> None:
+            import importlib
 
-    register_commands(group, app)
+            from . import common
+
+            exp = importlib.import_module(f"mldem.experiments.{name}")
+            folder = common.output_dir(name, out)
+            _report(exp.run(resolver.value, folder, quick, progress, model=model), folder)
+
+        command.__doc__ = doc
+        group.command(name=name)(command)
+
+    dense("packing", "Experiment 3 (Figs. 17-21): 500 ellipses from a CVT settle for 5 s.")
+    dense("compression", "Experiment 4 (Figs. 22-24): oedometric compression of the packing.")
+    dense("repose", "Experiment 5 (Figs. 25-27): angle of repose; tangent-sliding scan.")
+    dense("irregular", "Experiment 6 (Figs. 28-30): 500 grains, packing + compression.", "grain-1")
+
+    @app.command(name="paper")
+    def paper_command(
+        quick: Annotated[bool, typer.Option(help="reduced sizes and durations (minutes)")] = False,
+        out: Annotated[
+            Path | None,
+            typer.Option(
+                "--out",
+                "-o",
+                help="output folder (default results/paper, --quick: results/paper/quick)",
+            ),
+        ] = None,
+        resolver: ResolverOpt = ResolverChoice.both,
+        progress: Progress = False,
+        only: Annotated[
+            str, typer.Option(help=f"comma-separated subset of {','.join(EXPERIMENTS)}")
+        ] = "",
+        report_only: Annotated[
+            bool, typer.Option(help="only rewrite the report from the summaries under OUT")
+        ] = False,
+    ) -> None:
+        """Run every experiment of Section 5; write report.md and report.html under OUT."""
+        from ..errors import InputError
+        from . import paper
+
+        subset = [x.strip() for x in only.split(",") if x.strip()] or None
+        bad = sorted(set(subset or ()) - set(EXPERIMENTS))
+        if bad:
+            raise InputError(f"--only: unknown experiments {bad}; choose from {list(EXPERIMENTS)}")
+        if out is None:  # quick runs must not overwrite the full runs' summaries
+            out = Path("results/paper/quick" if quick else "results/paper")
+        md, page = paper.run(out, quick, resolver.value, progress, subset, report_only)
+        typer.echo(f"wrote {md} and {page}")
+
     app.add_typer(group, name="experiment")

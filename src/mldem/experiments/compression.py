@@ -26,7 +26,7 @@ from ..analysis.frame import world_outlines
 from ..deck import parse_deck
 from ..deck.state_file import load_state
 from ..errors import InputError
-from . import common, packing
+from . import common, dense, packing
 
 DECK = "compression"
 #: --quick: lid this far above the top of the bed (m), compressed for QUICK_DURATION s
@@ -56,7 +56,7 @@ def compression_raw(
     name: str, state_file: Path, quick: bool, width_scale: float, shapes
 ) -> tuple[dict[str, Any], list[str]]:
     """Raw compression deck on ``state_file``, with the lid placed for this bed; notes."""
-    raw = packing.from_state_raw(name, state_file, quick)
+    raw = dense.from_state_raw(name, state_file, quick)
     lid = lid_index(raw)
     y_lid = float(raw["walls"][lid]["p0"][1])
     top = bed_top(state_file, shapes)
@@ -72,7 +72,7 @@ def compression_raw(
         )
     else:
         new = y_lid
-    packing.scale_walls(raw, width_scale, new / y_lid)
+    dense.scale_walls(raw, width_scale, new / y_lid)
     return raw, notes
 
 
@@ -128,7 +128,7 @@ def fig_force_chains(runs: dict, folder: Path, stem: str = "fig22_force_chains")
     """Contact-force network at the end, line width proportional to normal force (Fig. 22)."""
     from ..analysis.plotting import draw_force_chains, new_figure, save
 
-    keys = packing._columns(runs)
+    keys = dense.columns(runs)
     fig, ax0 = new_figure(4.0 * len(keys), 5.5)
     ax0.remove()
     axes = fig.subplots(1, len(keys), squeeze=False)[0]
@@ -139,7 +139,7 @@ def fig_force_chains(runs: dict, folder: Path, stem: str = "fig22_force_chains")
         rec = runs[key].record
         snap = rec.contacts[-1]
         chains = forces.force_chains(snap.pairs, rec.position[-1], snap.point, snap.normal_force)
-        packing.draw_frame(axes[c], rec, -1, "")
+        dense.draw_frame(axes[c], rec, -1, "")
         for coll in axes[c].collections[:1]:
             coll.set_alpha(0.25)
         draw_force_chains(axes[c], chains.segments, chains.force, max_width=3.0, max_force=top)
@@ -162,7 +162,7 @@ def fig_force_histograms(runs: dict, folder: Path, stem: str = "fig23_force_hist
     for k, (field, label) in enumerate((("normal_force", "normal"), ("shear_force", "shear"))):
         vals = {key: np.abs(getattr(r.record.contacts[-1], field)) for key, r in runs.items()}
         hi = max(float(np.max(v, initial=0)) for v in vals.values()) or 1.0
-        for key in packing._columns(runs):
+        for key in dense.columns(runs):
             edges, cnt = forces.force_histogram(vals[key], bins=30, range=(0, hi))
             axes[k].stairs(cnt, edges, label=common.LABELS[key], color=common.STYLE[key]["color"])
         axes[k].set_xlabel(f"|{label} contact force| (N/m)")
@@ -178,7 +178,7 @@ def fig_stresses(runs: dict, lids: dict, folder: Path, stem: str = "fig24_wall_s
     from ..analysis.plotting import new_figure, save
 
     fig, ax = new_figure(6.0, 3.6)
-    for key in packing._columns(runs):
+    for key in dense.columns(runs):
         s = stresses(runs[key].record, lids[key])
         st = common.style(key)
         ax.plot(s["time"], s["axial"] / 1e3, label=f"{common.LABELS[key]} axial", **st)
@@ -202,7 +202,7 @@ def run_compression(
     progress: bool = False,
     model: str = common.DEFAULT_MODEL,
     name: str = DECK,
-    packing_name: str = packing.DECK,
+    packing_name: str = dense.PACKING_DECK,
     quick_spec: dict | None = None,
     stem: str = "compression",
     fig_names: dict[str, str] | None = None,
@@ -215,14 +215,14 @@ def run_compression(
         "outputs": [],
         "notes": [],
     }
-    q = packing.QUICK if quick_spec is None else quick_spec
+    q = dense.PACKING_QUICK if quick_spec is None else quick_spec
     for key, res_obj in resolvers.items():
         state, reused = packing.ensure_packing(
             key, res_obj, quick, packing_folder, model, progress, packing_name, quick_spec
         )
-        pdeck = parse_deck(packing.packing_raw(quick, packing_name, quick_spec))
+        pdeck = parse_deck(dense.packing_raw(quick, packing_name, quick_spec))
         shapes = [pdeck.shapes[pdeck.blocks[0].shape].build()]
-        width_scale = packing.width_scale(quick, packing_name, quick_spec)
+        width_scale = dense.width_scale(quick, packing_name, quick_spec)
         raw, notes = compression_raw(name, state, quick, width_scale, shapes)
         part["notes"] += [f"{common.LABELS[key]}: {n}" for n in notes]
         deck = parse_deck(raw)
@@ -236,7 +236,7 @@ def run_compression(
         m["lid_start_m"] = float(raw["walls"][lids[key]]["p0"][1])
         m["quick_width_m"] = q["width"] if quick else None
         part["runs"][common.LABELS[key]] = {**m, **common.run_info(res)}
-        part["outputs"] += packing.write_run_outputs(folder, stem, key, res.record, stem)
+        part["outputs"] += dense.write_run_outputs(folder, stem, key, res.record, stem)
     fn = fig_names or {}
     part["figures"] = [
         fig_force_chains(runs, folder, fn.get("chains", "fig22_force_chains")).name,
@@ -258,7 +258,7 @@ def run(
     ``packing_out`` (default: results/packing next to ``out``); returns the summary."""
     folder = common.output_dir("compression", out)
     pfolder = common.output_dir("packing", packing_out or folder.parent / "packing")
-    deck = parse_deck(packing.packing_raw(quick))
+    deck = parse_deck(dense.packing_raw(quick))
     shape = deck.shapes[deck.blocks[0].shape].build()
     resolvers, notes = common.select_resolvers(resolver, shape, model)
     part, _ = run_compression(resolvers, folder, pfolder, quick, progress, model)

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..deck import parse_deck
-from . import common, compression, packing
+from . import common, compression, dense, packing
 
 PACKING_DECK = "irregular_packing"
 COMPRESSION_DECK = "irregular_compression"
@@ -37,7 +37,7 @@ def run(
     folder = common.output_dir("irregular", out)
     pfolder = common.output_dir("irregular/packing", folder / "packing")
     cfolder = common.output_dir("irregular/compression", folder / "compression")
-    deck = parse_deck(packing.packing_raw(quick, PACKING_DECK, QUICK))
+    deck = parse_deck(dense.packing_raw(quick, PACKING_DECK, QUICK))
     shape = deck.shapes[deck.blocks[0].shape].build()
     resolvers, notes = common.select_resolvers(resolver, shape, model)
     pack, _ = packing.run_packing(

@@ -5,17 +5,12 @@ Voronoi positions, initial overlaps removed and counted). ``--quick`` runs the
 same deck on a smaller box (:data:`QUICK`) at the same number density. Besides
 the figures and summary.json, each run saves its final state
 (``state_<geo|net>.npz``), from which compression and repose start through the
-``packing_state`` deck generator registered here.
-
-This module also holds what the dense experiments share: deck variants, the
-per-run outputs (HDF5, VTK, GIF) and snapshots.
+``packing_state`` deck generator (:func:`ensure_packing`). Experiment 6 runs the
+same procedure (:func:`run_packing`) on its own deck.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -23,94 +18,14 @@ import numpy as np
 
 from ..analysis import coordination, fabric, motion, packing, repose
 from ..deck import Deck, parse_deck
-from ..deck.state_file import load_state, save_state
-from ..errors import InputError
-from . import common
+from ..deck.state_file import save_state
+from . import common, dense
 
-DECK = "packing"
+DECK = dense.PACKING_DECK
 #: --quick: 100 ellipses in a 0.5 m x 1.2 m box (the paper's number density), 1.5 s
-QUICK: dict[str, float] = {"count": 100, "width": 0.5, "height": 1.2, "duration": 1.5}
-#: records of the quick runs (s)
-QUICK_RECORD_EVERY = 0.02
-#: VTK files are written at this many instants of each run
-VTK_INSTANTS = 3
-
-# -- decks ------------------------------------------------------------------------------------
-
-
-def load_raw(name: str) -> dict[str, Any]:
-    """The committed deck ``examples/<name>.toml`` as a plain dict (for variants)."""
-    return tomllib.loads(common.deck_path(name).read_text())
-
-
-def signature(raw: dict[str, Any]) -> str:
-    """Short hash of a raw deck (identifies the run a state came from)."""
-    return hashlib.sha256(json.dumps(raw, sort_keys=True).encode()).hexdigest()[:16]
-
-
-def scale_walls(raw: dict[str, Any], sx: float, sy: float) -> None:
-    """Scale the segment walls of a raw deck about the origin, in place."""
-    for w in raw.get("walls", []):
-        if w.get("type") != "segment":
-            raise InputError("walls: only segment walls can be rescaled for --quick")
-        w["p0"] = [w["p0"][0] * sx, w["p0"][1] * sy]
-        w["p1"] = [w["p1"][0] * sx, w["p1"][1] * sy]
-
-
-def packing_raw(quick: bool, name: str = DECK, quick_spec: dict | None = None) -> dict[str, Any]:
-    """Raw packing deck, or its --quick variant (smaller box, same number density)."""
-    raw = load_raw(name)
-    if not quick:
-        return raw
-    q = QUICK if quick_spec is None else quick_spec
-    block = raw["particles"][0]
-    x0, y0, x1, y1 = block["box"]
-    sx, sy = q["width"] / (x1 - x0), q["height"] / (y1 - y0)
-    block["box"] = [x0 * sx, y0 * sy, x1 * sx, y1 * sy]
-    block["count"] = int(q["count"])
-    scale_walls(raw, sx, sy)
-    raw["run"]["duration"] = float(q["duration"])
-    raw["run"]["record_every"] = QUICK_RECORD_EVERY
-    return raw
-
-
-def width_scale(quick: bool, name: str = DECK, quick_spec: dict | None = None) -> float:
-    """Width of the (quick) packing box / width of the full one: x scale of later decks."""
-    full = load_raw(name)["particles"][0]["box"]
-    box = packing_raw(quick, name, quick_spec)["particles"][0]["box"]
-    return (box[2] - box[0]) / (full[2] - full[0])
-
-
-def from_state_raw(name: str, state_file: Path, quick: bool) -> dict[str, Any]:
-    """Raw deck ``name`` whose particles are the saved packing state ``state_file``."""
-    raw = load_raw(name)
-    blocks = raw["particles"]
-    if len(blocks) != 1 or blocks[0].get("generator") != "packing_state":
-        raise InputError(f"deck {name!r}: expected one [[particles]] block of 'packing_state'")
-    blocks[0]["file"] = str(state_file)
-    if quick:
-        raw["run"]["record_every"] = QUICK_RECORD_EVERY
-    return raw
-
+QUICK = dense.PACKING_QUICK
 
 # -- runs -------------------------------------------------------------------------------------
-
-
-def state_path(folder: Path, key: str) -> Path:
-    return Path(folder) / f"state_{key}.npz"
-
-
-def reusable_state(folder: Path, key: str, raw: dict[str, Any], model: str) -> Path | None:
-    """The saved state of ``key`` in ``folder`` if it came from this deck and model."""
-    path = state_path(folder, key)
-    if not path.is_file():
-        return None
-    try:
-        _, meta = load_state(path)
-    except InputError:
-        return None
-    ok = meta.get("signature") == signature(raw) and meta.get("model", model) == model
-    return path if ok else None
 
 
 def ensure_packing(
@@ -125,26 +40,14 @@ def ensure_packing(
 ) -> tuple[Path, bool]:
     """Path of a packing state for resolver ``key``: reused if present, else the packing run
     (with its figures) into ``folder``; and whether it was reused."""
-    raw = packing_raw(quick, name, quick_spec)
-    found = reusable_state(folder, key, raw, model)
+    raw = dense.packing_raw(quick, name, quick_spec)
+    found = dense.reusable_state(folder, key, raw, model)
     if found is not None:
         return found, True
     run_packing(
         {key: resolver_obj}, folder, quick, progress, model=model, name=name, quick_spec=quick_spec
     )
-    return state_path(folder, key), False
-
-
-def write_run_outputs(folder: Path, stem: str, key: str, record, title: str) -> list[str]:
-    """record_<key>.h5, vtk_<key>/ (VTK_INSTANTS instants) and <stem>_<key>.gif; names."""
-    from ..engine.recorders import write_hdf5, write_vtk
-    from .animation import write_gif
-
-    write_hdf5(record, folder / f"record_{key}.h5", attrs={"experiment": stem, "resolver": key})
-    frames = np.unique(np.linspace(0, len(record.time) - 1, VTK_INSTANTS).round().astype(int))
-    write_vtk(record, folder / f"vtk_{key}", frames=frames)
-    write_gif(record, folder / f"{stem}_{key}.gif", title=f"{title} ({common.LABELS[key]})")
-    return [f"record_{key}.h5", f"vtk_{key}/", f"{stem}_{key}.gif"]
+    return dense.state_path(folder, key), False
 
 
 def bed_surface(record, index: int = -1) -> tuple[float, float]:
@@ -208,59 +111,11 @@ def measure_packing(record, res_obj, box) -> dict[str, Any]:
 # -- figures ----------------------------------------------------------------------------------
 
 
-def draw_frame(ax, record, index: int, title: str, values=None, clim=None, cmap="viridis"):
-    """Particles and walls of frame ``index`` on ``ax``."""
-    from ..analysis.plotting import draw_particles, draw_walls
-
-    draw_particles(
-        ax,
-        record.shapes,
-        record.shape_id,
-        record.size,
-        record.position[index],
-        record.angle[index],
-        values=values,
-        clim=clim,
-        cmap=cmap,
-        linewidth=0.2,
-        n_boundary=32,
-    )
-    draw_walls(ax, np.asarray(record.walls[index], dtype=float))
-    ax.autoscale_view()
-    ax.set_aspect("equal")
-    ax.set_title(title, fontsize=8)
-    ax.tick_params(labelsize=6)
-
-
-def _columns(runs: dict) -> list[str]:
-    return [k for k in ("net", "geo") if k in runs]
-
-
-def fig_snapshots(runs: dict, folder: Path, stem: str, times: list[float], title: str) -> Path:
-    """Snapshots at ``times`` (s), one row per resolver (Figs. 17, 26)."""
-    from ..analysis.plotting import new_figure, save
-
-    keys = _columns(runs)
-    fig, ax0 = new_figure(2.2 * len(times), 3.2 * len(keys))
-    ax0.remove()
-    axes = np.atleast_2d(fig.subplots(len(keys), len(times), squeeze=False))
-    for r, key in enumerate(keys):
-        rec = runs[key].record
-        for c, t in enumerate(times):
-            k = int(np.argmin(np.abs(rec.time - t)))
-            draw_frame(
-                axes[r, c], rec, k, f"({chr(65 + r)}) {common.LABELS[key]}, t = {rec.time[k]:.2f} s"
-            )
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    return save(fig, folder / f"{stem}.png")
-
-
 def fig_orientation(runs: dict, folder: Path, stem: str = "fig18_orientation") -> Path:
     """Polar histograms of the major-axis orientation, final frame (Fig. 18)."""
     from ..analysis.plotting import new_figure, rose_plot, save
 
-    keys = _columns(runs)
+    keys = dense.columns(runs)
     fig, ax0 = new_figure(3.4 * len(keys), 3.4)
     ax0.remove()
     for c, key in enumerate(keys):
@@ -279,7 +134,7 @@ def fig_coordination(
     """Coordination number histograms, recorded and with 1 % expanded particles (Fig. 19)."""
     from ..analysis.plotting import new_figure, save
 
-    keys = _columns(runs)
+    keys = dense.columns(runs)
     fig, ax0 = new_figure(3.2 * len(keys), 5.2)
     ax0.remove()
     axes = fig.subplots(2, len(keys), squeeze=False)
@@ -306,43 +161,6 @@ def fig_coordination(
     return save(fig, folder / f"{stem}.png")
 
 
-def fig_motion(runs: dict, folder: Path, stem: str, title: str) -> Path:
-    """Mean speed and kinetic / contact-potential energy vs time (Figs. 20, 25)."""
-    from ..analysis.plotting import new_figure, save
-
-    fig, ax0 = new_figure(9.0, 3.2)
-    ax0.remove()
-    ax1, ax2, ax3 = fig.subplots(1, 3)
-    for key in _columns(runs):
-        rec = runs[key].record
-        h = motion.motion_history(rec)
-        st = common.style(key)
-        lab = common.LABELS[key]
-        ax1.semilogy(
-            h["time"], np.where(h["mean_speed"] > 0, h["mean_speed"], np.nan), label=lab, **st
-        )
-        rke = np.where(
-            np.isfinite(h["relative_kinetic_energy"]), h["relative_kinetic_energy"], np.nan
-        )
-        ax2.semilogy(h["time"], rke, label=lab, **st)
-        zmean = [
-            coordination.mean_coordination(
-                coordination.coordination_numbers(s.pairs, len(rec.size))
-            )
-            for s in rec.contacts
-        ]
-        ax3.plot(rec.time, zmean, label=lab, **st)
-    ax1.set_ylabel("mean particle speed (m/s)")
-    ax2.set_ylabel("kinetic / contact potential energy")
-    ax3.set_ylabel("mean coordination number (recorded)")
-    for ax in (ax1, ax2, ax3):
-        ax.set_xlabel("time (s)")
-        ax.legend(fontsize=7)
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    return save(fig, folder / f"{stem}.png")
-
-
 def central_particle(record, index: int = -1) -> int:
     """The particle nearest the middle of the bed (used for Fig. 21)."""
     pos = record.position[index]
@@ -356,7 +174,7 @@ def fig_contact_status(runs: dict, folder: Path, stem: str = "fig21_contact_stat
     contact count over the last 20 % of the run (Fig. 21)."""
     from ..analysis.plotting import draw_particles, new_figure, save
 
-    keys = _columns(runs)
+    keys = dense.columns(runs)
     fig, ax0 = new_figure(3.4 * len(keys), 6.0)
     ax0.remove()
     axes = fig.subplots(2, len(keys), squeeze=False)
@@ -418,7 +236,7 @@ def run_packing(
     under ``folder``; returns (summary part, runs)."""
     from ..deck import cvt
 
-    raw = packing_raw(quick, name, quick_spec)
+    raw = dense.packing_raw(quick, name, quick_spec)
     deck: Deck = parse_deck(raw)
     box = deck.blocks[0].box
     runs: dict[str, common.RunResult] = {}
@@ -428,20 +246,25 @@ def run_packing(
         report = cvt.last_report()
         res = common.timed_run(sim, kw["duration"], kw["record_every"], progress)
         runs[key] = res
-        meta = {"signature": signature(raw), "model": model, "resolver": key, "time": sim.time}
-        save_state(sim, state_path(folder, key), meta)
+        meta = {
+            "signature": dense.signature(raw),
+            "model": model,
+            "resolver": key,
+            "time": sim.time,
+        }
+        save_state(sim, dense.state_path(folder, key), meta)
         m = measure_packing(res.record, res_obj, box)
         m["initial_overlaps_found"] = report.found if report else None
         m["initial_overlaps_removed"] = report.removed if report else None
         m["rotations_redrawn"] = report.redrawn if report else None
         m["particles"] = int(sim.state.n)
         part["runs"][common.LABELS[key]] = {**m, **common.run_info(res)}
-        part["outputs"] += write_run_outputs(folder, stem, key, res.record, stem)
-        part["outputs"].append(state_path(folder, key).name)
+        part["outputs"] += dense.write_run_outputs(folder, stem, key, res.record, stem)
+        part["outputs"].append(dense.state_path(folder, key).name)
     fp = fig_prefix or {}
     dur = deck.run.duration
     part["figures"] = [
-        fig_snapshots(
+        dense.fig_snapshots(
             runs,
             folder,
             fp.get("snap", "fig17_snapshots"),
@@ -450,7 +273,7 @@ def run_packing(
         ).name,
         fig_orientation(runs, folder, fp.get("orient", "fig18_orientation")).name,
         fig_coordination(runs, resolvers, folder, fp.get("coord", "fig19_coordination")).name,
-        fig_motion(runs, folder, fp.get("motion", "fig20_motion"), f"{stem}: settling").name,
+        dense.fig_motion(runs, folder, fp.get("motion", "fig20_motion"), f"{stem}: settling").name,
         fig_contact_status(runs, folder, fp.get("status", "fig21_contact_status")).name,
     ]
     return part, runs
@@ -465,7 +288,7 @@ def run(
 ) -> dict[str, Any]:
     """Experiment 3: figures, HDF5/VTK/GIF, states and summary.json under ``out`` (default
     results/packing); returns the summary."""
-    deck = parse_deck(packing_raw(quick))
+    deck = parse_deck(dense.packing_raw(quick))
     folder = common.output_dir("packing", out)
     shape = deck.shapes[deck.blocks[0].shape].build()
     resolvers, notes = common.select_resolvers(resolver, shape, model)

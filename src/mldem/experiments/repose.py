@@ -30,7 +30,7 @@ from ..analysis import motion
 from ..analysis import repose as repose_analysis
 from ..deck import parse_deck
 from ..geometry import GeometricResolver
-from . import common, packing
+from . import common, dense, packing
 
 DECK = "repose"
 QUICK_DURATION = 3.0
@@ -43,10 +43,10 @@ SCAN_CUE_ANGLE = math.pi / 3
 
 
 def repose_raw(state_file: Path, quick: bool, width_scale: float) -> dict[str, Any]:
-    raw = packing.from_state_raw(DECK, state_file, quick)
+    raw = dense.from_state_raw(DECK, state_file, quick)
     if quick:
         raw["run"]["duration"] = QUICK_DURATION
-    packing.scale_walls(raw, width_scale, 1.0)
+    dense.scale_walls(raw, width_scale, 1.0)
     return raw
 
 
@@ -147,7 +147,7 @@ def fig_tangent_scan(scan: dict, shape, resolvers: dict, folder: Path) -> Path:
     ax1.autoscale_view()
     ax1.set_title("(A) cue tangent to the object, centre path dotted", fontsize=8)
     deg = np.degrees(scan["theta"])
-    for key in packing._columns({k: None for k in resolvers}):
+    for key in dense.columns({k: None for k in resolvers}):
         ax2.plot(deg, scan[key] / s1, label=common.LABELS[key], **common.style(key))
     ax2.set_xlabel("direction of the cue centre (deg)")
     ax2.set_ylabel("reported overlap / size")
@@ -161,14 +161,14 @@ def fig_profile(runs: dict, folder: Path) -> Path:
     """Final heaps with their free-surface profile and fitted slope line."""
     from ..analysis.plotting import new_figure, save
 
-    keys = packing._columns(runs)
+    keys = dense.columns(runs)
     fig, ax0 = new_figure(7.0, 2.6 * len(keys))
     ax0.remove()
     axes = fig.subplots(len(keys), 1, squeeze=False)[:, 0]
     for r, key in enumerate(keys):
         rec = runs[key].record
         fit, prof = repose_analysis.angle_of_repose_at(rec, -1, rng=np.random.default_rng(0))
-        packing.draw_frame(axes[r], rec, -1, "")
+        dense.draw_frame(axes[r], rec, -1, "")
         axes[r].plot(prof.x, prof.height, "k.", ms=2)
         xs = prof.x[fit.used]
         axes[r].plot(xs, fit.slope * xs + fit.intercept, "r-", lw=1.5)
@@ -196,7 +196,7 @@ def run(
     """Experiment 5 under ``out`` (default results/repose); returns the summary."""
     folder = common.output_dir("repose", out)
     pfolder = common.output_dir("packing", packing_out or folder.parent / "packing")
-    pdeck = parse_deck(packing.packing_raw(quick))
+    pdeck = parse_deck(dense.packing_raw(quick))
     shape = pdeck.shapes[pdeck.blocks[0].shape].build()
     resolvers, notes = common.select_resolvers(resolver, shape, model)
     runs = {}
@@ -214,7 +214,7 @@ def run(
     }
     for key, res_obj in resolvers.items():
         state, reused = packing.ensure_packing(key, res_obj, quick, pfolder, model, progress)
-        raw = repose_raw(state, quick, packing.width_scale(quick))
+        raw = repose_raw(state, quick, dense.width_scale(quick))
         deck = parse_deck(raw)
         sim, kw = common.build(deck, res_obj)
         res = common.timed_run(sim, kw["duration"], kw["record_every"], progress)
@@ -223,14 +223,14 @@ def run(
         m["packing_state"] = str(state)
         m["packing_state_reused"] = reused
         summary["runs"][common.LABELS[key]] = {**m, **common.run_info(res)}
-        summary["outputs"] += packing.write_run_outputs(folder, "repose", key, res.record, "repose")
+        summary["outputs"] += dense.write_run_outputs(folder, "repose", key, res.record, "repose")
         summary["duration_s"] = deck.run.duration
     dur = summary["duration_s"]
     scan = tangent_scan(resolvers, shape)
     summary["tangent_scan"] = scan_summary(scan, resolvers)
     summary["figures"] = [
-        packing.fig_motion(runs, folder, "fig25_mean_velocity", "angle of repose").name,
-        packing.fig_snapshots(
+        dense.fig_motion(runs, folder, "fig25_mean_velocity", "angle of repose").name,
+        dense.fig_snapshots(
             runs, folder, "fig26_snapshots", [0.0, dur / 10, dur / 3, dur], "angle of repose"
         ).name,
         fig_profile(runs, folder).name,

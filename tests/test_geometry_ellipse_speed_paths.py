@@ -200,7 +200,7 @@ def test_shallow_contacts_match_high_precision_reference(seed):
 
 
 def test_threaded_and_serial_paths_agree_bitwise():
-    """The prange path (batches >= PARALLEL_MIN_PAIRS) runs the same per-pair code."""
+    """The prange path (batches >= THREADED_KERNEL_MIN_ROWS) runs the same per-pair code."""
     e = Ellipse(0.5)
     cases = sample_pair_cases(e, e, 5000, np.random.default_rng(6))
     cases = tuple(np.ascontiguousarray(a, dtype=float) for a in cases)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference.all_crossings_rule import pair_all_crossings
 from reference.cases import sample_pairs, sample_walls
 from reference.shapely_reference import reference_pair, reference_wall
 from shapely.geometry import Point
@@ -18,7 +19,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 
 from mldem import GeometricResolver
 from mldem.errors import InputError
-from mldem.geometry import _generic_kernels
+from mldem.geometry import _generic_kernels, _packing, _shape_layout, _support
 from mldem.shapes import Ellipse, FourierShape, Polygon
 
 GRAIN = FourierShape.template("grain-1")
@@ -376,9 +377,9 @@ def test_two_overlap_regions_report_the_deeper_tooth():
         np.testing.assert_allclose(s.normal, [0.0, -1.0], atol=1e-14)
         # the rule for all crossings at once would take the chord across both teeth
         out = np.zeros((1, 6))
-        packed = [_generic_kernels.pack_shape(x) for x in (comb, bar)]
-        _generic_kernels.pair(*packed, np.ones(1), pose_c[None], np.array([size_b]),
-                              pose_b[None], out, regions=False)  # fmt: skip
+        packed = [_packing.pack_shape(x) for x in (comb, bar)]
+        pair_all_crossings(*packed, np.ones(1), pose_c[None], np.array([size_b]),
+                           pose_b[None], out)  # fmt: skip
         assert out[0, 2] < v[6, 0] - 0.1  # M between the teeth, not on tooth B
 
 
@@ -389,7 +390,8 @@ def _circle_jumps(packed, r, theta, n, regions):
     cue = np.column_stack([r * np.cos(phi), r * np.sin(phi), np.full(n, theta)])
     out = np.zeros((n, 6))
     one = np.ones(n)
-    _generic_kernels.pair(packed, packed, one, np.zeros((n, 3)), one, cue, out, regions=regions)
+    pair = _generic_kernels.pair if regions else pair_all_crossings
+    pair(packed, packed, one, np.zeros((n, 3)), one, cue, out)
     touching = out[:, 0] > 0.5
     both = touching[1:] & touching[:-1]
     rate = np.where(both, np.abs(np.diff(out[:, 1])), 0.0) / (2.0 * np.pi * r / n)
@@ -418,7 +420,7 @@ def test_region_births_keep_the_overlap_continuous():
     rule must stay below 20; what still jumps is a region splitting or two merging
     (both pieces of finite area; documented in docs/contact-geometry.md).
     """
-    packed = _generic_kernels.pack_shape(GRAIN)
+    packed = _packing.pack_shape(GRAIN)
     outline = GRAIN.boundary(8192)
     cue, old = _circle_jumps(packed, 0.96, 1.7, 200_000, regions=False)
     _, new = _circle_jumps(packed, 0.96, 1.7, 200_000, regions=True)
@@ -457,11 +459,11 @@ def test_convex_pairs_unchanged_by_the_region_rule(name):
     s1[:n], s2[:n] = 1.0, 1.0
     p2[:n, :2] = p1[:n, :2] + rng.uniform(-0.02, 0.02, (n, 2))
     p2[:n, 2] = p1[:n, 2] + rng.uniform(0.2, 1.0, n) * rng.choice([-1, 1], n)
-    packed = [_generic_kernels.pack_shape(x) for x in (shape1, shape2)]
+    packed = [_packing.pack_shape(x) for x in (shape1, shape2)]
     rows = {}
-    for regions in (True, False):
+    for regions, pair in ((True, _generic_kernels.pair), (False, pair_all_crossings)):
         rows[regions] = np.zeros((2 * n, 6))
-        _generic_kernels.pair(*packed, s1, p1, s2, p2, rows[regions], regions=regions)
+        pair(*packed, s1, p1, s2, p2, rows[regions])
     np.testing.assert_array_equal(rows[True], rows[False])
     assert rows[True][:n, 0].all() and rows[True][n:, 0].sum() > 200
     many = [reference_pair(shape1, 1.0, p1[i], shape2, 1.0, p2[i], 1024)["n_intersections"]
@@ -515,34 +517,34 @@ def test_polygon_features_are_exact():
 
 def test_pack_shape_rejects_unknown_shapes():
     with pytest.raises(InputError, match="Ellipse, FourierShape or Polygon"):
-        _generic_kernels.pack_shape(object())
+        _packing.pack_shape(object())
 
 
 # --------------------------------------------------------------------------- packed tables
 def test_fourier_support_matches_dense_boundary():
     # hull binary search + refinement vs brute force over the exact series boundary
-    sp = _generic_kernels.pack_shape(GRAIN)
+    sp = _packing.pack_shape(GRAIN)
     fine = GRAIN.boundary(1 << 16)
     phi = np.random.default_rng(3).uniform(0.0, 2.0 * np.pi, 500)
     worst = 0.0
     for a in phi:
         d = np.array([np.cos(a), np.sin(a)])
-        h, px, py = _generic_kernels._support(sp, d[0], d[1])
+        h, px, py = _support._support(sp, d[0], d[1])
         assert abs(px * d[0] + py * d[1] - h) < 1e-15
         worst = max(worst, abs(h - np.max(fine @ d)))
-        assert _generic_kernels._support_bound(sp, d[0], d[1]) >= h
+        assert _support._support_bound(sp, d[0], d[1]) >= h
     chord = 2.0 * np.pi * GRAIN.bounding_radius / (1 << 16)
     assert worst < 1e-9 + chord**2 * 10.0, worst  # Hermite error + sagitta of the dense reference
 
 
 def test_fourier_speed_blocks_bound_the_walked_curve():
     # the local step limit is safe only if each block's bound covers the curve's true speed
-    sp = _generic_kernels.pack_shape(GRAIN)
-    nblk = int(sp[_generic_kernels._NBLK])
-    blocks = sp[int(sp[_generic_kernels._OFF_BLK]) :][:nblk]
+    sp = _packing.pack_shape(GRAIN)
+    nblk = int(sp[_shape_layout._NBLK])
+    blocks = sp[int(sp[_shape_layout._OFF_BLK]) :][:nblk]
     u = np.linspace(0.0, 4.0, 1 << 18, endpoint=False)
     du = 1e-7
-    pts = np.array([_generic_kernels._point(sp, 0, x) for x in np.r_[u, u + du]])
+    pts = np.array([_shape_layout._point(sp, 0, x) for x in np.r_[u, u + du]])
     speed = np.hypot(*(pts[len(u) :] - pts[: len(u)]).T) / du
     b = (u / (4.0 / nblk)).astype(int)
     assert np.all(speed <= blocks[b])  # block b's entry covers blocks b and b + 1

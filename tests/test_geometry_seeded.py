@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mldem import GeometricResolver
-from mldem.geometry import _generic_kernels, _seeded_kernels
+from mldem.geometry import _packing, _seeded_kernels
 from mldem.geometry.records import FEATURE_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.shapes import Ellipse, FourierShape, Polygon
@@ -31,7 +31,7 @@ def _refined(shape, cases, seeds):
     """Refine the touching rows of ``seeds`` (a copy); (rows, n exact)."""
     out = seeds.copy()
     rows = np.flatnonzero(out[:, 0] > 0)
-    packed = [_generic_kernels.pack_shape(shape)] * 2
+    packed = [_packing.pack_shape(shape)] * 2
     n_exact = _seeded_kernels.refine_rows(*packed, *cases, rows, out)
     return out, n_exact
 

@@ -112,13 +112,13 @@ class GeometricResolver:
 
     @cached_property
     def _packed(self):
-        from . import _generic_kernels
+        from ._packing import pack_shape
 
-        return tuple(_generic_kernels.pack_shape(s) for s in self.shapes)
+        return tuple(pack_shape(s) for s in self.shapes)
 
     @property
     def packed_shapes(self) -> tuple[np.ndarray, np.ndarray]:
-        """Both shapes packed for the generic kernels (``_generic_kernels.pack_shape``),
+        """Both shapes packed for the generic kernels (``_packing.pack_shape``),
         for kernels outside this module (NetDEM's refinement)."""
         return self._packed
 
@@ -165,9 +165,9 @@ class GeometricResolver:
 
             _ellipse_kernels.ellipse_wall(self._semi[0], size, pose, wall, out)
         else:
-            from . import _generic_kernels
+            from . import _wall_kernels
 
-            _generic_kernels.wall(self._packed[0], size, pose, wall, out)
+            _wall_kernels.wall(self._packed[0], size, pose, wall, out)
 
     @cached_property
     def _semi(self) -> tuple[np.ndarray, np.ndarray]:

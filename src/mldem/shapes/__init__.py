@@ -1,6 +1,7 @@
 """Particle shape templates of unit equivalent diameter, centroid at the origin."""
 
-from .base import Shape, shape_from_descriptor
+from .base import Shape
+from .descriptor import shape_from_descriptor
 from .ellipse import Ellipse
 from .fourier import FourierShape
 from .polygon import Polygon

@@ -133,21 +133,3 @@ def polygon_area_centroid_inertia(pts: np.ndarray) -> tuple[float, np.ndarray, f
     polar_origin = ixx + iyy
     polar = polar_origin - area * (cx * cx + cy * cy)
     return float(area), np.array([cx, cy]), float(polar)
-
-
-def shape_from_descriptor(desc: dict) -> Shape:
-    """Rebuild a template from :meth:`Shape.descriptor` output."""
-    from .ellipse import Ellipse
-    from .fourier import FourierShape
-    from .polygon import Polygon
-
-    family = desc.get("family")
-    if family == "ellipse":
-        return Ellipse(desc["aspect"])
-    if family == "fourier":
-        return FourierShape(np.asarray(desc["coeffs"], dtype=float))
-    if family == "polygon":
-        return Polygon(np.asarray(desc["vertices"], dtype=float))
-    from ..errors import InputError
-
-    raise InputError(f"shape descriptor family must be ellipse, fourier or polygon, got {family!r}")

@@ -64,7 +64,7 @@ def test_verlet_list_always_holds_every_overlapping_pair():
     def check(s):
         st = s.state
         want = brute_force(st.pos, st.radius, 0.0)
-        have = {(int(i), int(j)) for i, j in s._pairs}
+        have = {(int(i), int(j)) for i, j in s.dynamic.pairs.pairs}
         assert want <= have
         checked.append(len(want))
 

@@ -12,13 +12,37 @@ SHAPES = (Ellipse(0.5), Ellipse(0.8), Ellipse(1.0))
 
 
 class GenericPath:
-    """Delegates to a GeometricResolver, but is not one: the engine takes its generic path."""
+    """Delegates to a GeometricResolver but does not allow the engine's closed-form ellipse
+    kernels (exact_ellipse_kernel = False): the engine takes its generic path."""
+
+    exact_ellipse_kernel = False
 
     def __init__(self, shape):
         self.inner = GeometricResolver(shape)
 
     def for_pair(self, shape1, shape2):
         return self.inner.for_pair(shape1, shape2)
+
+    def particle_particle(self, size1, pose1, size2, pose2):
+        return self.inner.particle_particle(size1, pose1, size2, pose2)
+
+    def particle_wall(self, size, pose, alpha, d_o):
+        return self.inner.particle_wall(size, pose, alpha, d_o)
+
+    def particle_particle_into(self, size1, pose1, size2, pose2, out):
+        self.inner.particle_particle_into(size1, pose1, size2, pose2, out)
+
+    def particle_wall_into(self, size, pose, wall, out):
+        self.inner.particle_wall_into(size, pose, wall, out)
+
+    def counts(self):
+        return {}
+
+    def reset_counts(self):
+        pass
+
+    def describe(self):
+        return {"type": "test-double"}
 
 
 def mixed_scene(resolver, parallel=None):
@@ -66,8 +90,8 @@ def test_fused_ellipse_path_is_bit_identical_to_the_generic_path():
     for ca, cb in zip(ra.contacts, rb.contacts, strict=True):
         for f in ("pairs", "point", "normal", "normal_force", "shear_force"):
             assert np.array_equal(getattr(ca, f), getattr(cb, f)), f
-    assert np.array_equal(fused._pb.hist, generic._pb.hist)
-    assert np.array_equal(fused._wb.hist, generic._wb.hist)
+    assert np.array_equal(fused.dynamic.pairs.hist, generic.dynamic.pairs.hist)
+    assert np.array_equal(fused.dynamic.walls_buf.hist, generic.dynamic.walls_buf.hist)
 
 
 def test_threaded_fused_path_is_bit_identical_to_the_serial_one(monkeypatch):
@@ -75,10 +99,10 @@ def test_threaded_fused_path_is_bit_identical_to_the_serial_one(monkeypatch):
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba has one thread here")
     serial = mixed_scene(GeometricResolver(SHAPES[0]))
-    monkeypatch.setattr(_threads, "PARALLEL_MIN_PAIRS", 10**12)
+    monkeypatch.setattr(_threads, "THREADED_KERNEL_MIN_ROWS", 10**12)
     ra = serial.run(0.005, record_every=0.0005)
     threaded = mixed_scene(GeometricResolver(SHAPES[0]))
-    monkeypatch.setattr(_threads, "PARALLEL_MIN_PAIRS", 0)
+    monkeypatch.setattr(_threads, "THREADED_KERNEL_MIN_ROWS", 0)
     before = numba.get_num_threads()
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     try:
@@ -98,7 +122,7 @@ def test_parallel_true_threads_everything_with_the_same_motion(monkeypatch):
     per chunk, so energies agree to rounding only."""
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba has one thread here")
-    monkeypatch.setattr(_threads, "PARALLEL_MIN_PAIRS", 10**12)
+    monkeypatch.setattr(_threads, "THREADED_KERNEL_MIN_ROWS", 10**12)
     ra = mixed_scene(GeometricResolver(SHAPES[0])).run(0.005, record_every=0.0005)
     before = numba.get_num_threads()
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)

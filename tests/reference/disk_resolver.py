@@ -1,7 +1,8 @@
 """Closed-form contact resolver for disks (and ellipse-wall), test reference.
 
-Same interface as GeometricResolver (``for_pair``, ``particle_particle``,
-``particle_wall``, ``shapes``), written in plain numpy from the definitions of
+Satisfies the resolver contract (``mldem.geometry.protocol.Resolver``: ``for_pair``,
+``particle_particle``, ``particle_wall``, their ``_into`` twins from
+``BatchIntoMixin``, no closed-form ellipse fusion, no counters), written in plain numpy from the definitions of
 paper Appendix A, independent of the package's kernels:
 
 * disk-disk: I1, I2 are the intersections of the two circles, so M (midpoint of
@@ -17,11 +18,24 @@ from __future__ import annotations
 import numpy as np
 
 from mldem.geometry import ContactBatch
+from mldem.geometry.protocol import BatchIntoMixin
 from mldem.shapes import Ellipse
 
 
-class DiskResolver:
+class DiskResolver(BatchIntoMixin):
     """Reference resolver: disk-disk pairs and ellipse (or disk) - wall contacts."""
+
+    #: the engine must call this resolver, never its own ellipse kernels
+    exact_ellipse_kernel = False
+
+    def counts(self) -> dict[str, int]:
+        return {}
+
+    def reset_counts(self) -> None:
+        pass
+
+    def describe(self) -> dict:
+        return {"type": "disk-reference"}
 
     def __init__(self, shape=None):
         shape = Ellipse(1.0) if shape is None else shape

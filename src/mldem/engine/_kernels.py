@@ -1,5 +1,10 @@
 """Numba kernels of one DEM step (private; wrappers in simulation.py / broadphase.py).
 
+The phases of a step, in order (docs/engine.md): first_half_kick, drift, (walls:
+walls.move_walls), (broad phase: build_pairs), narrow phase (gather_pairs /
+gather_walls and the resolver, or narrow_ellipses), forces (pair law + assemble),
+second_half_kick.
+
 Time stepping is velocity Verlet (= central difference with half-step
 velocities): v(n+1/2) = v(n) + dt/2 F(n)/m; x(n+1) = x(n) + dt v(n+1/2);
 F(n+1) from x(n+1) and v(n+1/2); v(n+1) = v(n+1/2) + dt/2 F(n+1)/m.
@@ -38,8 +43,12 @@ from .buffers import (
     LAW_OUT_FN,
     LAW_OUT_FS,
     LAW_OUT_TOUCH,
+    LEDGER_DAMPING,
+    LEDGER_FRICTION,
+    LEDGER_STRAIN,
+    LEDGER_TSTRAIN,
+    LEDGER_WALL_WORK,
     PRM_ALPHA,
-    PRM_CORRECT,
     PRM_DT,
     PRM_GX,
     PRM_GY,
@@ -64,20 +73,20 @@ from .walls import (
 
 
 @numba.njit(cache=True)
-def predict(p, dt, acc):
-    """Half kick and drift of all particles, booking the work of p.nc in the kick into
-    acc (damping, friction); returns the largest displacement since ref_pos (m)."""
-    p_angle = p.angle
+def first_half_kick(p, dt, acc):
+    """Phase "kick": v(n) -> v(n+1/2) with F(n) of all particles, booking the work of
+    p.nc in the kick into acc (damping, friction).
+
+    Multiplies by 1/m where second_half_kick multiplies by dt/(2m): the two round
+    differently and are kept so that records stay bit-identical with earlier versions.
+    """
     p_force = p.force
     p_inertia = p.inertia
     p_mass = p.mass
     p_nc = p.nc
     p_omega = p.omega
-    p_pos = p.pos
-    p_ref_pos = p.ref_pos
     p_torque = p.torque
     p_vel = p.vel
-    d2max = 0.0
     w_damp = 0.0
     w_tang = 0.0
     for i in range(p_mass.shape[0]):
@@ -92,17 +101,30 @@ def predict(p, dt, acc):
         w_tang += p_nc[i, 3] * sx + p_nc[i, 4] * sy + p_nc[i, 5] * sw
         p_vel[i, 0] = vx
         p_vel[i, 1] = vy
-        p_pos[i, 0] += dt * vx
-        p_pos[i, 1] += dt * vy
         p_omega[i] = w
-        p_angle[i] += dt * w
+    acc[ACC_DAMPING] -= 0.25 * dt * w_damp
+    acc[ACC_FRICTION] -= 0.25 * dt * w_tang
+
+
+@numba.njit(cache=True)
+def drift(p, dt):
+    """Phase "drift": x(n+1) = x(n) + dt v(n+1/2), angle likewise; returns the largest
+    displacement (m) of a particle since the last Verlet-list build (p.ref_pos)."""
+    p_angle = p.angle
+    p_omega = p.omega
+    p_pos = p.pos
+    p_ref_pos = p.ref_pos
+    p_vel = p.vel
+    d2max = 0.0
+    for i in range(p_pos.shape[0]):
+        p_pos[i, 0] += dt * p_vel[i, 0]
+        p_pos[i, 1] += dt * p_vel[i, 1]
+        p_angle[i] += dt * p_omega[i]
         dx = p_pos[i, 0] - p_ref_pos[i, 0]
         dy = p_pos[i, 1] - p_ref_pos[i, 1]
         d2 = dx * dx + dy * dy
         if d2 > d2max:
             d2max = d2
-    acc[ACC_DAMPING] -= 0.25 * dt * w_damp
-    acc[ACC_FRICTION] -= 0.25 * dt * w_tang
     return math.sqrt(d2max)
 
 
@@ -493,10 +515,11 @@ def pair_law_parallel(p, law, pb, n_act, dt, inc, n_chunks):
 
 
 @numba.njit(cache=True)
-def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, strain, strain_t):
-    """Sum pair forces, add wall contacts, tethers, gravity and local damping, then
-    finish the step with the second half kick (when prm[PRM_CORRECT]); updates acc.
-    strain, strain_t: normal and tangential strain energy of the pair contacts (J/m)."""
+def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, ledger, strain, strain_t):
+    """Sum pair forces, add wall contacts, tethers, gravity and local damping (phase
+    "forces", second part). strain, strain_t: normal and tangential strain energy of
+    the pair contacts (J/m). Leaves this step's energy terms in ``ledger`` (LEDGER_*),
+    which the second half kick books into the accumulators (book_step_energies)."""
     lp = (law[0], law[1], law[2], law[3], law[4])
     p_force = p.force
     p_mass = p.mass
@@ -651,30 +674,50 @@ def assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, strain, strain_t):
                 md = -alpha * abs(p_torque[i]) * math.copysign(1.0, w)
                 p_torque[i] += md
                 p_nc[i, 2] += md
-    if prm[PRM_CORRECT] > 0.5:
-        w_damp, w_tang = half_kick(p, dt)
-        damp -= w_damp
-        fric -= w_tang
+    ledger[LEDGER_FRICTION] = fric
+    ledger[LEDGER_DAMPING] = damp
+    ledger[LEDGER_WALL_WORK] = wall_work
+    ledger[LEDGER_STRAIN] = strain
+    ledger[LEDGER_TSTRAIN] = strain_t
+
+
+@numba.njit(cache=True)
+def book_step_energies(acc, ledger, w_damp, w_tang):
+    """Add a step's energy terms (``ledger`` from assemble, minus the work w_damp,
+    w_tang of p.nc in the second half kick, J/m) to the accumulators ``acc``."""
+    damp = ledger[LEDGER_DAMPING] - w_damp
+    fric = ledger[LEDGER_FRICTION] - w_tang
+    strain_t = ledger[LEDGER_TSTRAIN]
     # friction: work taken by the tangential forces minus what their springs now store
     fric -= strain_t - acc[ACC_TSTRAIN]
     acc[ACC_TSTRAIN] = strain_t
     acc[ACC_FRICTION] += fric
     acc[ACC_DAMPING] += damp
-    acc[ACC_WALL_WORK] += wall_work
-    acc[ACC_STRAIN] = strain + strain_t
+    acc[ACC_WALL_WORK] += ledger[LEDGER_WALL_WORK]
+    acc[ACC_STRAIN] = ledger[LEDGER_STRAIN] + strain_t
 
 
 @numba.njit(cache=True)
-def forces_serial(p, law, pb, n_act, wb, n_w, tethers, prm, acc):
-    """pair_law_serial then assemble, in one call (the serial force phase of a step)."""
+def second_half_kick(p, dt, acc, ledger):
+    """Phase "kick" (second): v(n+1/2) -> v(n+1) with F(n+1), then book the step's
+    energies (book_step_energies)."""
+    w_damp, w_tang = half_kick(p, dt)
+    book_step_energies(acc, ledger, w_damp, w_tang)
+
+
+@numba.njit(cache=True)
+def forces_serial(p, law, pb, n_act, wb, n_w, tethers, prm, ledger):
+    """pair_law_serial then assemble, in one call (phase "forces" on one thread)."""
     e_n, e_t = _pair_rows(p, law, pb, 0, n_act, prm[PRM_DT], prm[PRM_INC])
-    assemble(p, law, pb, n_act, wb, n_w, tethers, prm, acc, e_n, e_t)
+    assemble(p, law, pb, n_act, wb, n_w, tethers, prm, ledger, e_n, e_t)
 
 
 @numba.njit(cache=True)
-def narrow_forces_ellipses(p, pb, wb, semi, trig, law, tethers, prm, acc):
-    """narrow_ellipses then forces_serial in one call (one unboxing of the state and
-    buffers per step); returns (active pair rows, wall rows)."""
+def narrow_forces_kick_ellipses(p, pb, wb, semi, trig, law, tethers, prm, acc, ledger):
+    """Phases narrow, forces and the second kick of a serial all-ellipse run in one call
+    (narrow_ellipses, forces_serial, second_half_kick: one unboxing of the state and
+    buffers per step instead of three); returns (active pair rows, wall rows)."""
     n_act, n_w = narrow_ellipses(p, pb, wb, semi, trig)
-    forces_serial(p, law, pb, n_act, wb, n_w, tethers, prm, acc)
+    forces_serial(p, law, pb, n_act, wb, n_w, tethers, prm, ledger)
+    second_half_kick(p, prm[PRM_DT], acc, ledger)
     return n_act, n_w

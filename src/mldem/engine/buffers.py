@@ -99,11 +99,16 @@ class WallBuffers(NamedTuple):
 
 
 # layout of the scalar parameter array of the force kernel
-PRM_DT, PRM_GX, PRM_GY, PRM_ALPHA, PRM_INC, PRM_CORRECT = range(6)
-PRM_WIDTH = 6
+PRM_DT, PRM_GX, PRM_GY, PRM_ALPHA, PRM_INC = range(5)
+PRM_WIDTH = 5
 # energy accumulators: cumulative friction / damping dissipation, wall work; current strain
 # (normal + tangential + tethers) and current tangential strain alone
 ACC_FRICTION, ACC_DAMPING, ACC_WALL_WORK, ACC_STRAIN, ACC_TSTRAIN = range(5)
 ACC_WIDTH = 5
+# one step's energy terms, left by the force phase for the second half kick to book:
+# friction and damping work of the contacts with moving walls, wall work, strain
+# (normal + tethers) and tangential strain now (J/m)
+LEDGER_FRICTION, LEDGER_DAMPING, LEDGER_WALL_WORK, LEDGER_STRAIN, LEDGER_TSTRAIN = range(5)
+LEDGER_WIDTH = 5
 # tether rows: particle, anchor x, anchor y, rest length, stiffness
 TETHER_WIDTH = 5

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -90,3 +91,53 @@ class Record:
             + e["damping_dissipated"]
             - e["wall_work"]
         )
+
+
+class Frame(NamedTuple):
+    """The state at one record: time (s); position (N, 2) m; angle (N,) rad; velocity
+    (N, 2) m/s; omega (N,) rad/s; energy (dict of ENERGY_KEYS, J/m); contacts
+    (ContactSnapshot); walls (W, 2, 2) end points m; wall_force (W, 2) N/m."""
+
+    time: float
+    position: np.ndarray
+    angle: np.ndarray
+    velocity: np.ndarray
+    omega: np.ndarray
+    energy: dict[str, float]
+    contacts: ContactSnapshot
+    walls: np.ndarray
+    wall_force: np.ndarray
+
+
+def _padded(a: np.ndarray, shape: tuple) -> np.ndarray:
+    """``a`` with rows added as NaN up to ``shape`` (particles added during a run)."""
+    if a.shape[0] == shape[0]:
+        return a
+    out = np.full(shape, np.nan)
+    out[: a.shape[0]] = a
+    return out
+
+
+def record_from_frames(
+    frames: list[Frame], size, shape_id, shapes, density, n_walls: int, config: dict
+) -> Record:
+    """A Record of ``frames``; the particle arrays (size, shape_id, density (N,)) are those
+    at the end, earlier frames padded with NaN for particles added since."""
+    n = len(size)
+    keys = frames[0].energy.keys()
+    return Record(
+        time=np.array([f.time for f in frames]),
+        position=np.stack([_padded(f.position, (n, 2)) for f in frames]),
+        angle=np.stack([_padded(f.angle, (n,)) for f in frames]),
+        velocity=np.stack([_padded(f.velocity, (n, 2)) for f in frames]),
+        omega=np.stack([_padded(f.omega, (n,)) for f in frames]),
+        size=np.array(size, copy=True),
+        shape_id=np.array(shape_id, copy=True),
+        shapes=list(shapes),
+        density=np.array(density, copy=True),
+        energy={k: np.array([f.energy[k] for f in frames]) for k in keys},
+        contacts=[f.contacts for f in frames],
+        walls=[f.walls for f in frames],
+        wall_force=np.stack([_padded(f.wall_force, (n_walls, 2)) for f in frames]),
+        config=config,
+    )

@@ -1,15 +1,25 @@
 """The DEM calculation cycle (paper Section 2): detection and resolution through a
 resolver, contact law, Newton-Euler motion, position update.
 
-One step (see ``_kernels`` for the time scheme): half kick + drift, move the
-walls, rebuild the Verlet list if some particle moved more than skin / 2,
-gather the candidates whose bounding circles overlap, resolve them with one
-resolver call per (shape_i, shape_j) group and one per particle shape for
-walls, then the contact law, tethers, gravity, local damping and the second
-half kick. When every particle is an ellipse and the resolver is the
-GeometricResolver, gathering and the exact ellipse kernels run in one fused
-kernel (the same results bit for bit), and a serial step does narrow phase and
-forces in one kernel call.
+One step is seven named phases, in this order (docs/engine.md, "The step"):
+
+1. ``kick``: v(n) -> v(n+1/2) with F(n);
+2. ``drift``: x(n) -> x(n+1) with v(n+1/2);
+3. ``walls``: prescribed wall motion;
+4. ``broad``: a new Verlet list if some particle moved more than skin / 2;
+5. ``narrow``: gather the candidates whose bounding circles overlap and resolve
+   them, one resolver call per (shape_i, shape_j) group and one per particle
+   shape for walls;
+6. ``forces``: contact law, tethers, gravity, local damping: F(n+1);
+7. ``kick2``: v(n+1/2) -> v(n+1) with F(n+1), and the step's energy booking.
+
+:meth:`Simulation.phases` lists them as callables and :meth:`Simulation.step`
+runs them. When every particle is an ellipse and the resolver allows its
+closed-form kernels (``Resolver.exact_ellipse_kernel``), the narrow phase runs
+in one fused kernel, and a serial step runs narrow, forces and kick2 in one
+kernel call: the same numbers bit for bit.
+
+The resolver is used only through :class:`mldem.geometry.protocol.Resolver`.
 """
 
 from __future__ import annotations
@@ -25,34 +35,30 @@ import numpy as np
 
 from ..errors import InputError, require_finite
 from ..geometry.kernels import use_threads
-from ..geometry.resolver import GeometricResolver
-from ..shapes import Ellipse, Shape
-from . import _kernels
+from ..geometry.protocol import check_resolver
+from ..shapes import Ellipse, Shape, shape_from_descriptor
+from . import _kernels, checkpoint
 from .broadphase import candidate_pairs
 from .buffers import (
     ACC_DAMPING,
     ACC_FRICTION,
     ACC_STRAIN,
     ACC_WALL_WORK,
-    ACC_WIDTH,
     LAW_OUT_FN,
     LAW_OUT_FS,
     LAW_OUT_TOUCH,
     PRM_ALPHA,
-    PRM_CORRECT,
     PRM_DT,
     PRM_GX,
     PRM_GY,
     PRM_INC,
     PRM_WIDTH,
-    TETHER_WIDTH,
     PairBuffers,
     WallBuffers,
 )
 from .contact_law import LinearSpring, LocalDamping
-from .record import ContactSnapshot, Record
-from .resolve import resolve_pairs_into, resolve_walls_into
-from .state import ParticleState
+from .record import ContactSnapshot, Frame, Record, record_from_frames
+from .state import DynamicState, ParticleState
 from .walls import (
     W_ACTIVE,
     W_CX,
@@ -60,7 +66,6 @@ from .walls import (
     W_OM,
     W_VX,
     W_VY,
-    WALL_WIDTH,
     Wall,
     move_walls,
     wall_endpoints,
@@ -71,11 +76,15 @@ from .walls import (
 DT_SAFETY = 0.5
 #: default Verlet skin as a fraction of the mean bounding radius
 SKIN_FRACTION = 0.3
-#: active pairs from which the pair loop runs on all threads (auto mode). On the shared
-#: 2-core development machine (load ~5) the threaded loop was 4x slower than the serial one
-#: at 37,000 pairs (2.2 ms vs 0.51 ms), so auto mode stays serial there; parallel=True forces it.
-PARALLEL_MIN_PAIRS = 1_000_000
+#: active pairs from which the pair contact law runs on all threads (auto mode). On the
+#: shared 2-core development machine (load ~5) the threaded loop was 4x slower than the
+#: serial one at 37,000 pairs (2.2 ms vs 0.51 ms), so auto mode stays serial there;
+#: parallel=True forces it. (The resolvers' kernels have their own threshold,
+#: geometry.kernels.use_threads.)
+PARALLEL_LAW_MIN_PAIRS = 1_000_000
 DEFAULT_CHECKPOINT = "mldem-interrupted.ckpt.npz"
+#: the phases of a step, in order (see the module docstring)
+PHASES = ("kick", "drift", "walls", "broad", "narrow", "forces", "kick2")
 
 
 def _vec2(name: str, value) -> np.ndarray:
@@ -101,15 +110,17 @@ def _per_particle(name: str, value, n: int, width: int | None = None) -> np.ndar
 class Simulation:
     """A 2D DEM simulation on a contact resolver (GeometricResolver or NetworkResolver).
 
-    resolver: object with ``for_pair(shape1, shape2)`` returning something with
-    ``particle_particle`` and ``particle_wall`` (ContactBatch outputs); dt (s);
-    gravity (m/s^2); contact: LinearSpring; damping: LocalDamping or None;
-    skin: Verlet skin (m), default 0.3 x mean bounding radius; parallel: True
-    runs the pair contact law and (ellipses on the GeometricResolver) the narrow
-    phase on all threads at any size, None each when there are many pairs, False
-    the law serially (the narrow phase keeps the resolver kernels' rule); see
-    docs/engine.md, Speed;
-    dt_safety: the largest allowed dt / critical time step.
+    resolver: a :class:`mldem.geometry.protocol.Resolver`; dt (s); gravity (m/s^2);
+    contact: LinearSpring; damping: LocalDamping or None; skin: Verlet skin (m),
+    default 0.3 x mean bounding radius; parallel: True runs the pair contact law
+    and (ellipses on exact geometry) the narrow phase on all threads at any size,
+    None each when there are many pairs, False the law serially (the narrow phase
+    keeps the resolver kernels' rule); see docs/engine.md, Speed; dt_safety: the
+    largest allowed dt / critical time step.
+
+    The dynamic state (particles, walls, tethers, Verlet list, contact history,
+    energy accumulators, counters) is one :class:`DynamicState`, ``self.dynamic``;
+    ``self.state`` is its ParticleState.
     """
 
     def __init__(
@@ -123,8 +134,7 @@ class Simulation:
         parallel: bool | None = None,
         dt_safety: float = DT_SAFETY,
     ):
-        if not hasattr(resolver, "for_pair"):
-            raise InputError(f"resolver must provide for_pair(shape1, shape2), got {resolver!r}")
+        resolver = check_resolver(resolver)
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0.0):
             raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
@@ -146,36 +156,40 @@ class Simulation:
         self.parallel = parallel
         self.dt_safety = float(dt_safety)
         self.shapes: list[Shape] = []
-        self.state = ParticleState.empty()
         self.walls: list[Wall] = []
-        self._walls = np.zeros((0, WALL_WIDTH))
-        self._wall_hist = np.zeros((0, 0))
-        self._tethers = np.zeros((0, TETHER_WIDTH))
+        self.dynamic = DynamicState()
         self._callbacks: list[list] = []
-        self.step_count = 0
-        self._acc = np.zeros(ACC_WIDTH)
         self._law = contact.as_array()
         self._prm = np.zeros(PRM_WIDTH)
         self._prm[PRM_DT] = dt
         self._prm[PRM_GX], self._prm[PRM_GY] = self.gravity
         self._prm[PRM_ALPHA] = 0.0 if damping is None else damping.alpha
-        self._pairs = np.zeros((0, 2), dtype=np.int64)
-        self._pair_hist = np.zeros(0)
-        self._group_off = np.zeros(1, dtype=np.int64)
-        self._skin_used = 0.0
         self._ready = False
         self._interrupted = False
         self._walls_move = False
-        self._n_act = 0
-        self._n_w = 0
-        self.rebuilds = 0
 
-    # ------------------------------------------------------------------ setup
+    # ------------------------------------------------------------------ state
+    @property
+    def state(self) -> ParticleState:
+        """The particles (struct of arrays; see ParticleState)."""
+        return self.dynamic.particles
+
+    @property
+    def step_count(self) -> int:
+        """Steps taken since t = 0."""
+        return self.dynamic.step_count
+
+    @property
+    def rebuilds(self) -> int:
+        """Verlet-list builds so far."""
+        return self.dynamic.rebuilds
+
     @property
     def time(self) -> float:
         """Simulated time (s) = step_count * dt."""
         return self.step_count * self.dt
 
+    # ------------------------------------------------------------------ setup
     def _shape_id(self, shape: Shape) -> int:
         if not isinstance(shape, Shape):
             raise InputError(f"shape must be an mldem Shape, got {shape!r}")
@@ -238,11 +252,12 @@ class Simulation:
             pos.copy(),
             np.zeros((n, 6)),
         )
-        first = self.state.n
-        self.state = self.state.appended(new)
-        hist = np.zeros((self.state.n, len(self.walls)))
-        hist[:first] = self._wall_hist
-        self._wall_hist = hist
+        dyn = self.dynamic
+        first = dyn.particles.n
+        dyn.particles = dyn.particles.appended(new)
+        hist = np.zeros((dyn.particles.n, len(self.walls)))
+        hist[:first] = dyn.wall_hist
+        dyn.wall_hist = hist
         self._ready = False
         return np.arange(first, first + n)
 
@@ -250,9 +265,10 @@ class Simulation:
         """Add a wall (static until set_wall_motion); returns its index."""
         if not isinstance(wall, Wall):
             raise InputError(f"add_wall needs a Wall (Wall.segment or Wall.line), got {wall!r}")
+        dyn = self.dynamic
         self.walls.append(wall)
-        self._walls = np.vstack([self._walls, wall_row(wall)[None, :]])
-        self._wall_hist = np.hstack([self._wall_hist, np.zeros((self.state.n, 1))])
+        dyn.walls = np.vstack([dyn.walls, wall_row(wall)[None, :]])
+        dyn.wall_hist = np.hstack([dyn.wall_hist, np.zeros((dyn.particles.n, 1))])
         self._ready = False
         return len(self.walls) - 1
 
@@ -261,27 +277,32 @@ class Simulation:
             raise InputError(f"wall index must be in [0, {len(self.walls) - 1}], got {w!r}")
         return int(w)
 
+    def _update_walls_move(self) -> None:
+        rows = self.dynamic.walls
+        self._walls_move = bool(np.any(rows[:, [W_VX, W_VY, W_OM]] != 0.0))
+
     def set_wall_motion(self, w: int, velocity=(0.0, 0.0), omega: float = 0.0, center=None) -> None:
         """Prescribe wall w's translation velocity (m/s) and angular velocity (rad/s,
         anticlockwise) about ``center`` (m; default: its current rotation centre, the
         segment midpoint or line foot point carried along). Zero velocity stops it."""
         w = self._wall_index(w)
-        row = self._walls[w]
+        row = self.dynamic.walls[w]
         row[[W_VX, W_VY]] = _vec2("wall velocity", velocity)
         om = float(omega)
         require_finite("wall omega", om)
         row[W_OM] = om
         if center is not None:
             row[[W_CX, W_CY]] = _vec2("wall center", center)
-        self._walls_move = bool(np.any(self._walls[:, [W_VX, W_VY, W_OM]] != 0.0))
+        self._update_walls_move()
 
     def remove_wall(self, w: int) -> None:
         """Remove wall w: it keeps its index, stops acting, and records NaN end points."""
         w = self._wall_index(w)
-        self._walls[w, W_ACTIVE] = 0.0
-        self._walls[w, [W_VX, W_VY, W_OM]] = 0.0
-        self._wall_hist[:, w] = 0.0
-        self._walls_move = bool(np.any(self._walls[:, [W_VX, W_VY, W_OM]] != 0.0))
+        dyn = self.dynamic
+        dyn.walls[w, W_ACTIVE] = 0.0
+        dyn.walls[w, [W_VX, W_VY, W_OM]] = 0.0
+        dyn.wall_hist[:, w] = 0.0
+        self._update_walls_move()
 
     def add_tether(
         self, particle: int, anchor=(0.0, 0.0), length: float = 1.0, stiffness=1e8
@@ -298,9 +319,9 @@ class Simulation:
         if not (math.isfinite(stiffness) and stiffness > 0.0):
             raise InputError(f"tether stiffness must be > 0 N/m, got {stiffness!r}")
         row = np.array([[float(particle), a[0], a[1], float(length), float(stiffness)]])
-        self._tethers = np.vstack([self._tethers, row])
+        self.dynamic.tethers = np.vstack([self.dynamic.tethers, row])
         self._ready = False
-        return len(self._tethers) - 1
+        return len(self.dynamic.tethers) - 1
 
     def add_callback(
         self, fn: Callable[[Simulation], None], every_steps: int | None = None, every_time=None
@@ -323,8 +344,9 @@ class Simulation:
         st = self.state
         if st.n == 0:
             return math.inf, "no particles"
+        tethers = self.dynamic.tethers
         k = np.full(st.n, max(self.contact.kn, self.contact.kt))
-        np.add.at(k, self._tethers[:, 0].astype(np.int64), self._tethers[:, 4])
+        np.add.at(k, tethers[:, 0].astype(np.int64), tethers[:, 4])
         trans = np.sqrt(st.mass / k)
         kr = max(self.contact.kn, self.contact.kt) * st.radius**2
         rot = np.sqrt(st.inertia / kr)
@@ -342,10 +364,11 @@ class Simulation:
                 f"use dt <= {self.dt_safety * dtc:.4g} s or softer springs"
             )
 
-    # --------------------------------------------------------- broad phase
+    # ------------------------------------------------ preparing the buffers
     def _rebuild(self) -> None:
         """New Verlet list; carries the tangential history of surviving pairs over."""
-        st = self.state
+        dyn = self.dynamic
+        st = dyn.particles
         n = st.n
         skin = self.skin if self.skin is not None else SKIN_FRACTION * float(np.mean(st.radius))
         pairs = candidate_pairs(st.pos, st.radius, skin)
@@ -355,35 +378,30 @@ class Simulation:
         order = np.lexsort((key, group))
         pairs, group, key = pairs[order], group[order], key[order]
         hist = np.zeros(len(pairs))
-        if len(self._pairs):
-            old_key = self._pairs[:, 0] * n + self._pairs[:, 1]
+        old = dyn.pairs
+        if old is not None and len(old.pairs):
+            old_key = old.pairs[:, 0] * n + old.pairs[:, 1]
             o = np.argsort(old_key)
             old_sorted = old_key[o]
             at = np.minimum(np.searchsorted(old_sorted, key), len(old_sorted) - 1)
             found = old_sorted[at] == key
-            hist[found] = self._pair_hist[o[at[found]]]
-        self._group_off = np.searchsorted(group, np.arange(n_shapes * n_shapes + 1)).astype(
-            np.int64
-        )
-        self._pairs = pairs
-        self._pair_hist = hist
-        self._pb = PairBuffers.allocate(pairs, hist, self._group_off)
-        self._pair_hist = self._pb.hist
-        self._pairs = self._pb.pairs
+            hist[found] = old.hist[o[at[found]]]
+        group_off = np.searchsorted(group, np.arange(n_shapes * n_shapes + 1)).astype(np.int64)
+        dyn.pairs = PairBuffers.allocate(pairs, hist, group_off)
+        st.ref_pos[:] = st.pos
+        dyn.skin_used = skin
+        dyn.rebuilds += 1
+
+    def _configure(self) -> None:
+        """Per-shape resolvers and the fused-ellipse choice (no dynamic state changes)."""
+        n_shapes = max(len(self.shapes), 1)
         self._group_resolvers = [
             self.resolver.for_pair(self.shapes[g // n_shapes], self.shapes[g % n_shapes])
             for g in range(n_shapes * n_shapes)
         ]
-        st.ref_pos[:] = st.pos
-        self._skin_used = skin
-        self.rebuilds += 1
-
-    def _prepare_walls(self) -> None:
-        self._wb = WallBuffers.allocate(self._walls, self._wall_hist, len(self.shapes))
         self._wall_resolvers = [self.resolver.for_pair(s, s) for s in self.shapes]
-        self._walls_move = bool(np.any(self._walls[:, [W_VX, W_VY, W_OM]] != 0.0))
-        # ellipses on the exact resolver: one fused narrow-phase kernel (same results)
-        fused = type(self.resolver) is GeometricResolver and all(
+        self._update_walls_move()
+        fused = self.resolver.exact_ellipse_kernel and all(
             isinstance(s, Ellipse) for s in self.shapes
         )
         self._ellipse_semi = (
@@ -391,110 +409,147 @@ class Simulation:
         )
         self._trig = np.empty((self.state.n, 2))
 
-    # -------------------------------------------------------- narrow phase
-    def _narrow_phase(self) -> None:
-        st, pb, wb = self.state, self._pb, self._wb
-        if self._ellipse_semi is not None:
-            # threads on the same rule as the resolver's kernels (geometry/_threads.py), or
-            # always when parallel=True
-            if (self.parallel and numba.get_num_threads() > 1) or use_threads(len(pb.pairs)):
-                self._n_act, self._n_w = _kernels.narrow_ellipses_parallel(
-                    st, pb, wb, self._ellipse_semi, self._trig, numba.get_num_threads()
-                )
-            else:
-                self._n_act, self._n_w = _kernels.narrow_ellipses(
-                    st, pb, wb, self._ellipse_semi, self._trig
-                )
-            return
-        self._n_act = n_act = _kernels.gather_pairs(st, pb)
-        if n_act:
-            off = 0
-            for g, cnt in enumerate(pb.group_cnt):
-                if cnt:
-                    s = slice(off, off + cnt)
-                    res = self._group_resolvers[g]
-                    resolve_pairs_into(
-                        res, pb.size1[s], pb.pose1[s], pb.size2[s], pb.pose2[s], pb.geo[s]
-                    )
-                    off += cnt
-        self._n_w = n_w = (
-            _kernels.gather_walls(st, st.shape_id, len(self.shapes), wb) if len(self.walls) else 0
-        )
-        if n_w:
-            off = 0
-            for sid, cnt in enumerate(wb.group_cnt):
-                if cnt:
-                    s = slice(off, off + cnt)
-                    resolve_walls_into(
-                        self._wall_resolvers[sid], wb.size[s], wb.pose[s], wb.line[s], wb.geo[s]
-                    )
-                    off += cnt
-
-    def _parallel_law(self, n_act: int) -> bool:
-        par = self.parallel
-        if par is None:
-            return n_act >= PARALLEL_MIN_PAIRS and numba.get_num_threads() > 1
-        return bool(par)
-
-    def _narrow_and_forces(self) -> None:
-        """Narrow phase and forces of a step; one kernel call for serial ellipse runs."""
-        pb = self._pb
-        if (
-            self._ellipse_semi is not None
-            and not use_threads(len(pb.pairs))
-            and not self._parallel_law(len(pb.pairs))
-        ):
-            prm = self._prm
-            prm[PRM_INC] = 1.0
-            prm[PRM_CORRECT] = 1.0
-            self._n_act, self._n_w = _kernels.narrow_forces_ellipses(
-                self.state, pb, self._wb, self._ellipse_semi, self._trig, self._law,
-                self._tethers, prm, self._acc,
-            )  # fmt: skip
-            return
-        self._narrow_phase()
-        self._forces(increment=True, correct=True)
-
-    def _forces(self, increment: bool, correct: bool) -> None:
-        prm = self._prm
-        prm[PRM_INC] = 1.0 if increment else 0.0
-        prm[PRM_CORRECT] = 1.0 if correct else 0.0
-        par = self._parallel_law(self._n_act)
-        st, law, pb, wb = self.state, self._law, self._pb, self._wb
-        if not par:
-            _kernels.forces_serial(
-                st, law, pb, self._n_act, wb, self._n_w, self._tethers, prm, self._acc
-            )
-            return
-        e_n, e_t = _kernels.pair_law_parallel(
-            st, law, pb, self._n_act, self.dt, prm[PRM_INC], 8 * numba.get_num_threads()
-        )
-        _kernels.assemble(
-            st, law, pb, self._n_act, wb, self._n_w, self._tethers, prm, self._acc, e_n, e_t
-        )
-
     def _ensure_ready(self) -> None:
         """Lists, buffers and the forces at the current positions (no time advance)."""
         if self.state.n == 0:
             raise InputError("the simulation has no particles; call add_particles first")
         self._check_dt()
         self._rebuild()
-        self._prepare_walls()
-        self._narrow_phase()
-        self._forces(increment=False, correct=False)
+        dyn = self.dynamic
+        dyn.walls_buf = WallBuffers.allocate(dyn.walls, dyn.wall_hist, len(self.shapes))
+        self._configure()
+        self._phase_narrow()
+        self._forces(increment=False)
+        _kernels.book_step_energies(dyn.acc, dyn.ledger, 0.0, 0.0)
         self._ready = True
 
-    def step(self) -> None:
-        """Advance one time step dt."""
+    # ------------------------------------------------------------ the phases
+    def _phase_kick(self) -> None:
+        _kernels.first_half_kick(self.state, self.dt, self.dynamic.acc)
+
+    def _phase_drift(self) -> None:
+        self._max_displacement = _kernels.drift(self.state, self.dt)
+
+    def _phase_walls(self) -> None:
+        if self._walls_move:
+            move_walls(self.dynamic.walls, self.dt)
+
+    def _phase_broad(self) -> None:
+        if 2.0 * self._max_displacement > self.dynamic.skin_used:
+            self._rebuild()
+
+    def _phase_narrow(self) -> None:
+        dyn = self.dynamic
+        st, pb, wb = dyn.particles, dyn.pairs, dyn.walls_buf
+        if self._ellipse_semi is not None:
+            # threads on the same rule as the resolver's kernels, or always when parallel=True
+            if (self.parallel and numba.get_num_threads() > 1) or use_threads(len(pb.pairs)):
+                dyn.n_active, dyn.n_wall_rows = _kernels.narrow_ellipses_parallel(
+                    st, pb, wb, self._ellipse_semi, self._trig, numba.get_num_threads()
+                )
+            else:
+                dyn.n_active, dyn.n_wall_rows = _kernels.narrow_ellipses(
+                    st, pb, wb, self._ellipse_semi, self._trig
+                )
+            return
+        dyn.n_active = _kernels.gather_pairs(st, pb)
+        if dyn.n_active:
+            off = 0
+            for g, cnt in enumerate(pb.group_cnt):
+                if cnt:
+                    s = slice(off, off + cnt)
+                    self._group_resolvers[g].particle_particle_into(
+                        pb.size1[s], pb.pose1[s], pb.size2[s], pb.pose2[s], pb.geo[s]
+                    )
+                    off += cnt
+        dyn.n_wall_rows = (
+            _kernels.gather_walls(st, st.shape_id, len(self.shapes), wb) if len(self.walls) else 0
+        )
+        if dyn.n_wall_rows:
+            off = 0
+            for sid, cnt in enumerate(wb.group_cnt):
+                if cnt:
+                    s = slice(off, off + cnt)
+                    self._wall_resolvers[sid].particle_wall_into(
+                        wb.size[s], wb.pose[s], wb.line[s], wb.geo[s]
+                    )
+                    off += cnt
+
+    def _phase_forces(self) -> None:
+        self._forces(increment=True)
+
+    def _phase_kick2(self) -> None:
+        dyn = self.dynamic
+        _kernels.second_half_kick(dyn.particles, self.dt, dyn.acc, dyn.ledger)
+
+    def _parallel_law(self, n_act: int) -> bool:
+        par = self.parallel
+        if par is None:
+            return n_act >= PARALLEL_LAW_MIN_PAIRS and numba.get_num_threads() > 1
+        return bool(par)
+
+    def _forces(self, increment: bool) -> None:
+        """Contact law (with the tangential increment when ``increment``), tethers,
+        gravity and local damping: F at the current positions, energy terms in the ledger."""
+        prm = self._prm
+        prm[PRM_INC] = 1.0 if increment else 0.0
+        dyn = self.dynamic
+        st, law, pb, wb = dyn.particles, self._law, dyn.pairs, dyn.walls_buf
+        n_act, n_w, tethers, ledger = dyn.n_active, dyn.n_wall_rows, dyn.tethers, dyn.ledger
+        if not self._parallel_law(n_act):
+            _kernels.forces_serial(st, law, pb, n_act, wb, n_w, tethers, prm, ledger)
+            return
+        e_n, e_t = _kernels.pair_law_parallel(
+            st, law, pb, n_act, self.dt, prm[PRM_INC], 8 * numba.get_num_threads()
+        )
+        _kernels.assemble(st, law, pb, n_act, wb, n_w, tethers, prm, ledger, e_n, e_t)
+
+    def _fused_tail(self) -> bool:
+        """Whether narrow, forces and kick2 run as one kernel call this step (serial
+        all-ellipse runs on exact geometry; the same numbers as the three phases)."""
+        n = len(self.dynamic.pairs.pairs)
+        return self._ellipse_semi is not None and not use_threads(n) and not self._parallel_law(n)
+
+    def phases(self) -> list[tuple[str, Callable[[], None]]]:
+        """The phases of one step, (name, call) in order (PHASES); calling them in turn
+        is one step, as :meth:`step` (without its fusion) and ``benchmarks/engine.py`` do.
+        The step counter is advanced by the caller after the last phase."""
         if not self._ready:
             self._ensure_ready()
-        disp = _kernels.predict(self.state, self.dt, self._acc)
-        if self._walls_move:
-            move_walls(self._walls, self.dt)
-        if 2.0 * disp > self._skin_used:
-            self._rebuild()
-        self._narrow_and_forces()
-        self.step_count += 1
+        return [
+            ("kick", self._phase_kick),
+            ("drift", self._phase_drift),
+            ("walls", self._phase_walls),
+            ("broad", self._phase_broad),
+            ("narrow", self._phase_narrow),
+            ("forces", self._phase_forces),
+            ("kick2", self._phase_kick2),
+        ]
+
+    def advance_step_count(self) -> None:
+        """Count one step (after its phases; see :meth:`phases`)."""
+        self.dynamic.step_count += 1
+
+    def step(self) -> None:
+        """Advance one time step dt (the phases of PHASES, in order)."""
+        if not self._ready:
+            self._ensure_ready()
+        self._phase_kick()
+        self._phase_drift()
+        self._phase_walls()
+        self._phase_broad()
+        if self._fused_tail():
+            dyn = self.dynamic
+            self._prm[PRM_INC] = 1.0
+            dyn.n_active, dyn.n_wall_rows = _kernels.narrow_forces_kick_ellipses(
+                dyn.particles, dyn.pairs, dyn.walls_buf, self._ellipse_semi, self._trig,
+                self._law, dyn.tethers, self._prm, dyn.acc, dyn.ledger,
+            )  # fmt: skip
+        else:
+            self._phase_narrow()
+            self._phase_forces()
+            self._phase_kick2()
+        self.dynamic.step_count += 1
 
     # ---------------------------------------------------------------- run
     def run(
@@ -528,7 +583,7 @@ class Simulation:
 
         if not self._ready:
             self._ensure_ready()
-        frames = [self._frame()]
+        frames = [self.frame()]
         self._interrupted = False
         restore = self._install_sigint()
         t0 = self.time
@@ -541,7 +596,7 @@ class Simulation:
                         if k % cb[1] == 0:
                             cb[0](self)
                     if k % every == 0 or s == n_steps - 1:
-                        frames.append(self._frame())
+                        frames.append(self.frame())
                     if self._interrupted:
                         raise KeyboardInterrupt
                     if (s & 63) == 0:
@@ -559,7 +614,10 @@ class Simulation:
             raise
         finally:
             restore()
-        return self._assemble_record(frames)
+        st = self.state
+        return record_from_frames(
+            frames, st.size, st.shape_id, self.shapes, st.density, len(self.walls), self.config()
+        )
 
     def _install_sigint(self) -> Callable[[], None]:
         if threading.current_thread() is not threading.main_thread():
@@ -575,20 +633,22 @@ class Simulation:
     def energies(self) -> dict[str, float]:
         """Energies now (J per m of thickness); dissipation and wall work cumulative since t = 0."""
         st = self.state
+        acc = self.dynamic.acc
         return {
             "kinetic": 0.5 * float(np.sum(st.mass * np.sum(st.vel**2, axis=1))),
             "rotational": 0.5 * float(np.sum(st.inertia * st.omega**2)),
             "gravitational": -float(np.sum(st.mass * (st.pos @ self.gravity))),
-            "strain": float(self._acc[ACC_STRAIN]),
-            "friction_dissipated": float(self._acc[ACC_FRICTION]),
-            "damping_dissipated": float(self._acc[ACC_DAMPING]),
-            "wall_work": float(self._acc[ACC_WALL_WORK]),
+            "strain": float(acc[ACC_STRAIN]),
+            "friction_dissipated": float(acc[ACC_FRICTION]),
+            "damping_dissipated": float(acc[ACC_DAMPING]),
+            "wall_work": float(acc[ACC_WALL_WORK]),
         }
 
     def contacts(self) -> ContactSnapshot:
         """Touching contacts now (see ContactSnapshot)."""
-        pb, wb = self._pb, self._wb
-        na, nw = self._n_act, self._n_w
+        dyn = self.dynamic
+        pb, wb = dyn.pairs, dyn.walls_buf
+        na, nw = dyn.n_active, dyn.n_wall_rows
         tp = pb.out[:na, LAW_OUT_TOUCH] > 0.5
         tw = wb.out[:nw, LAW_OUT_TOUCH] > 0.5
         pp = pb.pairs[pb.act[:na][tp]]
@@ -602,9 +662,10 @@ class Simulation:
             np.concatenate([pb.out[:na][tp, LAW_OUT_FS], wb.out[:nw][tw, LAW_OUT_FS]]),
         )
 
-    def _frame(self) -> tuple:
+    def frame(self) -> Frame:
+        """The state now as a record frame (copies)."""
         st = self.state
-        return (
+        return Frame(
             self.time,
             st.pos.copy(),
             st.angle.copy(),
@@ -612,38 +673,8 @@ class Simulation:
             st.omega.copy(),
             self.energies(),
             self.contacts(),
-            wall_endpoints(self._walls),
-            self._wb.force.copy(),
-        )
-
-    def _assemble_record(self, frames: list[tuple]) -> Record:
-        st = self.state
-        n = st.n
-        keys = frames[0][5].keys()
-
-        # particles added by a callback during the run: earlier frames padded with NaN
-        def pad(a, shape):
-            if a.shape[0] == shape[0]:
-                return a
-            out = np.full(shape, np.nan)
-            out[: a.shape[0]] = a
-            return out
-
-        return Record(
-            time=np.array([f[0] for f in frames]),
-            position=np.stack([pad(f[1], (n, 2)) for f in frames]),
-            angle=np.stack([pad(f[2], (n,)) for f in frames]),
-            velocity=np.stack([pad(f[3], (n, 2)) for f in frames]),
-            omega=np.stack([pad(f[4], (n,)) for f in frames]),
-            size=st.size.copy(),
-            shape_id=st.shape_id.copy(),
-            shapes=list(self.shapes),
-            density=st.density.copy(),
-            energy={k: np.array([f[5][k] for f in frames]) for k in keys},
-            contacts=[f[6] for f in frames],
-            walls=[f[7] for f in frames],
-            wall_force=np.stack([pad(f[8], (len(self.walls), 2)) for f in frames]),
-            config=self.config(),
+            wall_endpoints(self.dynamic.walls),
+            self.dynamic.walls_buf.force.copy(),
         )
 
     def config(self) -> dict:
@@ -651,7 +682,7 @@ class Simulation:
         st = self.state
         walls = []
         for w, wall in enumerate(self.walls):
-            row = self._walls[w]
+            row = self.dynamic.walls[w]
             walls.append(
                 {
                     **wall.config(),
@@ -666,6 +697,8 @@ class Simulation:
         return {
             "mldem_version": __version__,
             "resolver": repr(self.resolver),
+            "resolver_spec": self.resolver.describe(),
+            "resolver_counts": self.resolver.counts(),
             "dt": self.dt,
             "dt_safety": self.dt_safety,
             "gravity": [float(g) for g in self.gravity],
@@ -684,7 +717,7 @@ class Simulation:
                     "length": float(t[3]),
                     "stiffness": float(t[4]),
                 }
-                for t in self._tethers
+                for t in self.dynamic.tethers
             ],
             "time": self.time,
             "step": int(self.step_count),
@@ -694,15 +727,49 @@ class Simulation:
 
     # -------------------------------------------------------- checkpoints
     def save_checkpoint(self, path: str | Path) -> None:
-        """Write the complete dynamic state to ``path`` (.npz); callbacks are not saved."""
-        from .checkpoint import save
-
-        save(self, Path(path))
+        """Write the configuration and the complete dynamic state to ``path`` (.npz), so
+        that :meth:`load_checkpoint` continues bit-for-bit; callbacks are not saved."""
+        dyn = self.dynamic
+        meta = {
+            "dt": self.dt,
+            "gravity": [float(g) for g in self.gravity],
+            "contact": {k: v for k, v in self.contact.config().items() if k != "type"},
+            "damping": None if self.damping is None else self.damping.alpha,
+            "skin": self.skin,
+            "parallel": self.parallel,
+            "dt_safety": self.dt_safety,
+            "shapes": [s.descriptor() for s in self.shapes],
+            "walls": [[list(w.p0), list(w.p1), w.infinite] for w in self.walls],
+            "ready": bool(self._ready),
+            **{checkpoint.COUNTER_KEYS[k]: v for k, v in dyn.counters().items()},
+        }
+        arrays = dyn.arrays()
+        if not self._ready:  # buffers of a run that has not started are not state
+            arrays = {k: v for k, v in arrays.items() if not k.startswith(("pb.", "wb."))}
+        checkpoint.write(Path(path), meta, arrays)
 
     @classmethod
     def load_checkpoint(cls, path: str | Path, resolver) -> Simulation:
-        """Rebuild a simulation from ``save_checkpoint`` output; continues bit-for-bit.
-        Callbacks must be added again."""
-        from .checkpoint import load
-
-        return load(cls, Path(path), resolver)
+        """Rebuild a simulation from ``save_checkpoint`` output on ``resolver``; continues
+        bit-for-bit. Callbacks must be added again."""
+        meta, arrays = checkpoint.read(Path(path))
+        sim = cls(
+            resolver,
+            meta["dt"],
+            meta["gravity"],
+            LinearSpring(**meta["contact"]),
+            None if meta["damping"] is None else LocalDamping(meta["damping"]),
+            skin=meta["skin"],
+            parallel=meta["parallel"],
+            dt_safety=meta["dt_safety"],
+        )
+        sim.shapes = [shape_from_descriptor(d) for d in meta["shapes"]]
+        sim.walls = [Wall(tuple(p0), tuple(p1), bool(inf)) for p0, p1, inf in meta["walls"]]
+        counters = {k: meta[key] for k, key in checkpoint.COUNTER_KEYS.items()}
+        if not meta["ready"]:
+            arrays = {k: v for k, v in arrays.items() if not k.startswith(("pb.", "wb."))}
+        sim.dynamic = DynamicState.from_arrays(arrays, counters)
+        if meta["ready"]:
+            sim._configure()
+            sim._ready = True
+        return sim

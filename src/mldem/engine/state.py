@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+
+from .buffers import ACC_WIDTH, LEDGER_WIDTH, TETHER_WIDTH, PairBuffers, WallBuffers
+from .walls import WALL_WIDTH
 
 
 class ParticleState(NamedTuple):
@@ -61,3 +65,77 @@ class ParticleState(NamedTuple):
 
     def to_dict(self) -> dict[str, np.ndarray]:
         return {k: v for k, v in self._asdict().items()}
+
+
+@dataclass
+class DynamicState:
+    """Everything a step reads and writes besides the configuration: what a checkpoint
+    holds. N particles, W walls, T tethers.
+
+    particles: ParticleState; walls (W, WALL_WIDTH) wall rows (walls.W_* layout);
+    wall_hist (N, W) tangential spring force of each particle-wall contact (N/m);
+    tethers (T, 5) rows (particle, anchor x, anchor y, length m, stiffness N/m);
+    acc (ACC_WIDTH,) energy accumulators (buffers.ACC_*, J/m); ledger
+    (LEDGER_WIDTH,) the energy terms of the step in progress (buffers.LEDGER_*);
+    pairs: Verlet list and pair buffers, walls_buf: wall candidate buffers (None
+    until the first step prepares them); n_active / n_wall_rows: rows the last
+    narrow phase filled; step_count; skin_used (m) of the current Verlet list;
+    rebuilds: Verlet-list builds so far.
+    """
+
+    particles: ParticleState = field(default_factory=ParticleState.empty)
+    walls: np.ndarray = field(default_factory=lambda: np.zeros((0, WALL_WIDTH)))
+    wall_hist: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    tethers: np.ndarray = field(default_factory=lambda: np.zeros((0, TETHER_WIDTH)))
+    acc: np.ndarray = field(default_factory=lambda: np.zeros(ACC_WIDTH))
+    ledger: np.ndarray = field(default_factory=lambda: np.zeros(LEDGER_WIDTH))
+    pairs: PairBuffers | None = None
+    walls_buf: WallBuffers | None = None
+    n_active: int = 0
+    n_wall_rows: int = 0
+    step_count: int = 0
+    skin_used: float = 0.0
+    rebuilds: int = 0
+
+    #: scalar fields saved in a checkpoint's metadata
+    COUNTERS = ("n_active", "n_wall_rows", "step_count", "skin_used", "rebuilds")
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every array, by a flat name ("state.pos", "walls", "pb.hist", "wb.geo", ...)."""
+        out = {f"state.{k}": v for k, v in self.particles._asdict().items()}
+        out.update(walls=self.walls, wall_hist=self.wall_hist, tethers=self.tethers, acc=self.acc)
+        if self.pairs is not None:
+            out.update({f"pb.{k}": v for k, v in self.pairs._asdict().items()})
+        if self.walls_buf is not None:
+            # the first two fields are self.walls and self.wall_hist
+            out.update({f"wb.{k}": v for k, v in self.walls_buf._asdict().items()
+                        if k not in ("walls", "hist")})  # fmt: skip
+        return out
+
+    def counters(self) -> dict[str, int | float]:
+        return {k: getattr(self, k) for k in self.COUNTERS}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], counters: dict) -> DynamicState:
+        """Inverse of :meth:`arrays` / :meth:`counters` (contiguous copies)."""
+
+        def get(name: str) -> np.ndarray:
+            return np.ascontiguousarray(arrays[name])
+
+        n = len(arrays["state.mass"])
+        if "state.nc" not in arrays:  # checkpoints from before the nc field
+            arrays = {**arrays, "state.nc": np.zeros((n, 6))}
+        particles = ParticleState(**{k: get(f"state.{k}") for k in ParticleState._fields})
+        walls = get("walls").reshape(-1, WALL_WIDTH)
+        hist = get("wall_hist").reshape(n, len(walls))
+        acc = get("acc")
+        acc = np.concatenate([acc, np.zeros(ACC_WIDTH - len(acc))])
+        state = cls(
+            particles, walls, hist, get("tethers").reshape(-1, TETHER_WIDTH), acc,
+            **{k: counters[k] for k in cls.COUNTERS},
+        )  # fmt: skip
+        if "pb.pairs" in arrays:
+            state.pairs = PairBuffers(*(get(f"pb.{k}") for k in PairBuffers._fields))
+            wb = {k: get(f"wb.{k}") for k in WallBuffers._fields[2:]}
+            state.walls_buf = WallBuffers(walls, hist, **wb)
+        return state

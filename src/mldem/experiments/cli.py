@@ -46,7 +46,7 @@ def _report(summary: dict, out: Path) -> None:
 
 
 def register(app: typer.Typer) -> None:
-    """Add the ``experiment`` command group to ``app``."""
+    """Add the ``experiment`` command group (experiments 1-6) and ``paper`` to ``app``."""
     group = typer.Typer(
         no_args_is_help=True, help="The paper's experiments: figures and summary.json."
     )

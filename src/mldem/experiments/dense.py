@@ -19,6 +19,7 @@ from ..analysis import coordination, motion
 from ..deck.state_file import load_state
 from ..errors import InputError
 from . import common
+from .animation import write_gif
 
 #: the packing deck every dense experiment on ellipses starts from
 PACKING_DECK = "packing"
@@ -113,7 +114,6 @@ def reusable_state(folder: Path, key: str, raw: dict[str, Any], model: str) -> P
 def write_run_outputs(folder: Path, stem: str, key: str, record, title: str) -> list[str]:
     """record_<key>.h5, vtk_<key>/ (VTK_INSTANTS instants) and <stem>_<key>.gif; names."""
     from ..engine.recorders import write_hdf5, write_vtk
-    from .animation import write_gif
 
     write_hdf5(record, folder / f"record_{key}.h5", attrs={"experiment": stem, "resolver": key})
     frames = np.unique(np.linspace(0, len(record.time) - 1, VTK_INSTANTS).round().astype(int))

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import coordination, fabric, motion, packing, repose
-from ..deck import Deck, parse_deck
+from ..deck import Deck, cvt, parse_deck
 from ..deck.state_file import save_state
 from . import common, dense
 
@@ -234,8 +234,6 @@ def run_packing(
 ) -> tuple[dict[str, Any], dict[str, common.RunResult]]:
     """Packing runs on ``resolvers`` ({"geo"/"net": resolver}): figures, outputs and states
     under ``folder``; returns (summary part, runs)."""
-    from ..deck import cvt
-
     raw = dense.packing_raw(quick, name, quick_spec)
     deck: Deck = parse_deck(raw)
     box = deck.blocks[0].box

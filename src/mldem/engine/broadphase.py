@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from . import _kernels
+from . import _broad_kernels
 
 
 def candidate_pairs(pos: np.ndarray, radius: np.ndarray, skin: float) -> np.ndarray:
@@ -38,6 +38,6 @@ def candidate_pairs(pos: np.ndarray, radius: np.ndarray, skin: float) -> np.ndar
         cell *= 2.0
     nx = int(extent[0] / cell) + 1
     ny = int(extent[1] / cell) + 1
-    pairs = _kernels.build_pairs(pos, radius, float(skin), cell, lo[0], lo[1], nx, ny)
+    pairs = _broad_kernels.build_pairs(pos, radius, float(skin), cell, lo[0], lo[1], nx, ny)
     key = pairs[:, 0] * n + pairs[:, 1]
     return pairs[np.argsort(key, kind="stable")]

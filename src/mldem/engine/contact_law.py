@@ -90,3 +90,22 @@ class LocalDamping:
 
     def config(self) -> dict:
         return {"type": "LocalDamping", "alpha": self.alpha}
+
+
+def critical_time_step(mass, inertia, radius, contact: LinearSpring, tethers) -> tuple[float, str]:
+    """Smallest of sqrt(m / k) and sqrt(I / (k r^2)) over N particles (mass (N,) kg/m,
+    inertia (N,) kg m^2/m, bounding radius (N,) m), with k the largest contact stiffness
+    plus the particle's tether stiffnesses (tethers (T, 5) rows, stiffness in column 4);
+    returns (dt_crit s, which particle and bound)."""
+    n = len(mass)
+    if n == 0:
+        return math.inf, "no particles"
+    k_contact = max(contact.kn, contact.kt)
+    k = np.full(n, k_contact)
+    np.add.at(k, tethers[:, 0].astype(np.int64), tethers[:, 4])
+    trans = np.sqrt(mass / k)
+    rot = np.sqrt(inertia / (k_contact * radius**2))
+    it, ir = int(np.argmin(trans)), int(np.argmin(rot))
+    if trans[it] <= rot[ir]:
+        return float(trans[it]), f"sqrt(m/k) of particle {it}"
+    return float(rot[ir]), f"sqrt(I/(k r^2)) of particle {ir}"

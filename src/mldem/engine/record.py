@@ -8,6 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..shapes import Shape
+from .buffers import LAW_OUT_FN, LAW_OUT_FS, LAW_OUT_TOUCH
 
 ENERGY_KEYS = (
     "kinetic",
@@ -39,6 +40,24 @@ class ContactSnapshot:
 
     def __len__(self) -> int:
         return len(self.pairs)
+
+    @classmethod
+    def from_buffers(cls, pb, wb, n_active: int, n_wall_rows: int) -> ContactSnapshot:
+        """The touching rows of the engine's pair and wall buffers (copies)."""
+        tp = pb.out[:n_active, LAW_OUT_TOUCH] > 0.5
+        tw = wb.out[:n_wall_rows, LAW_OUT_TOUCH] > 0.5
+        pp = pb.pairs[pb.act[:n_active][tp]]
+        pw = wb.idx[:n_wall_rows][tw].copy()
+        pw[:, 1] = -1 - pw[:, 1]
+        pgeo, wgeo = pb.geo[:n_active][tp], wb.geo[:n_wall_rows][tw]
+        pout, wout = pb.out[:n_active][tp], wb.out[:n_wall_rows][tw]
+        return cls(
+            np.concatenate([pp, pw]),
+            np.concatenate([pgeo[:, 2:4], wgeo[:, 2:4]]),
+            np.concatenate([pgeo[:, 4:6], wgeo[:, 4:6]]),
+            np.concatenate([pout[:, LAW_OUT_FN], wout[:, LAW_OUT_FN]]),
+            np.concatenate([pout[:, LAW_OUT_FS], wout[:, LAW_OUT_FS]]),
+        )
 
 
 @dataclass

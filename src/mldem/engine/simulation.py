@@ -44,9 +44,6 @@ from .buffers import (
     ACC_FRICTION,
     ACC_STRAIN,
     ACC_WALL_WORK,
-    LAW_OUT_FN,
-    LAW_OUT_FS,
-    LAW_OUT_TOUCH,
     PRM_ALPHA,
     PRM_DT,
     PRM_GX,
@@ -56,7 +53,8 @@ from .buffers import (
     PairBuffers,
     WallBuffers,
 )
-from .contact_law import LinearSpring, LocalDamping
+from .contact_law import LinearSpring, LocalDamping, critical_time_step
+from .inputs import per_particle, vec2
 from .record import ContactSnapshot, Frame, Record, record_from_frames
 from .state import DynamicState, ParticleState
 from .walls import (
@@ -68,6 +66,7 @@ from .walls import (
     W_VY,
     Wall,
     move_walls,
+    wall_config,
     wall_endpoints,
     wall_row,
 )
@@ -85,26 +84,6 @@ PARALLEL_LAW_MIN_PAIRS = 1_000_000
 DEFAULT_CHECKPOINT = "mldem-interrupted.ckpt.npz"
 #: the phases of a step, in order (see the module docstring)
 PHASES = ("kick", "drift", "walls", "broad", "narrow", "forces", "kick2")
-
-
-def _vec2(name: str, value) -> np.ndarray:
-    v = np.asarray(value, dtype=float)
-    if v.shape != (2,):
-        raise InputError(f"{name} must be a pair (x, y), got {value!r}")
-    require_finite(name, v)
-    return v
-
-
-def _per_particle(name: str, value, n: int, width: int | None = None) -> np.ndarray:
-    """Broadcast a scalar / (n,) / (n, width) input to n rows, as a contiguous float array."""
-    shape = (n,) if width is None else (n, width)
-    a = np.asarray(value, dtype=float)
-    try:
-        a = np.broadcast_to(a, shape)
-    except ValueError:
-        raise InputError(f"{name} must broadcast to shape {shape}, got shape {a.shape}") from None
-    require_finite(name, a)
-    return np.ascontiguousarray(a, dtype=float)
 
 
 class Simulation:
@@ -149,7 +128,7 @@ class Simulation:
             raise InputError(f"dt_safety must be in (0, 2], got {dt_safety!r}")
         self.resolver = resolver
         self.dt = dt
-        self.gravity = _vec2("gravity", gravity)
+        self.gravity = vec2("gravity", gravity)
         self.contact = contact
         self.damping = damping
         self.skin = None if skin is None else float(skin)
@@ -222,36 +201,19 @@ class Simulation:
             raise InputError(f"positions must have shape (n, 2), got {pos.shape}")
         n = len(pos)
         sid = self._shape_id(shape)
-        size = _per_particle("sizes", sizes, n)
-        rho = _per_particle("density", density, n)
+        size = per_particle("sizes", sizes, n)
+        rho = per_particle("density", density, n)
         if np.any(size <= 0.0):
             raise InputError(f"sizes must be > 0 m, got min {size.min()!r}")
         if np.any(rho <= 0.0):
             raise InputError(f"density must be > 0 kg/m^3, got min {rho.min()!r}")
         vel = (
-            np.zeros((n, 2))
-            if velocities is None
-            else _per_particle("velocities", velocities, n, 2)
+            np.zeros((n, 2)) if velocities is None else per_particle("velocities", velocities, n, 2)
         )
-        om = np.zeros(n) if omegas is None else _per_particle("omegas", omegas, n)
-        pos = _per_particle("positions", pos, n, 2)
-        mass = rho * shape.area * size**2
-        new = ParticleState(
-            pos,
-            _per_particle("angles", angles, n),
-            vel,
-            om,
-            size,
-            np.full(n, sid, dtype=np.int64),
-            rho,
-            mass,
-            rho * shape.inertia * size**4,
-            shape.bounding_radius * size,
-            np.zeros((n, 2)),
-            np.zeros(n),
-            pos.copy(),
-            np.zeros((n, 6)),
-        )
+        om = np.zeros(n) if omegas is None else per_particle("omegas", omegas, n)
+        pos = per_particle("positions", pos, n, 2)
+        angle = per_particle("angles", angles, n)
+        new = ParticleState.of_shape(shape, sid, size, pos, angle, vel, om, rho)
         dyn = self.dynamic
         first = dyn.particles.n
         dyn.particles = dyn.particles.appended(new)
@@ -278,8 +240,7 @@ class Simulation:
         return int(w)
 
     def _update_walls_move(self) -> None:
-        rows = self.dynamic.walls
-        self._walls_move = bool(np.any(rows[:, [W_VX, W_VY, W_OM]] != 0.0))
+        self._walls_move = bool(np.any(self.dynamic.walls[:, [W_VX, W_VY, W_OM]] != 0.0))
 
     def set_wall_motion(self, w: int, velocity=(0.0, 0.0), omega: float = 0.0, center=None) -> None:
         """Prescribe wall w's translation velocity (m/s) and angular velocity (rad/s,
@@ -287,12 +248,12 @@ class Simulation:
         segment midpoint or line foot point carried along). Zero velocity stops it."""
         w = self._wall_index(w)
         row = self.dynamic.walls[w]
-        row[[W_VX, W_VY]] = _vec2("wall velocity", velocity)
+        row[[W_VX, W_VY]] = vec2("wall velocity", velocity)
         om = float(omega)
         require_finite("wall omega", om)
         row[W_OM] = om
         if center is not None:
-            row[[W_CX, W_CY]] = _vec2("wall center", center)
+            row[[W_CX, W_CY]] = vec2("wall center", center)
         self._update_walls_move()
 
     def remove_wall(self, w: int) -> None:
@@ -313,7 +274,7 @@ class Simulation:
             raise InputError(
                 f"tether particle must be in [0, {self.state.n - 1}], got {particle!r}"
             )
-        a = _vec2("tether anchor", anchor)
+        a = vec2("tether anchor", anchor)
         if not (math.isfinite(length) and length >= 0.0):
             raise InputError(f"tether length must be >= 0 m, got {length!r}")
         if not (math.isfinite(stiffness) and stiffness > 0.0):
@@ -339,21 +300,11 @@ class Simulation:
 
     # ----------------------------------------------------------- time step
     def critical_time_step(self) -> tuple[float, str]:
-        """Smallest of sqrt(m / k) and sqrt(I / (k r^2)) over the particles, with k the
-        largest contact stiffness plus the particle's tether stiffnesses; (dt_crit s, why)."""
+        """(dt_crit s, why): see contact_law.critical_time_step."""
         st = self.state
-        if st.n == 0:
-            return math.inf, "no particles"
-        tethers = self.dynamic.tethers
-        k = np.full(st.n, max(self.contact.kn, self.contact.kt))
-        np.add.at(k, tethers[:, 0].astype(np.int64), tethers[:, 4])
-        trans = np.sqrt(st.mass / k)
-        kr = max(self.contact.kn, self.contact.kt) * st.radius**2
-        rot = np.sqrt(st.inertia / kr)
-        it, ir = int(np.argmin(trans)), int(np.argmin(rot))
-        if trans[it] <= rot[ir]:
-            return float(trans[it]), f"sqrt(m/k) of particle {it}"
-        return float(rot[ir]), f"sqrt(I/(k r^2)) of particle {ir}"
+        return critical_time_step(
+            st.mass, st.inertia, st.radius, self.contact, self.dynamic.tethers
+        )
 
     def _check_dt(self) -> None:
         dtc, why = self.critical_time_step()
@@ -512,8 +463,8 @@ class Simulation:
 
     def phases(self) -> list[tuple[str, Callable[[], None]]]:
         """The phases of one step, (name, call) in order (PHASES); calling them in turn
-        is one step, as :meth:`step` (without its fusion) and ``benchmarks/engine.py`` do.
-        The step counter is advanced by the caller after the last phase."""
+        is one step, as :meth:`step` (without its fusion) and ``benchmarks/engine.py`` do;
+        the caller then adds 1 to ``dynamic.step_count``."""
         if not self._ready:
             self._ensure_ready()
         return [
@@ -525,10 +476,6 @@ class Simulation:
             ("forces", self._phase_forces),
             ("kick2", self._phase_kick2),
         ]
-
-    def advance_step_count(self) -> None:
-        """Count one step (after its phases; see :meth:`phases`)."""
-        self.dynamic.step_count += 1
 
     def step(self) -> None:
         """Advance one time step dt (the phases of PHASES, in order)."""
@@ -647,20 +594,7 @@ class Simulation:
     def contacts(self) -> ContactSnapshot:
         """Touching contacts now (see ContactSnapshot)."""
         dyn = self.dynamic
-        pb, wb = dyn.pairs, dyn.walls_buf
-        na, nw = dyn.n_active, dyn.n_wall_rows
-        tp = pb.out[:na, LAW_OUT_TOUCH] > 0.5
-        tw = wb.out[:nw, LAW_OUT_TOUCH] > 0.5
-        pp = pb.pairs[pb.act[:na][tp]]
-        pw = wb.idx[:nw][tw].copy()
-        pw[:, 1] = -1 - pw[:, 1]
-        return ContactSnapshot(
-            np.concatenate([pp, pw]),
-            np.concatenate([pb.geo[:na][tp, 2:4], wb.geo[:nw][tw, 2:4]]),
-            np.concatenate([pb.geo[:na][tp, 4:6], wb.geo[:nw][tw, 4:6]]),
-            np.concatenate([pb.out[:na][tp, LAW_OUT_FN], wb.out[:nw][tw, LAW_OUT_FN]]),
-            np.concatenate([pb.out[:na][tp, LAW_OUT_FS], wb.out[:nw][tw, LAW_OUT_FS]]),
-        )
+        return ContactSnapshot.from_buffers(dyn.pairs, dyn.walls_buf, dyn.n_active, dyn.n_wall_rows)
 
     def frame(self) -> Frame:
         """The state now as a record frame (copies)."""
@@ -680,18 +614,7 @@ class Simulation:
     def config(self) -> dict:
         """JSON-serializable description of the whole run configuration."""
         st = self.state
-        walls = []
-        for w, wall in enumerate(self.walls):
-            row = self.dynamic.walls[w]
-            walls.append(
-                {
-                    **wall.config(),
-                    "velocity": [float(row[W_VX]), float(row[W_VY])],
-                    "omega": float(row[W_OM]),
-                    "center": [float(row[W_CX]), float(row[W_CY])],
-                    "active": bool(row[W_ACTIVE] > 0.5),
-                }
-            )
+        walls = [wall_config(w, row) for w, row in zip(self.walls, self.dynamic.walls, strict=True)]
         from .._version import __version__
 
         return {

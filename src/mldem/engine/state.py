@@ -46,6 +46,18 @@ class ParticleState(NamedTuple):
         return len(self.mass)
 
     @classmethod
+    def of_shape(cls, shape, shape_id: int, size, pos, angle, vel, omega, density) -> ParticleState:
+        """n new particles of one shape (validated (n,) / (n, 2) float arrays), at rest
+        forces; mass = density * area * size^2, inertia = density * inertia * size^4."""
+        n = len(size)
+        return cls(
+            pos, angle, vel, omega, size, np.full(n, shape_id, dtype=np.int64), density,
+            density * shape.area * size**2, density * shape.inertia * size**4,
+            shape.bounding_radius * size, np.zeros((n, 2)), np.zeros(n), pos.copy(),
+            np.zeros((n, 6)),
+        )  # fmt: skip
+
+    @classmethod
     def empty(cls) -> ParticleState:
         z1 = np.zeros(0)
         z2 = np.zeros((0, 2))

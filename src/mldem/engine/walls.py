@@ -121,3 +121,14 @@ def wall_endpoints(walls: np.ndarray) -> np.ndarray:
             out[w, 0] = p0
             out[w, 1] = p1
     return out
+
+
+def wall_config(wall: Wall, row: np.ndarray) -> dict:
+    """JSON-able description of a wall and its current motion (row: its W_* row)."""
+    return {
+        **wall.config(),
+        "velocity": [float(row[W_VX]), float(row[W_VY])],
+        "omega": float(row[W_OM]),
+        "center": [float(row[W_CX]), float(row[W_CY])],
+        "active": bool(row[W_ACTIVE] > 0.5),
+    }

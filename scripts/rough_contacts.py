@@ -8,17 +8,19 @@ rate at which the energy balance grows over the last second (energy the
 contact forces put in, J/m/s).
 
 ``sweep``: the cue slides around a fixed grain-1 object on circles at fixed
-rotation (200,000 steps per circle), with the rule for more than two
-crossings of the kernels (one feature set per overlap region, the deepest
-reported) and the previous rule (farthest pair over all crossings); counts
+rotation (200,000 steps per circle), with the kernels' rule for more than two
+crossings (one feature set per overlap region, the deepest reported); counts
 steps where overlap or contact point jump by more than 100 step lengths and
 classifies each by what the overlap regions do over that step (shapely,
 8192-vertex outlines): a region born or vanishing, a region splitting or two
 merging, or no change of their number.
 
-Run: ``.venv/bin/python scripts/rough_contacts.py settle|sweep`` (``settle old``: the
-beds with the previous rule; ``labels``: how many NetDEM grain-1 pair samples the
-rule changes); prints JSON.
+The comparisons with the previous rule (farthest pair over all crossings) quoted
+in docs/contact-geometry.md and docs/experiments.md (beds, sweep, changed NetDEM
+labels) were made with an earlier version of this script, when the kernel still
+had that rule behind a flag.
+
+Run: ``.venv/bin/python scripts/rough_contacts.py settle|sweep``; prints JSON.
 """
 
 from __future__ import annotations
@@ -44,13 +46,8 @@ VARIANTS = {
 }  # fmt: skip
 
 
-def settle(rule: str = "per region") -> list[dict]:
-    """The three beds; rule "all crossings" runs them with the previous rule (the kernel
-    entry point patched to regions=False for this process)."""
-    if rule == "all crossings":
-        import functools
-
-        _generic_kernels.pair = functools.partial(_generic_kernels.pair, regions=False)
+def settle() -> list[dict]:
+    """The three beds: kinetic energy left and energy-balance growth (J/m, J/m/s)."""
     rows = []
     for name, shape in VARIANTS.items():
         raw = tomllib.loads((ROOT / "examples/irregular_packing.toml").read_text())
@@ -69,7 +66,6 @@ def settle(rule: str = "per region") -> list[dict]:
         rows.append(
             {
                 "shape": name,
-                "rule": rule,
                 "max_kinetic_J_per_m": float(ke.max()),
                 "final_kinetic_J_per_m": float(ke[-1]),
                 "balance_growth_2_to_3_s_J_per_m_per_s": float(
@@ -102,78 +98,45 @@ def _event(before: list[float], after: list[float]) -> str:
 
 
 def sweep() -> dict:
-    """Both rules (farthest pair over all crossings; per overlap region) on nine circles."""
+    """Jumps of the per-region rule on nine circles, by what the regions do over the step."""
     shape = FourierShape.template("grain-1")
     packed = _generic_kernels.pack_shape(shape)
     outline = shape.boundary(8192)
     n = 200_000
     phi = np.linspace(0, 2 * np.pi, n, endpoint=False)
     one, zero = np.ones(n), np.zeros((n, 3))
-    result = {}
-    for rule, regions in (("farthest pair of all crossings", False), ("per region", True)):
-        circles, events = [], {}
-        for r in (0.93, 0.96, 0.99):
-            for theta in (0.3, 1.7, 4.0):
-                cue = np.column_stack([r * np.cos(phi), r * np.sin(phi), np.full(n, theta)])
-                out = np.zeros((n, 6))
-                _generic_kernels.pair(packed, packed, one, zero, one, cue, out, regions=regions)
-                touching = out[:, 0] > 0.5
-                both = touching[1:] & touching[:-1]
-                step = 2 * np.pi * r / n
-                d_ov = np.where(both, np.abs(np.diff(out[:, 1])), 0.0) / step
-                d_pt = np.where(both, np.hypot(*np.diff(out[:, 2:4], axis=0).T), 0.0) / step
-                jumps = np.flatnonzero((d_ov > 100) | (d_pt > 100))
-                kinds = [_event(_regions(outline, cue[k]), _regions(outline, cue[k + 1]))
-                         for k in jumps]  # fmt: skip
-                for k, kind in zip(jumps, kinds, strict=True):
-                    e = events.setdefault(kind, {"steps": 0, "largest_overlap_jump": 0.0})
-                    e["steps"] += 1
-                    e["largest_overlap_jump"] = max(e["largest_overlap_jump"], d_ov[k] * step)
-                smooth = np.delete(d_ov[both], np.flatnonzero(d_ov[both] > 100))
-                circles.append({"r": r, "theta": theta,
-                                "touching_fraction": float(touching.mean()),
-                                "median_d_overlap_per_step": float(np.median(d_ov[both])),
-                                "max_smooth_d_overlap_per_step": float(smooth.max()),
-                                "jumps": len(jumps),
-                                "overlap_jumps": int(np.sum(d_ov > 100)),
-                                "largest_overlap_jump": float(d_ov.max() * step)})  # fmt: skip
-        result[rule] = {"circles": circles, "jumps_by_region_event": events}
-    return result
-
-
-def labels(n: int = 20_000, r_max: float = 2.0, seed: int = 0) -> dict:
-    """Grain-1 particle-particle samples of mldem.ml.sampling (sample_pp, the label_pp
-    poses) whose features differ between the two rules (NetDEM training labels)."""
-    from mldem.ml.sampling import sample_pp
-
-    shape = FourierShape.template("grain-1")
-    packed = _generic_kernels.pack_shape(shape)
-    raw = sample_pp(shape, shape, n, r_max, np.random.default_rng(seed))
-    rel, cue = np.ascontiguousarray(raw[:, 0]), np.ascontiguousarray(raw[:, 1:4])
-    rows = []
-    for regions in (False, True):
-        out = np.zeros((n, 6))
-        one, zero = np.ones(n), np.zeros((n, 3))
-        _generic_kernels.pair(packed, packed, one, zero, rel, cue, out, regions=regions)
-        rows.append(out)
-    touching = rows[1][:, 0] > 0.5
-    changed = np.any(rows[0] != rows[1], axis=1)
-    d_ov = np.abs(rows[0][:, 1] - rows[1][:, 1])[changed]
-    return {"samples": n, "r_max": r_max, "seed": seed,
-            "touching_fraction": float(touching.mean()),
-            "changed_fraction_of_all": float(changed.mean()),
-            "changed_fraction_of_touching": float(changed[touching].mean()),
-            "status_changed": int(np.sum((rows[0][:, 0] > 0.5) != touching)),
-            "median_overlap_change_of_changed": float(np.median(d_ov)) if len(d_ov) else 0.0,
-            "max_overlap_change": float(d_ov.max()) if len(d_ov) else 0.0}  # fmt: skip
+    circles, events = [], {}
+    for r in (0.93, 0.96, 0.99):
+        for theta in (0.3, 1.7, 4.0):
+            cue = np.column_stack([r * np.cos(phi), r * np.sin(phi), np.full(n, theta)])
+            out = np.zeros((n, 6))
+            _generic_kernels.pair(packed, packed, one, zero, one, cue, out)
+            touching = out[:, 0] > 0.5
+            both = touching[1:] & touching[:-1]
+            step = 2 * np.pi * r / n
+            d_ov = np.where(both, np.abs(np.diff(out[:, 1])), 0.0) / step
+            d_pt = np.where(both, np.hypot(*np.diff(out[:, 2:4], axis=0).T), 0.0) / step
+            jumps = np.flatnonzero((d_ov > 100) | (d_pt > 100))
+            kinds = [_event(_regions(outline, cue[k]), _regions(outline, cue[k + 1]))
+                     for k in jumps]  # fmt: skip
+            for k, kind in zip(jumps, kinds, strict=True):
+                e = events.setdefault(kind, {"steps": 0, "largest_overlap_jump": 0.0})
+                e["steps"] += 1
+                e["largest_overlap_jump"] = max(e["largest_overlap_jump"], d_ov[k] * step)
+            smooth = np.delete(d_ov[both], np.flatnonzero(d_ov[both] > 100))
+            circles.append({"r": r, "theta": theta,
+                            "touching_fraction": float(touching.mean()),
+                            "median_d_overlap_per_step": float(np.median(d_ov[both])),
+                            "max_smooth_d_overlap_per_step": float(smooth.max()),
+                            "jumps": len(jumps),
+                            "overlap_jumps": int(np.sum(d_ov > 100)),
+                            "largest_overlap_jump": float(d_ov.max() * step)})  # fmt: skip
+    return {"circles": circles, "jumps_by_region_event": events}
 
 
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "sweep"
     if what == "settle":
-        old = len(sys.argv) > 2 and sys.argv[2] == "old"
-        print(json.dumps(settle("all crossings" if old else "per region"), indent=1))
-    elif what == "labels":
-        print(json.dumps(labels(), indent=1))
+        print(json.dumps(settle(), indent=1))
     else:
         print(json.dumps(sweep(), indent=1))

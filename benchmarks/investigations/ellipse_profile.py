@@ -17,7 +17,7 @@ cases and output rows to an .npz; ``--cases`` reruns on the cases of such a
 file, so that two kernel versions can be compared on identical pairs (the
 engine's trajectory, hence the gathered pairs, depends on the kernel's last bits).
 
-    NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/ellipse_profile.py [--n 200000]
+    NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/investigations/ellipse_profile.py [--n 200000]
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from mldem.geometry import _ellipse_kernels as k
 from mldem.geometry.records import FEATURE_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 
-HERE = Path(__file__).resolve().parent
+BENCHMARKS = Path(__file__).resolve().parents[1]  # benchmarks/ (engine.py, results/)
 
 
 def sampling_pairs(n: int) -> tuple:
@@ -49,7 +49,7 @@ def sampling_pairs(n: int) -> tuple:
 
 def packing_pairs(steps: int) -> tuple:
     """Candidate pairs gathered by the engine over ``steps`` steps of the N = 500 packing."""
-    sys.path.insert(0, str(HERE))
+    sys.path.insert(0, str(BENCHMARKS))
     import engine  # benchmarks/engine.py
 
     sim, _ = engine.packing(500)
@@ -91,7 +91,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--save", help="write the cases and output rows of both sets to this .npz")
     ap.add_argument("--cases", help="take the cases from an earlier --save file")
-    ap.add_argument("--out", default=str(HERE / "results" / "ellipse_profile.json"))
+    ap.add_argument("--out", default=str(BENCHMARKS / "results" / "ellipse_profile.json"))
     args = ap.parse_args()
     numba.set_num_threads(1)
     if args.cases:

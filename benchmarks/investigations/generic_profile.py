@@ -1,6 +1,7 @@
 """Where the generic contact kernel spends its time, per class of candidate pair.
 
-Run: ``.venv/bin/python benchmarks/generic_profile.py [--n N] [--type fourier-fourier]``.
+Run: ``.venv/bin/python benchmarks/investigations/generic_profile.py [--n N]
+[--type fourier-fourier]``.
 One numba thread; process CPU time (best of 3, compile excluded), so the
 numbers are not disturbed by other processes on a shared machine. Classes of
 the sampling region's candidates: rejected by the bounding circles, rejected
@@ -19,6 +20,7 @@ import numpy as np
 
 from mldem import Ellipse, FourierShape, Polygon
 from mldem.geometry import _generic_kernels as g
+from mldem.geometry import _shape_layout, _support, _walk
 from mldem.geometry.sampling_region import sample_pair_cases
 
 SHAPES = {
@@ -37,8 +39,7 @@ TYPES = {
 @numba.njit(cache=True)
 def _first_walks(s1, s2, size1, pose1, size2, pose2):
     """Walk 1 of every pair as in _pair_one; returns the total number of crossings."""
-    roots = np.empty(2 * g._MAX_CROSS)
-    known = np.empty((g._MAX_CROSS, 2))
+    roots, _, known = g._pair_scratch()
     total = 0
     for i in range(len(size1)):
         x2, y2 = pose2[i, 0] - pose1[i, 0], pose2[i, 1] - pose1[i, 1]
@@ -46,9 +47,9 @@ def _first_walks(s1, s2, size1, pose1, size2, pose2):
         c2, n2 = np.cos(pose2[i, 2]), np.sin(pose2[i, 2])
         s12 = size1[i] / size2[i]
         xf = np.empty(4)
-        xf[0], xf[1] = g._to_unit(0.0, 0.0, x2, y2, c2, n2, size2[i])
+        xf[0], xf[1] = _shape_layout._to_unit(0.0, 0.0, x2, y2, c2, n2, size2[i])
         xf[2], xf[3] = s12 * (c2 * c1 + n2 * n1), s12 * (c2 * n1 - n2 * c1)
-        total += g._walk_boundary(s1, s2, xf, s12, known, 0, roots, known, 0)
+        total += _walk._walk_boundary(s1, s2, xf, s12, known, 0, roots, known)
     return total
 
 
@@ -76,13 +77,13 @@ def profile(name: str, n: int, seed: int = 7) -> None:
     full = _cpu(lambda: g.pair(pa, pb, *cases, out))
     touching = out[:, 0] > 0.5
     d = np.hypot(*(p2[:, :2] - p1[:, :2]).T)
-    circle = d >= s1 * pa[g._RB] + s2 * pb[g._RB]
+    circle = d >= s1 * pa[_shape_layout._RB] + s2 * pb[_shape_layout._RB]
     sat = np.zeros(n, bool)
     for i in np.flatnonzero(~circle):
         u = (p2[i, :2] - p1[i, :2]) / d[i]
         c1, n1, c2, n2 = np.cos(p1[i, 2]), np.sin(p1[i, 2]), np.cos(p2[i, 2]), np.sin(p2[i, 2])
-        h1 = g._support_bound(pa, c1 * u[0] + n1 * u[1], -n1 * u[0] + c1 * u[1])
-        h2 = g._support_bound(pb, -(c2 * u[0] + n2 * u[1]), -(-n2 * u[0] + c2 * u[1]))
+        h1 = _support._support_bound(pa, c1 * u[0] + n1 * u[1], -n1 * u[0] + c1 * u[1])
+        h2 = _support._support_bound(pb, -(c2 * u[0] + n2 * u[1]), -(-n2 * u[0] + c2 * u[1]))
         sat[i] = s1[i] * h1 + s2[i] * h2 < d[i]
     apart = ~circle & ~sat & ~touching
     print(f"{name}: n={n} touching={touching.mean():.3f} pairs per CPU-s {n / full:.3g}")

@@ -67,12 +67,9 @@ def digest_record(record) -> str:
 
 def build(deck_name: str, model: str | None):
     spec = load_deck(ROOT / "examples" / f"{deck_name}.toml")
-    sim, kwargs = build_simulation(spec)
     if model is not None:
-        from mldem.ml.inference import NetworkResolver
-
-        sim.resolver = NetworkResolver.load(model, shape=sim.shapes[0])
-    return sim, kwargs
+        spec = spec.with_model(model)  # as `mldem run --model` does
+    return build_simulation(spec)
 
 
 def main() -> None:

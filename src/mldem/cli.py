@@ -61,10 +61,12 @@ def _write_json(path: Path, data) -> None:
     path.write_text(json.dumps(data, indent=2, default=to_json_or_repr, sort_keys=True) + "\n")
 
 
-def _summary(record, deck_path: Path, wall_s: float, steps: int, outputs: list[str]) -> dict:
+def _summary(sim, record, deck_path: Path, wall_s: float, steps: int, outputs: list[str]) -> dict:
     final = {k: float(v[-1]) for k, v in record.energy.items() if len(v)}
     return {
         "deck": str(deck_path),
+        "resolver": sim.resolver.describe(),
+        "resolver_counts": sim.resolver.counts(),
         "particles": int(len(record.size)),
         "records": int(len(record.time)),
         "simulated_time_s": float(record.time[-1]) if len(record.time) else 0.0,
@@ -86,22 +88,35 @@ def run(
     resume: Annotated[
         Path | None, typer.Option(help="continue from this checkpoint of the same deck")
     ] = None,
+    model: Annotated[
+        str | None,
+        typer.Option(
+            help="run on NetDEM with this model (shipped name or directory, +refine / "
+            "+exact-band suffixes), overriding the deck's [resolver]"
+        ),
+    ] = None,
 ) -> None:
-    """Run a deck; write record.h5, vtk/, summary.json, deck.toml and config.json under OUT."""
+    """Run a deck; write record.h5, vtk/, summary.json, deck.toml and config.json under OUT.
+
+    The deck's [resolver] table chooses GeoDEM (type = "geo", the default) or NetDEM
+    (type = "net", model = "..."); --model overrides it."""
     from .deck import build_simulation, load_deck, resume_simulation
     from .engine.recorders import write_hdf5, write_vtk
     from .errors import InputError
 
     spec = load_deck(deck)
+    if model is not None:
+        spec = spec.with_model(model)
     if duration is not None and not duration > 0:
         raise InputError(f"--duration must be > 0 s, got {duration!r}")
-    out.mkdir(parents=True, exist_ok=True)
-    if deck.resolve() != (out / "deck.toml").resolve():
-        shutil.copyfile(deck, out / "deck.toml")
+    # the simulation (resolver and model included) first: a bad deck or model touches no file
     if resume is not None:
         sim, run_kwargs = resume_simulation(spec, resume)
     else:
         sim, run_kwargs = build_simulation(spec)
+    out.mkdir(parents=True, exist_ok=True)
+    if deck.resolve() != (out / "deck.toml").resolve():
+        shutil.copyfile(deck, out / "deck.toml")
     if duration is not None:
         run_kwargs["duration"] = duration
     _write_json(out / "config.json", sim.config())
@@ -136,7 +151,7 @@ def run(
         outputs.append(CHECKPOINT_NAME)
     outputs.append("summary.json")
     steps = sim.step_count - steps_before
-    summary = _summary(record, deck, wall_s, steps, outputs)
+    summary = _summary(sim, record, deck, wall_s, steps, outputs)
     summary["resumed_from"] = None if resume is None else str(resume)
     _write_json(out / "summary.json", summary)
     typer.echo(f"wrote {', '.join(outputs)} under {out}")

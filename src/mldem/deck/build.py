@@ -31,13 +31,12 @@ def place_particles(deck: Deck) -> list[tuple[str, Placement]]:
     return out
 
 
-def build_simulation(deck: Deck, resolver=None, model: str | None = None):
-    """Build the Simulation a deck describes.
+def build_simulation(deck: Deck, resolver=None):
+    """Build the Simulation a deck describes, on the resolver of its ``[resolver]`` table.
 
     resolver: a contact resolver (``geometry.protocol.Resolver``) to run on instead
-    of the deck's ``[resolver]``; model: a NetDEM model name or path that replaces
-    the deck's resolver (``mldem run --model``). Returns ``(sim, run_kwargs)``;
-    ``sim.run(**run_kwargs)`` runs the deck.
+    (the experiments pass the GeoDEM / NetDEM resolvers they compare). Returns
+    ``(sim, run_kwargs)``; ``sim.run(**run_kwargs)`` runs the deck.
     """
     from .. import engine
 
@@ -49,7 +48,7 @@ def build_simulation(deck: Deck, resolver=None, model: str | None = None):
     )
     c = deck.contact
     sim = engine.Simulation(
-        resolver=make_resolver(deck, model) if resolver is None else resolver,
+        resolver=make_resolver(deck) if resolver is None else resolver,
         dt=deck.run.dt,
         gravity=deck.run.gravity,
         contact=engine.LinearSpring(
@@ -90,26 +89,26 @@ def deck_shapes(deck: Deck) -> list:
     return out
 
 
-def make_resolver(deck: Deck, model: str | None = None):
-    """The resolver of the deck's ``[resolver]`` table, or NetDEM on ``model`` if given.
+def make_resolver(deck: Deck):
+    """The resolver of the deck's ``[resolver]`` table.
 
     GeoDEM: a GeometricResolver on the first block's shape (others via ``for_pair``).
     NetDEM: ``NetworkResolver.load(model, strict)`` for the first block's shape;
     every shape of the deck must be the model's. InputError naming ``resolver.model``
-    (or ``--model``) when the model cannot be loaded or does not cover the shapes.
+    (or the option that set it, ``Deck.with_model``) when the model cannot be loaded
+    or does not cover the shapes.
     """
     spec = deck.resolver
     shapes = deck_shapes(deck)
-    if model is None and spec.type == "geo":
+    if spec.type == "geo":
         from ..geometry import GeometricResolver
 
         return GeometricResolver(shapes[0])
     from ..ml.inference import NetworkResolver
 
-    where = "--model" if model is not None else "resolver.model"
-    name = model if model is not None else spec.model
+    where = deck.model_option or "resolver.model"
     try:
-        net = NetworkResolver.load(name, strict=spec.strict, shape=shapes[0])
+        net = NetworkResolver.load(spec.model, strict=spec.strict, shape=shapes[0])
         for shape in shapes[1:]:
             net.for_pair(shape, shape)
     except InputError as exc:
@@ -117,7 +116,7 @@ def make_resolver(deck: Deck, model: str | None = None):
     return net
 
 
-def resume_simulation(deck: Deck, checkpoint: str | Path, model: str | None = None):
+def resume_simulation(deck: Deck, checkpoint: str | Path):
     """Continue a run of ``deck`` from a checkpoint: ``(sim, run_kwargs)`` for the rest of it.
 
     Wall events still ahead of the checkpoint's step are scheduled again (callbacks
@@ -125,7 +124,7 @@ def resume_simulation(deck: Deck, checkpoint: str | Path, model: str | None = No
     """
     from ..engine import Simulation
 
-    sim = Simulation.load_checkpoint(checkpoint, make_resolver(deck, model))
+    sim = Simulation.load_checkpoint(checkpoint, make_resolver(deck))
     if len(sim.walls) != len(deck.walls):
         raise InputError(
             f"checkpoint {str(checkpoint)!r} has {len(sim.walls)} walls, the deck has "

@@ -222,10 +222,28 @@ class Deck(DeckModel):
     output: OutputSpec = OutputSpec()
     _blocks: list[GeneratorBase] = PrivateAttr(default_factory=list)
 
+    _model_option: str | None = PrivateAttr(default=None)
+
     @property
     def blocks(self) -> list[GeneratorBase]:
         """Validated ``[[particles]]`` blocks, one generator model each."""
         return self._blocks
+
+    @property
+    def model_option(self) -> str | None:
+        """The option that replaced the deck's resolver (e.g. "--model"), else None."""
+        return self._model_option
+
+    def with_model(self, model: str, option: str = "--model") -> Deck:
+        """This deck on NetDEM with ``model`` (a name or path with +suffixes), keeping
+        ``[resolver] strict``; ``option`` names the override in error messages."""
+        if not isinstance(model, str) or not model:
+            raise InputError(f"{option}: expected a model name or directory, got {model!r}")
+        spec = ResolverSpec(type="net", model=model, strict=self.resolver.strict)
+        deck = self.model_copy(update={"resolver": spec})
+        deck._blocks = self._blocks
+        deck._model_option = option
+        return deck
 
 
 def _loc_str(loc: tuple, raw: Any) -> str:

@@ -59,16 +59,9 @@ def load_experiment_deck(name: str) -> Deck:
 
 
 def build(deck: Deck, resolver=None):
-    """``(Simulation, run_kwargs)`` for ``deck`` on ``resolver`` (default: GeoDEM).
-
-    ``deck.build_simulation`` always builds on a GeometricResolver; the
-    resolver is swapped before the first step, when the engine first asks it
-    for per-shape resolvers (``Simulation.resolver`` is public).
-    """
-    sim, run_kwargs = build_simulation(deck)
-    if resolver is not None:
-        sim.resolver = resolver
-    return sim, run_kwargs
+    """``(Simulation, run_kwargs)`` for ``deck`` on ``resolver`` (default: the deck's
+    ``[resolver]``, GeoDEM unless it names a model)."""
+    return build_simulation(deck, resolver=resolver)
 
 
 # -- resolvers --------------------------------------------------------------------------------
@@ -154,29 +147,31 @@ class RunResult:
 
 def _refines(resolver) -> bool:
     """Whether a resolver is a NetDEM one that gives some pairs exact features."""
-    return bool(getattr(resolver, "refine", False) or getattr(resolver, "exact_band", False))
+    spec = resolver.describe()
+    return bool(spec.get("refine") or spec.get("exact_band"))
 
 
 def timed_run(sim, duration: float, record_every: float, progress: bool = False) -> RunResult:
     """Run ``sim`` for ``duration`` s on one thread and time it."""
     resolver = sim.resolver
-    if hasattr(resolver, "reset_counts"):
-        resolver.reset_counts()
+    resolver.reset_counts()
     steps0 = sim.step_count
     with single_thread():
         start = time.perf_counter()
         record = sim.run(duration=duration, record_every=record_every, progress=progress)
         wall = time.perf_counter() - start
     steps = sim.step_count - steps0
+    counts = resolver.counts()
+    net = resolver.describe()["type"] == "net"
     return RunResult(
         record=record,
         wall_s=wall,
         steps=steps,
         steps_per_s=steps / wall if wall > 0 else float("nan"),
-        fallbacks=getattr(resolver, "fallback_count", None),
-        refined=resolver.refined_count if _refines(resolver) else None,
-        refine_exact=resolver.refine_exact_count if _refines(resolver) else None,
-        netdem=repr(resolver) if hasattr(resolver, "model") else None,
+        fallbacks=counts.get("fallbacks"),
+        refined=counts["refined"] if _refines(resolver) else None,
+        refine_exact=counts["refine_exact"] if _refines(resolver) else None,
+        netdem=repr(resolver) if net else None,
     )
 
 

@@ -12,18 +12,21 @@ cache holds positions, angles and sizes; loading re-settles 200 untimed steps
 clock (time.perf_counter) and CPU (time.process_time, all threads of this
 process), first through Simulation.step (in 8 equal blocks: the totals and the
 fastest block, the one least disturbed by other jobs on a shared machine), then
-through a copy of its body with a clock around each phase:
+through the engine's phases (``Simulation.phases()``, docs/engine.md) with a
+clock around each:
 
+- kick, drift: the first half kick and the position update;
+- walls: prescribed wall motion;
 - broad: the Verlet displacement check and list rebuilds;
 - narrow: gathering the candidates whose bounding circles overlap, the
   resolver calls (particle-particle and particle-wall); for ellipses on the
-  GeometricResolver this is one fused kernel (``Simulation._narrow_phase``);
-- contact_law: the pair law and the assembly of forces, walls, gravity and
-  local damping, with the energy bookkeeping;
-- integration: the two half kicks and the drift.
+  GeometricResolver this is one fused kernel;
+- forces: the pair law and the assembly of forces, walls, gravity and
+  local damping;
+- kick2: the second half kick and the energy booking of the step.
 
-(Simulation.step runs narrow phase and contact law of a serial ellipse run in
-one kernel call; the phase clock calls them separately.) The 1-minute load
+(Simulation.step runs narrow, forces and kick2 of a serial ellipse run in one
+kernel call; the phase clock calls them separately.) The 1-minute load
 average is recorded before and after each timing: the machine is shared.
 
 Reports coordination (2 x particle-particle contacts / N), contacts per
@@ -51,8 +54,6 @@ import numba
 import numpy as np
 
 import mldem
-from mldem.engine import _kernels
-from mldem.engine.walls import move_walls
 
 DATA = Path(__file__).parent / "data"
 PITCH = (0.088, 0.045)
@@ -168,36 +169,18 @@ def contact_counts(sim: mldem.Simulation) -> dict:
 
 
 def timed_steps(sim: mldem.Simulation, steps: int) -> dict:
-    """The body of Simulation.step with a wall clock around each phase."""
-    t = dict(broad=0.0, narrow=0.0, contact_law=0.0, integration=0.0)
+    """Steps through ``Simulation.phases()`` (the engine's own phase calls, without the
+    one-call fusion of narrow + forces + kick2 of a serial ellipse run), a wall clock
+    around each; seconds per phase name."""
     clock = time.perf_counter
+    phases = sim.phases()
+    t = {name: 0.0 for name, _ in phases}
     for _ in range(steps):
-        c0 = clock()
-        disp = _kernels.predict(sim.state, sim.dt, sim._acc)
-        if sim._walls_move:
-            move_walls(sim._walls, sim.dt)
-        c1 = clock()
-        if 2.0 * disp > sim._skin_used:
-            sim._rebuild()
-        c2 = clock()
-        sim._narrow_phase()
-        c3 = clock()
-        sim._forces(increment=True, correct=True)
-        c4 = clock()
-        sim.step_count += 1
-        t["integration"] += c1 - c0
-        t["broad"] += c2 - c1
-        t["narrow"] += c3 - c2
-        t["contact_law"] += c4 - c3
-    # the second half kick runs inside the force kernel: time it alone and move it over
-    s = sim.state
-    _kernels.half_kick(s, 0.0)  # load it from the cache outside the clock
-    c0 = clock()
-    for _ in range(steps):
-        _kernels.half_kick(s, 0.0)
-    kick = clock() - c0
-    t["integration"] += kick
-    t["contact_law"] = max(t["contact_law"] - kick, 0.0)
+        for name, call in phases:
+            c0 = clock()
+            call()
+            t[name] += clock() - c0
+        sim.dynamic.step_count += 1
     return t
 
 
@@ -234,9 +217,9 @@ def bench(sim: mldem.Simulation, steps: int) -> dict:
         "particle_steps_per_second_cpu_best_block": n / best_cpu,
         "phase_share": {k: v / total for k, v in phases.items()},
         "phase_seconds_per_step": {k: v / steps for k, v in phases.items()},
-        "active_pairs": int(sim._n_act),
-        "candidate_pairs": int(len(sim._pairs)),
-        "wall_candidates": int(sim._n_w),
+        "active_pairs": int(sim.dynamic.n_active),
+        "candidate_pairs": int(len(sim.dynamic.pairs.pairs)),
+        "wall_candidates": int(sim.dynamic.n_wall_rows),
         **contact_counts(sim),
         "rebuilds_while_timed": int(sim.rebuilds - rebuilds0),
         "load_average_1min_before": load_before,

@@ -10,16 +10,16 @@ from reference.disk_resolver import DiskResolver
 from scipy.spatial import cKDTree
 
 from mldem import Ellipse
+from mldem.engine.walls import line_parameters
 from mldem.errors import InputError
 from mldem.placement import (
+    bounding_circle_pairs,
     box_walls,
-    candidate_pairs,
     cvt_positions,
     find_overlaps,
     lloyd_cvt,
     resolve_initial_overlaps,
     voronoi_cells,
-    wall_line,
 )
 
 BOX = (0.0, 0.0, 1.0, 3.0)
@@ -105,21 +105,21 @@ def test_cvt_rejects_bad_input():
         cvt_positions(10, BOX, None)
 
 
-def test_wall_line_convention():
-    alpha, d_o = wall_line((0.0, 2.0), (1.0, 2.0))
+def test_line_parameters_convention():
+    alpha, d_o = line_parameters((0.0, 2.0), (1.0, 2.0))
     assert alpha == pytest.approx(0.0) and d_o == pytest.approx(-2.0)
     for (a, d), pts in zip(box_walls(BOX), [(0, 0), (1, 0), (1, 3), (0, 3)], strict=True):
         assert pts[0] * np.sin(a) - pts[1] * np.cos(a) - d == pytest.approx(0.0, abs=1e-12)
         assert 0 <= a < np.pi
 
 
-def test_candidate_pairs_match_brute_force():
+def test_bounding_circle_pairs_match_brute_force():
     rng = np.random.default_rng(2)
     pos = rng.uniform(0, 1, (200, 2))
     rad = rng.uniform(0.01, 0.05, 200)
     d = np.hypot(*(pos[:, None] - pos[None]).transpose(2, 0, 1))
     i, j = np.nonzero(np.triu(d < rad[:, None] + rad[None], k=1))
-    assert np.array_equal(candidate_pairs(rad, pos), np.column_stack([i, j]))
+    assert np.array_equal(bounding_circle_pairs(rad, pos), np.column_stack([i, j]))
 
 
 def test_find_overlaps_of_disks_against_brute_force():

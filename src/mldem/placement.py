@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import Voronoi, cKDTree
 
+from .engine.walls import line_parameters
 from .errors import InputError
 from .shapes import Shape
 
@@ -160,21 +161,11 @@ def cvt_positions(
     return lloyd_cvt(n, box, rng, iterations, tol).positions
 
 
-def wall_line(p1, p2) -> tuple[float, float]:
-    """(alpha, d_o) of the line through p1, p2 (x sin(alpha) - y cos(alpha) - d_o = 0).
-
-    alpha in [0, pi) rad, d_o in m.
-    """
-    (xa, ya), (xb, yb) = np.asarray(p1, float), np.asarray(p2, float)
-    alpha = float(np.mod(np.arctan2(yb - ya, xb - xa), np.pi))
-    return alpha, float(xa * np.sin(alpha) - ya * np.cos(alpha))
-
-
 def box_walls(box) -> list[tuple[float, float]]:
     """(alpha, d_o) of the four walls bottom, right, top, left of ``box`` = (x0, y0, x1, y1)."""
     x0, y0, x1, y1 = _check_box(box)
     corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
-    return [wall_line(corners[i], corners[(i + 1) % 4]) for i in range(4)]
+    return [line_parameters(corners[i], corners[(i + 1) % 4]) for i in range(4)]
 
 
 def _validate_particles(sizes, positions, angles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -194,7 +185,7 @@ def _validate_particles(sizes, positions, angles) -> tuple[np.ndarray, np.ndarra
     return s, p, a
 
 
-def candidate_pairs(bounding_radius: np.ndarray, positions: np.ndarray) -> np.ndarray:
+def bounding_circle_pairs(bounding_radius: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """Pairs (k, 2), i < j, whose bounding circles (radii (n,) m) intersect; cKDTree search."""
     if len(positions) < 2:
         return np.zeros((0, 2), dtype=np.int64)
@@ -228,7 +219,7 @@ def find_overlaps(
     """
     s, p, a = _validate_particles(sizes, positions, angles)
     radius = shape.bounding_radius * s
-    cand = candidate_pairs(radius, p)
+    cand = bounding_circle_pairs(radius, p)
     rows = []
     if len(cand):
         i, j = cand[:, 0], cand[:, 1]

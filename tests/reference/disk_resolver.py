@@ -2,8 +2,8 @@
 
 Satisfies the resolver contract (``mldem.geometry.protocol.Resolver``: ``for_pair``,
 ``particle_particle``, ``particle_wall``, their ``_into`` twins from
-``BatchIntoMixin``, no closed-form ellipse fusion, no counters), written in plain numpy from the definitions of
-paper Appendix A, independent of the package's kernels:
+``BatchIntoMixin``, no closed-form ellipse fusion, no counters), written in plain
+numpy from the definitions of paper Appendix A, independent of the package's kernels:
 
 * disk-disk: I1, I2 are the intersections of the two circles, so M (midpoint of
   I1 I2) lies on the centre line at distance (d^2 + r1^2 - r2^2) / (2 d) from

@@ -11,8 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..engine.walls import line_parameters
 from ..errors import InputError
-from ..placement import candidate_pairs, wall_line
+from ..geometry.protocol import Resolver
+from ..placement import bounding_circle_pairs
 from .frame import frame
 
 
@@ -60,8 +62,11 @@ class ContactSet:
 def _pair_resolver(resolver, shapes, a: int, b: int):
     if len(shapes) == 1:
         return resolver
-    if not hasattr(resolver, "for_pair"):
-        raise InputError("several shapes need a resolver with for_pair(shape1, shape2)")
+    if not isinstance(resolver, Resolver):
+        raise InputError(
+            "several shapes need a resolver with for_pair(shape1, shape2) "
+            "(mldem.geometry.protocol.Resolver)"
+        )
     return resolver.for_pair(shapes[a], shapes[b])
 
 
@@ -100,7 +105,7 @@ def detect_contacts(
         point.append(np.asarray(batch.point)[t])
         normal.append(np.asarray(batch.normal)[t])
 
-    cand = candidate_pairs(bound, pos)
+    cand = bounding_circle_pairs(bound, pos)
     for a in np.unique(sid[cand[:, 0]]) if len(cand) else []:
         for b in np.unique(sid[cand[:, 1]]):
             sel = cand[(sid[cand[:, 0]] == a) & (sid[cand[:, 1]] == b)]
@@ -112,7 +117,7 @@ def detect_contacts(
     for w, (p1, p2) in enumerate(segs):
         if not np.isfinite([p1, p2]).all():
             continue
-        alpha, d_o = wall_line(p1, p2)
+        alpha, d_o = line_parameters(p1, p2)
         dist = np.abs(pos[:, 0] * np.sin(alpha) - pos[:, 1] * np.cos(alpha) - d_o)
         for a in np.unique(sid):
             near = np.flatnonzero((dist < bound) & (sid == a))

@@ -56,7 +56,7 @@ def packing_pairs(steps: int) -> tuple:
     parts = []
     for _ in range(steps):
         sim.step()
-        pb, n = sim._pb, sim._n_act
+        pb, n = sim.dynamic.pairs, sim.dynamic.n_active
         parts.append((pb.size1[:n].copy(), pb.pose1[:n].copy(), pb.size2[:n].copy(),
                       pb.pose2[:n].copy()))  # fmt: skip
     return tuple(np.ascontiguousarray(np.concatenate([p[j] for p in parts])) for j in range(4))

@@ -207,7 +207,7 @@ def main() -> None:
     resolvers = [dict(pair_type="ellipse-ellipse", **time_resolver(geo, "pair", small, repeats))]
     netdem = []
     if args.models:
-        from mldem.ml.bench import benchmark_rows
+        from netdem_rows import benchmark_rows  # benchmarks/netdem_rows.py, beside this script
 
         netdem = benchmark_rows(tuple(args.models), n_pairs=n_gen, repeats=3 * repeats)
         for row in netdem:

@@ -19,13 +19,17 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import numba
 import numpy as np
 
 from mldem import GeometricResolver, NetworkResolver
 from mldem.geometry.records import FEATURE_WIDTH
-from mldem.ml.bench import best_alternating, feature_errors
+from mldem.ml.evaluate import feature_errors
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from netdem_rows import best_alternating  # noqa: E402  (benchmarks/netdem_rows.py)
 
 DEFAULT_MODELS = ["grain-1-gap", "grain-1-gap+refine", "grain-1-gap+refine+exact-band"]
 

@@ -12,7 +12,7 @@ from mldem.engine import LinearSpring, Simulation
 from mldem.errors import InputError
 from mldem.experiments import common
 from mldem.geometry.sampling_region import sample_pair_cases
-from mldem.ml.bench import feature_errors
+from mldem.ml.evaluate import feature_errors
 
 MODEL = "grain-1-gap"
 

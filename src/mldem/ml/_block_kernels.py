@@ -6,14 +6,18 @@ change (``_net_kernels.pp_prepare`` / ``pw_prepare``), the classifier on the
 rows to evaluate (``_mlp_kernels.forward_rows``; its decision is written into
 the codes: TOUCHING or CLASSIFIED_APART), the regressors on the touching rows,
 the way back to world records (``pp_finish`` / ``pw_finish``) and, for
-particle pairs, the optional exact refinement (``geometry._seeded_kernels``).
+particle pairs, the optional exact refinement (``geometry.kernels.refine_rows``).
 Running on numba's own pool matters beyond the Python overhead it saves: the
 engine's and GeoDEM's prange kernels leave that pool's threads spinning for a
 while after each call, and a second pool of NetDEM threads competed with them
 (200000 grain-1 pairs, 2 threads, right after a GeoDEM call: 190 ns per pair
 with a Python thread pool, 133 ns without the GeoDEM call before it).
 
-A net stack is the tuple (W, b, widths, columns) of ``forward_rows``. A call
+A model's nets and settings travel as NamedTuples: :class:`NetStack` (the
+arrays of ``forward_rows``), :class:`PairNets` / :class:`WallNets` (everything
+of one kind: frame, scalers, rules, stacks; the entry points take their fields,
+see ``pp_blocks``) and :class:`Refinement`; cases as the tuple (s1, p1, s2, p2)
+of records.py arrays, or (s, p, wall). A call
 returns its totals (cases evaluated, rows refined, refined rows that needed
 the exact kernel, fallback cases) and its FALLBACK rows, which it leaves zero
 for the caller. Everything a call needs is allocated here, so that a small
@@ -22,6 +26,8 @@ of one block runs ``pp_one_block`` / ``pw_one_block`` on the calling thread.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -33,6 +39,48 @@ from ._mlp_kernels import forward_rows
 CLASSIFIED_APART = 4  # an EVALUATE row the classifier calls apart
 
 
+class NetStack(NamedTuple):
+    """Nets with the same inputs and depth (``_mlp_kernels.pack_nets``): W (g, L, K, K),
+    b (g, L, K), widths (g, L + 1) and the feature column of each output in turn."""
+
+    W: np.ndarray
+    b: np.ndarray
+    widths: np.ndarray
+    columns: np.ndarray
+
+
+class PairNets(NamedTuple):
+    """Everything a pp call needs of a model (``NetworkModel.pp_nets``)."""
+
+    frame: nk.PairFrame
+    in_scaler: nk.InputScaler
+    rules: nk.CentreLineRules
+    status: NetStack  # the classifier
+    regress: NetStack  # all regressors
+    out_scaler: nk.OutputScaler
+    chord_rule: bool  # legacy "chord" normals (pp_finish)
+
+
+class WallNets(NamedTuple):
+    """Everything a pw call with nets needs of a model (``NetworkModel.pw_nets``)."""
+
+    frame: nk.WallFrame
+    in_scaler: nk.InputScaler
+    status: NetStack
+    regress: NetStack
+    out_scaler: nk.OutputScaler
+
+
+class Refinement(NamedTuple):
+    """The NetworkResolver's options ``refine`` and ``exact_band``, and its two shapes
+    packed for the exact kernels (GeometricResolver.packed_shapes)."""
+
+    refine: bool
+    exact_band: bool
+    shape1: np.ndarray
+    shape2: np.ndarray
+
+
 @numba.njit(cache=True, nogil=True)
 def _nets(x, code, status, regress, out):
     """Zero ``out``, classify the EVALUATE rows (codes become TOUCHING or CLASSIFIED_APART)
@@ -42,33 +90,33 @@ def _nets(x, code, status, regress, out):
     n_by_rule = np.count_nonzero(code == nk.TOUCHING)
     evaluate = np.flatnonzero(code == nk.EVALUATE)
     z = np.empty((len(evaluate), 2), dtype=x.dtype)
-    forward_rows(x, evaluate, status[0], status[1], status[2], status[3], z)
+    forward_rows(x, evaluate, status.W, status.b, status.widths, status.columns, z)
     for j in range(len(evaluate)):
         code[evaluate[j]] = nk.TOUCHING if z[j, 1] > z[j, 0] else CLASSIFIED_APART
     rows = np.flatnonzero(code == nk.TOUCHING)
-    y = np.empty((len(rows), len(regress[3])), dtype=x.dtype)
-    forward_rows(x, rows, regress[0], regress[1], regress[2], regress[3], y)
+    y = np.empty((len(rows), len(regress.columns)), dtype=x.dtype)
+    forward_rows(x, rows, regress.W, regress.b, regress.widths, regress.columns, y)
     return rows, y, len(evaluate) + n_by_rule
 
 
 @numba.njit(cache=True, nogil=True)
-def _pp_block(
-    lo, hi, s1, p1, s2, p2, settings, status, regress, out_lo, out_half_span, chord_rule,
-    refine, exact_band, packed, x, code, out,
-):  # fmt: skip
-    """One block of pp_blocks: (cases evaluated, rows refined, rows sent to the exact kernel)."""
+def _pp_block(lo, hi, pairs, nets, refinement, x, code, out):
+    """Cases lo:hi of pp_blocks: (cases evaluated, rows refined, rows sent to the exact
+    kernel)."""
+    s1, p1, s2, p2 = pairs
     a1, b1, a2, b2 = s1[lo:hi], p1[lo:hi], s2[lo:hi], p2[lo:hi]
     xb, cb, ob = x[lo:hi], code[lo:hi], out[lo:hi]
-    nk.pp_prepare(a1, b1, a2, b2, *settings, xb, cb)
-    rows, y, evaluated = _nets(xb, cb, status, regress, ob)
-    nk.pp_finish(a1, b1, a2, b2, rows, y, out_lo, out_half_span, chord_rule, ob)
+    nk.pp_prepare(a1, b1, a2, b2, nets.frame, nets.in_scaler, nets.rules, xb, cb)
+    rows, y, evaluated = _nets(xb, cb, nets.status, nets.regress, ob)
+    nk.pp_finish(a1, b1, a2, b2, rows, y, nets.out_scaler, nets.chord_rule, ob)
     refined = exact = 0
-    if refine:
+    shape1, shape2 = refinement.shape1, refinement.shape2
+    if refinement.refine:
         refined = len(rows)
-        exact = geometry_kernels.refine_rows(packed[0], packed[1], a1, b1, a2, b2, rows, ob)
-    if exact_band:
+        exact = geometry_kernels.refine_rows(shape1, shape2, a1, b1, a2, b2, rows, ob)
+    if refinement.exact_band:
         band_apart = np.flatnonzero(cb == CLASSIFIED_APART)
-        geometry_kernels.exact_rows(packed[0], packed[1], a1, b1, a2, b2, band_apart, ob)
+        geometry_kernels.exact_rows(shape1, shape2, a1, b1, a2, b2, band_apart, ob)
         refined += len(band_apart)
         exact += len(band_apart)
     return evaluated, refined, exact
@@ -77,7 +125,7 @@ def _pp_block(
 @numba.njit(cache=True)
 def _work(n, n_blocks, regress):
     """Work arrays of a call: scaled inputs x (n, n_in), codes (n,), counts (n_blocks, 3)."""
-    x = np.empty((n, regress[2][0, 0]), dtype=regress[0].dtype)
+    x = np.empty((n, regress.widths[0, 0]), dtype=regress.W.dtype)
     return x, np.empty(n, dtype=np.int8), np.zeros((n_blocks, 3), dtype=np.int64)
 
 
@@ -95,89 +143,80 @@ def _totals(counts, code):
 
 @numba.njit(cache=True, parallel=True)
 def pp_blocks(
-    rows, s1, p1, s2, p2, settings, status, regress, out_lo, out_half_span, chord_rule,
-    refine, exact_band, packed, out,
+    rows, pairs, frame, in_scaler, rules, status, regress, out_scaler, chord_rule, refinement,
+    out,
 ):  # fmt: skip
     """Particle-particle records of n world pairs into out (n, 6), in blocks of ``rows``
     cases on numba's threads; returns ``_totals``.
 
-    s1, p1, s2, p2 the pairs (records.py layout); settings the model's
-    pp_prepare arguments between the pairs and x; status, regress net stacks;
-    out_lo, out_half_span the regressors' output scalers; chord_rule as
-    pp_finish; refine, exact_band as NetworkResolver; packed the two shapes
-    for the refinement kernels. FALLBACK rows of out are left zero.
+    pairs (s1, p1, s2, p2) (records.py layout); frame ... chord_rule the fields of a
+    :class:`PairNets` (``kernel(rows, pairs, *pp_nets, refinement, out)``); refinement a
+    :class:`Refinement`. FALLBACK rows of out are left zero.
     """
-    n = len(s1)
+    # The PairNets travels as its fields: a prange body takes a NamedTuple only as a
+    # function argument or built in the body, and one level deep (numba 0.68's gufunc
+    # arguments: a PairNets argument fails with "scalar type PairFrame given for non
+    # scalar argument"), so the body builds it from the argument groups.
+    n = len(pairs[0])
     n_blocks = -(-n // rows)
     x, code, counts = _work(n, n_blocks, regress)
     for b in numba.prange(n_blocks):
+        nets = PairNets(frame, in_scaler, rules, status, regress, out_scaler, chord_rule)
         counts[b, 0], counts[b, 1], counts[b, 2] = _pp_block(
-            b * rows, min(n, (b + 1) * rows), s1, p1, s2, p2, settings, status, regress,
-            out_lo, out_half_span, chord_rule, refine, exact_band, packed, x, code, out,
-        )  # fmt: skip
+            b * rows, min(n, (b + 1) * rows), pairs, nets, refinement, x, code, out
+        )
     return _totals(counts, code)
 
 
 @numba.njit(cache=True, nogil=True)
 def pp_one_block(
-    rows, s1, p1, s2, p2, settings, status, regress, out_lo, out_half_span, chord_rule,
-    refine, exact_band, packed, out,
+    rows, pairs, frame, in_scaler, rules, status, regress, out_scaler, chord_rule, refinement,
+    out,
 ):  # fmt: skip
     """pp_blocks as a single block on the calling thread, for calls of at most ``rows``
     cases: a parallel function costs 20-30 us more per call even when it runs one block."""
-    n = len(s1)
+    n = len(pairs[0])
     x, code, counts = _work(n, 1, regress)
+    nets = PairNets(frame, in_scaler, rules, status, regress, out_scaler, chord_rule)
     counts[0, 0], counts[0, 1], counts[0, 2] = _pp_block(
-        0, n, s1, p1, s2, p2, settings, status, regress, out_lo, out_half_span, chord_rule,
-        refine, exact_band, packed, x, code, out,
-    )  # fmt: skip
+        0, n, pairs, nets, refinement, x, code, out
+    )
     return _totals(counts, code)
 
 
 @numba.njit(cache=True, nogil=True)
-def _pw_block(
-    lo, hi, s, p, wall, d_lower, d_upper, in_lo, in_gain, tol, status, regress, out_lo,
-    out_half_span, x, code, out,
-):  # fmt: skip
-    """One block of pw_blocks: the number of cases evaluated."""
+def _pw_block(lo, hi, cases, nets, x, code, out):
+    """Cases lo:hi of pw_blocks: the number of cases evaluated."""
+    s, p, wall = cases
     sb, pb, wb = s[lo:hi], p[lo:hi], wall[lo:hi]
     xb, cb, ob = x[lo:hi], code[lo:hi], out[lo:hi]
-    nk.pw_prepare(sb, pb, wb, d_lower, d_upper, in_lo, in_gain, tol, xb, cb)
-    rows, y, evaluated = _nets(xb, cb, status, regress, ob)
-    nk.pw_finish(sb, pb, wb, rows, y, out_lo, out_half_span, ob)
+    nk.pw_prepare(sb, pb, wb, nets.frame, nets.in_scaler, xb, cb)
+    rows, y, evaluated = _nets(xb, cb, nets.status, nets.regress, ob)
+    nk.pw_finish(sb, pb, wb, rows, y, nets.out_scaler, ob)
     return evaluated
 
 
 @numba.njit(cache=True, parallel=True)
-def pw_blocks(
-    rows, s, p, wall, d_lower, d_upper, in_lo, in_gain, tol, status, regress, out_lo,
-    out_half_span, out,
-):  # fmt: skip
-    """Particle-wall records of n cases (walls (n, 2) = [alpha, d_o]) into out (n, 6),
-    with the nets, in blocks of ``rows`` cases; arguments as pp_blocks and pw_prepare,
-    returns ``_totals``. Refinement is for pairs only."""
-    n = len(s)
+def pw_blocks(rows, cases, frame, in_scaler, status, regress, out_scaler, out):
+    """Particle-wall records of n cases (s, p, wall (n, 2) = [alpha, d_o]) into out (n, 6),
+    with the nets (frame ... out_scaler the fields of a :class:`WallNets`, as pp_blocks),
+    in blocks of ``rows`` cases; returns ``_totals``. Refinement is for pairs only."""
+    n = len(cases[0])
     n_blocks = -(-n // rows)
     x, code, counts = _work(n, n_blocks, regress)
     for b in numba.prange(n_blocks):
-        counts[b, 0] = _pw_block(
-            b * rows, min(n, (b + 1) * rows), s, p, wall, d_lower, d_upper, in_lo, in_gain,
-            tol, status, regress, out_lo, out_half_span, x, code, out,
-        )  # fmt: skip
+        nets = WallNets(frame, in_scaler, status, regress, out_scaler)
+        counts[b, 0] = _pw_block(b * rows, min(n, (b + 1) * rows), cases, nets, x, code, out)
     return _totals(counts, code)
 
 
 @numba.njit(cache=True, nogil=True)
-def pw_one_block(
-    rows, s, p, wall, d_lower, d_upper, in_lo, in_gain, tol, status, regress, out_lo,
-    out_half_span, out,
-):  # fmt: skip
+def pw_one_block(rows, cases, frame, in_scaler, status, regress, out_scaler, out):
     """pw_blocks as a single block on the calling thread (pp_one_block)."""
-    x, code, counts = _work(len(s), 1, regress)
-    counts[0, 0] = _pw_block(
-        0, len(s), s, p, wall, d_lower, d_upper, in_lo, in_gain, tol, status, regress, out_lo,
-        out_half_span, x, code, out,
-    )  # fmt: skip
+    n = len(cases[0])
+    x, code, counts = _work(n, 1, regress)
+    nets = WallNets(frame, in_scaler, status, regress, out_scaler)
+    counts[0, 0] = _pw_block(0, n, cases, nets, x, code, out)
     return _totals(counts, code)
 
 

@@ -7,7 +7,7 @@ LLVM vectorizes (8 float32 lanes with AVX2), taking five inputs per pass
 (``_dense``); the tanh is applied while the layer's outputs are still in L1.
 For the 15-unit nets of Table 1 this is 1.6x (classifier) to 1.75x (stacked
 regressors) faster than numpy's BLAS matmul, bias add and tanh pass per layer
-(``benchmarks/netdem_profile.py``, AMD EPYC without AVX-512), and it needs no
+(``benchmarks/investigations/netdem_profile.py``, AMD EPYC without AVX-512), and it needs no
 gathered copies of the rows.
 
 float32 nets use ``tanh_rational``, a rational fit (``scripts/fit_tanh.py``,

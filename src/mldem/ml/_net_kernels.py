@@ -18,6 +18,7 @@ reference path (``frame.py`` + ``features.py``), one pass, no temporaries.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -26,6 +27,58 @@ from ._sincos import sincos
 
 APART, EVALUATE, FALLBACK, TOUCHING = 0, 1, 2, 3
 _TWO_PI = 2.0 * math.pi
+
+
+class PairFrame(NamedTuple):
+    """The pp standardized frame and trained ranges of a model (object sizes)."""
+
+    symmetry: float  # rotation symmetry order k of the theta inputs
+    rel_max: float  # trained bound of the size ratio cue / object
+    r_lower: np.ndarray  # (2,) = (c0, c1): closest trained centroids c0 + c1 rel
+    r_upper: np.ndarray  # (2,): farthest, beyond which the bounding circles are apart
+    tol: float  # relative slack on the ranges
+
+
+class WallFrame(NamedTuple):
+    """The pw trained distance range (object sizes) and its relative slack."""
+
+    d_lower: float
+    d_upper: float
+    tol: float
+
+
+class InputScaler(NamedTuple):
+    """mapminmax of the net inputs: (value - lo) gain - 1, lo and gain (n_in,)."""
+
+    lo: np.ndarray
+    gain: np.ndarray
+
+
+class OutputScaler(NamedTuple):
+    """Inverse mapminmax of the regressors' outputs by feature column (n_out,):
+    (y + 1) half_span + lo."""
+
+    lo: np.ndarray
+    half_span: np.ndarray
+
+
+class CentreLineRules(NamedTuple):
+    """Tables of the centre-line inputs and rules (``features``, ``hull_rule``).
+
+    ``tables`` (2, m + 1) features.centre_line_tables when the model takes the gap
+    inputs (x has 7 columns), else (0, m); ``hull`` the (3, m' + 1) support table of
+    the hull rule (else (0, m')), ``hull_tol`` its tolerance per unit size,
+    ``convex`` whether the template is; ``probes`` (k, 3) the outline probes of a
+    non-convex template's hull rule (else (0, 3)), ``probe_tol`` their margin per
+    unit size.
+    """
+
+    tables: np.ndarray
+    hull: np.ndarray
+    hull_tol: float
+    convex: bool
+    probes: np.ndarray
+    probe_tol: float
 
 
 @numba.njit(cache=True, inline="always")
@@ -50,27 +103,21 @@ def _lookup(tables, row, i, f):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def pp_prepare(
-    s1, p1, s2, p2, k, rel_max, r_lower, r_upper, lo, gain, tol, tables, hull, hull_tol, convex,
-    probes, probe_tol, x, code,
-):  # fmt: skip
+def pp_prepare(s1, p1, s2, p2, frame, scaler, rules, x, code):
     """Standard-frame pp inputs of n world pairs.
 
-    s1, s2 (n,) sizes (m); p1, p2 (n, 3) poses; k rotation symmetry order;
-    rel_max trained size-ratio bound; r_lower, r_upper (2,) = (c0, c1) of
-    c0 + c1 rel (object sizes); lo, gain (n_in,) input scaler; tol relative
-    slack on the ranges; tables the (2, m + 1) features.centre_line_tables when
-    the model takes the gap inputs (x has 7 columns), else (0, m). hull the
-    (3, m' + 1) support table of the hull rule (else (0, m')), hull_tol its
-    tolerance per unit size, convex whether the template is; probes (k, 3) the
-    outline probes of a non-convex template's hull rule (else (0, 3)) and probe_tol
-    their margin per unit size. Writes x
-    (n, n_in) float32 scaled inputs and code (n,) int8 (APART / EVALUATE /
-    FALLBACK / TOUCHING where the radial gap is negative; APART where the hull
-    gap is positive; with the hull rule, APART where the hulls are disjoint and
-    TOUCHING where they overlap, for a non-convex template only where an outline
-    probe is inside the other particle: :func:`outlines_cross`).
+    s1, s2 (n,) sizes (m); p1, p2 (n, 3) poses; frame a :class:`PairFrame`,
+    scaler the :class:`InputScaler`, rules the :class:`CentreLineRules` (empty
+    tables: the paper's inputs). Writes x (n, n_in) float32 scaled inputs and
+    code (n,) int8 (APART / EVALUATE / FALLBACK / TOUCHING where the radial gap
+    is negative; APART where the hull gap is positive; with the hull rule,
+    APART where the hulls are disjoint and TOUCHING where they overlap, for a
+    non-convex template only where an outline probe is inside the other
+    particle: :func:`outlines_cross`).
     """
+    k, rel_max, r_lower, r_upper, tol = frame
+    lo, gain = scaler
+    tables, hull, hull_tol, convex, probes, probe_tol = rules
     use_gaps = tables.shape[0] > 0
     use_hull = hull.shape[0] > 0
     m = tables.shape[1] - 1
@@ -134,14 +181,15 @@ def pp_prepare(
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def pp_finish(s1, p1, s2, p2, rows, y, out_lo, out_half_span, chord_rule, out):
+def pp_finish(s1, p1, s2, p2, rows, y, scaler, chord_rule, out):
     """Write the touching pairs ``rows`` (m,) from scaled regressor outputs y (m, 5).
 
     y columns [px, py, overlap, nx, ny] in the standardized frame, un-scaled by
-    (y + 1) out_half_span + out_lo; chord_rule re-signs n so that n . M <= 0
+    the :class:`OutputScaler`; chord_rule re-signs n so that n . M <= 0
     (legacy "chord" models). The normal is normalized, a negative overlap
     clipped to 0; the record's normal points toward world particle 1.
     """
+    out_lo, out_half_span = scaler
     f = np.empty(5)
     for j in range(len(rows)):
         i = rows[j]
@@ -180,13 +228,15 @@ def _wall_local(s, p, wall, i):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def pw_prepare(s, p, wall, d_lower, d_upper, lo, gain, tol, x, code):
+def pw_prepare(s, p, wall, frame, scaler, x, code):
     """Standard-frame pw inputs [cos phi, sin phi, |d|] of n particle-wall cases.
 
-    s (n,) sizes (m), p (n, 3) poses, wall (n, 2) = (alpha, d_o); d_lower,
-    d_upper trained distance range (object sizes). Writes x (n, 3) float32
+    s (n,) sizes (m), p (n, 3) poses, wall (n, 2) = (alpha, d_o); frame a
+    :class:`WallFrame`, scaler the :class:`InputScaler`. Writes x (n, 3) float32
     and code (n,) int8 as pp_prepare.
     """
+    d_lower, d_upper, tol = frame
+    lo, gain = scaler
     for i in range(len(s)):
         a, d = _wall_local(s, p, wall, i)
         dist = abs(d)
@@ -205,11 +255,13 @@ def pw_prepare(s, p, wall, d_lower, d_upper, lo, gain, tol, x, code):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def pw_finish(s, p, wall, rows, y, out_lo, out_half_span, out):
-    """Write the touching cases ``rows`` from scaled outputs y (m, 3) = [px, py, overlap].
+def pw_finish(s, p, wall, rows, y, scaler, out):
+    """Write the touching cases ``rows`` from scaled outputs y (m, 3) = [px, py, overlap],
+    un-scaled by the :class:`OutputScaler`.
 
     The normal is exact: from the wall's foot point toward the particle.
     """
+    out_lo, out_half_span = scaler
     for j in range(len(rows)):
         i = rows[j]
         a, d = _wall_local(s, p, wall, i)

@@ -59,6 +59,28 @@ def split_metrics(status, targets, pstatus, ptargets, kind: str) -> dict:
     return m
 
 
+def feature_errors(got, want, size: np.ndarray) -> dict:
+    """Feature errors of ``got`` against ``want`` (ContactBatch) on the pairs touching in
+    both, lengths in units of ``size`` (n,) (the smaller particle's size): mean absolute
+    errors of overlap, point (per coordinate) and normal (per component), and the fraction
+    of those pairs whose features all agree within 1e-9."""
+    both = got.touching & want.touching
+    if not np.any(both):
+        return {"overlap_mae": None, "point_mae": None, "normal_mae": None,
+                "features_within_1e-9": None}  # fmt: skip
+    scale = size[both]
+    d_overlap = np.abs(got.overlap[both] - want.overlap[both]) / scale
+    d_point = np.abs(got.point[both] - want.point[both]) / scale[:, None]
+    d_normal = np.abs(got.normal[both] - want.normal[both])
+    worst = np.maximum(d_overlap, np.maximum(d_point.max(axis=1), d_normal.max(axis=1)))
+    return {
+        "overlap_mae": float(d_overlap.mean()),
+        "point_mae": float(d_point.mean()),
+        "normal_mae": float(d_normal.mean()),
+        "features_within_1e-9": float(np.mean(worst <= 1e-9)),
+    }
+
+
 def compute_metrics(model: NetworkModel, dataset: Dataset) -> dict:
     """Metrics for pp and pw, train and test."""
     out = {}

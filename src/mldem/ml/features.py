@@ -136,9 +136,6 @@ def centre_line_rules(inputs: np.ndarray, hull=None) -> tuple[np.ndarray, np.nda
     return touching, apart
 
 
-PP_NORMAL_SIGN_RULES = ("chord", "centroid")
-
-
 def pp_normal_centroid_side(cue_xy: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """Normals (n, 2) flipped so that n . (O1 - O2) >= 0, O1 = origin, O2 = cue_xy (n, 2)."""
     normal = np.asarray(normal, dtype=float)
@@ -193,16 +190,6 @@ def pw_wall_from_inputs(inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     alpha = np.where(flip, alpha - np.pi, alpha)
     d = np.where(flip, -u[:, 2], u[:, 2])
     return alpha, d
-
-
-def pp_outputs(point: np.ndarray, overlap: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Targets (n, 5) from contact point (n, 2), overlap (n,) and normal (n, 2)."""
-    return np.column_stack([point, overlap, normal])
-
-
-def pw_outputs(point: np.ndarray, overlap: np.ndarray) -> np.ndarray:
-    """Targets (n, 3) from contact point (n, 2) and overlap (n,)."""
-    return np.column_stack([point, overlap])
 
 
 class MinMaxScaler:

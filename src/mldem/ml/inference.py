@@ -18,7 +18,7 @@ predicted normal is normalized to unit length. A model whose pw method is
 "support_table" resolves walls from its support table (``wall_table``): no
 nets, no trained range, no fallback. ``refine`` and ``exact_band``
 (``NetworkResolver``) replace the nets' features, and for -gap models the
-classifier's "apart", by exact geometry (``geometry._seeded_kernels``).
+classifier's "apart", by exact geometry (``geometry.kernels.refine_rows``).
 
 Speed: the frame changes run in numba kernels (``_net_kernels``), the nets
 in float32 numba forward passes (``_mlp_kernels``) that take the rows to
@@ -58,12 +58,12 @@ def _block_rows(n: int) -> int:
 
 class _NetStack:
     """Nets with the same inputs and depth, evaluated together by
-    ``_mlp_kernels.forward_rows``; ``args`` = (W, b, widths, columns) for the kernels,
-    ``columns`` the feature column of each of the nets' outputs in turn."""
+    ``_mlp_kernels.forward_rows``; ``args`` the kernels' _block_kernels.NetStack,
+    its ``columns`` the feature column of each of the nets' outputs in turn."""
 
     def __init__(self, nets, dtype, columns):
         W, b, widths = _mlp_kernels.pack_nets(nets, dtype)
-        self.args = (W, b, widths, np.asarray(columns, dtype=np.int64))
+        self.args = _block_kernels.NetStack(W, b, widths, np.asarray(columns, dtype=np.int64))
 
     def into(self, x: np.ndarray, rows: np.ndarray, y: np.ndarray) -> None:
         """Write the scaled outputs for rows ``rows`` of x (n, n_in) into y[:, columns]."""
@@ -73,14 +73,15 @@ class _NetStack:
 class _KindNets:
     """The classifier and the regressors of one kind ("pp" or "pw"), ready to evaluate.
 
-    ``out_lo`` / ``out_half_span`` (n_out,) are the regressors' output scalers by
-    feature column (mapminmax inverse: (y + 1) half_span + lo)."""
+    ``in_scaler`` is the input scaler, ``out_scaler`` the regressors' output scalers by
+    feature column (n_out,) (mapminmax inverse: (y + 1) half_span + lo)."""
 
     def __init__(self, loaded: export.LoadedModel, kind: str, dtype):
         self.n_out = len(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS)
         scaler = loaded.input_scalers[kind]
-        self.in_lo = np.asarray(scaler.lo, dtype=float)
-        self.in_gain = np.asarray(scaler.gain, dtype=float)
+        self.in_scaler = _net_kernels.InputScaler(
+            np.asarray(scaler.lo, dtype=float), np.asarray(scaler.gain, dtype=float)
+        )
         nets = loaded.nets[kind]
         self.status = _NetStack([n for n in nets if n.name == "status"], dtype, [0, 1])
         regressors = [n for n in nets if n.name != "status"]
@@ -89,11 +90,11 @@ class _KindNets:
             self.regressors = _NetStack(regressors, dtype, columns)
         except ValueError as exc:  # a hand-made model: train gives all regressors one depth
             raise InputError(f"{kind} regressors of this model: {exc}") from exc
-        self.out_lo = np.zeros(self.n_out)
-        self.out_half_span = np.zeros(self.n_out)
+        out_lo, out_half_span = np.zeros(self.n_out), np.zeros(self.n_out)
         for n in regressors:
-            self.out_lo[n.columns] = n.output_scaler.lo
-            self.out_half_span[n.columns] = 0.5 * (n.output_scaler.hi - n.output_scaler.lo)
+            out_lo[n.columns] = n.output_scaler.lo
+            out_half_span[n.columns] = 0.5 * (n.output_scaler.hi - n.output_scaler.lo)
+        self.out_scaler = _net_kernels.OutputScaler(out_lo, out_half_span)
 
     def touching(self, x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """Classifier decision on rows ``rows`` (default all) of scaled inputs x:
@@ -140,18 +141,38 @@ class NetworkModel:
         return cls(export.load_model(path), dtype)
 
     @functools.cached_property
-    def pp_prepare_settings(self) -> tuple:
-        """The arguments of _net_kernels.pp_prepare between the pairs and the outputs."""
+    def pp_nets(self) -> _block_kernels.PairNets:
+        """The pp nets and settings as the kernels take them (``_block_kernels``)."""
         rng, nets = self.ranges["pp"], self.nets["pp"]
-        tables = self.centre_line_tables
-        hull = self.hull_rule
-        return (
+        frame = _net_kernels.PairFrame(
             float(self.symmetry), float(rng["rel_size"][1]), np.asarray(rng["r_lower"], float),
-            np.asarray(rng["r_upper"], float), nets.in_lo, nets.in_gain, _RANGE_TOL,
-            tables if tables is not None else np.empty((0, 2)),
-            *((hull.table, hull.tol, hull.convex, hull.probes, hull.radial_tol) if hull
-              else (np.empty((0, 2)), 0.0, False, np.empty((0, 3)), 0.0)),
+            np.asarray(rng["r_upper"], float), _RANGE_TOL,
         )  # fmt: skip
+        tables = self.centre_line_tables
+        tables = tables if tables is not None else np.empty((0, 2))
+        hull = self.hull_rule
+        if hull is not None:
+            rules = _net_kernels.CentreLineRules(
+                tables, hull.table, hull.tol, hull.convex, hull.probes, hull.radial_tol
+            )
+        else:
+            rules = _net_kernels.CentreLineRules(
+                tables, np.empty((0, 2)), 0.0, False, np.empty((0, 3)), 0.0
+            )
+        return _block_kernels.PairNets(
+            frame, nets.in_scaler, rules, nets.status.args, nets.regressors.args,
+            nets.out_scaler, self.chord_rule,
+        )  # fmt: skip
+
+    @functools.cached_property
+    def pw_nets(self) -> _block_kernels.WallNets:
+        """The pw nets and settings as the kernels take them (models with pw nets)."""
+        lo, hi = self.ranges["pw"]["distance"]
+        nets = self.nets["pw"]
+        frame = _net_kernels.WallFrame(float(lo), float(hi), _RANGE_TOL)
+        return _block_kernels.WallNets(
+            frame, nets.in_scaler, nets.status.args, nets.regressors.args, nets.out_scaler
+        )
 
     def predict(self, kind: str, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Status (n,) bool and features (n, m) (NaN where apart) for raw inputs (n, n_in).
@@ -173,7 +194,7 @@ class NetworkModel:
         idx = np.flatnonzero(status)
         if len(idx):
             y = nets.regress(x, idx).astype(float)  # rows by index: no gathered copy
-            feats[idx] = (y + 1.0) * nets.out_half_span + nets.out_lo
+            feats[idx] = (y + 1.0) * nets.out_scaler.half_span + nets.out_scaler.lo
         if kind == "pp" and self.chord_rule:
             # nets predict the centroid-side normal; re-apply the labels' rule (features.py)
             feats[idx, 3:5] = features.pp_normal_chord_rule(feats[idx, 0:2], feats[idx, 3:5])
@@ -225,7 +246,7 @@ class NetworkResolver:
 
     ``refine=True``: the nets decide the status and give the contact point; the
     features of every pair they call touching are then computed by the exact
-    geometry, searched locally from that point (``geometry._seeded_kernels``),
+    geometry, searched locally from that point (``geometry.kernels.refine_rows``),
     or by the exact kernel where the local search cannot start or finish;
     ``refined_count`` counts the refined pairs, ``refine_exact_count`` those of
     them that needed the exact kernel. A pair the nets wrongly call touching
@@ -358,15 +379,13 @@ class NetworkResolver:
         For callers holding validated C-contiguous float64 arrays of equal
         length (the engine, records.py layout), as GeometricResolver's.
         """
-        m = self.model
-        nets = m.nets["pp"]
         rows = _block_rows(len(size1))
         kernel = _block_kernels.pp_blocks if len(size1) > rows else _block_kernels.pp_one_block
-        totals, j = kernel(
-            rows, size1, pose1, size2, pose2, m.pp_prepare_settings, nets.status.args,
-            nets.regressors.args, nets.out_lo, nets.out_half_span, m.chord_rule, self.refine,
-            self.exact_band, self._geo.packed_shapes, out,
-        )  # fmt: skip
+        refinement = _block_kernels.Refinement(
+            self.refine, self.exact_band, *self._geo.packed_shapes
+        )
+        pairs = (size1, pose1, size2, pose2)
+        totals, j = kernel(rows, pairs, *self.model.pp_nets, refinement, out)
         self._count(totals, "particle-particle pairs")
         if len(j):
             exact = np.empty((len(j), FEATURE_WIDTH))
@@ -383,13 +402,8 @@ class NetworkResolver:
                 _net_kernels.pw_table_contacts(size, pose, wall, self.model.pw_table, out)
             self.evaluated_count += len(size)
             return
-        lo, hi = self.model.ranges["pw"]["distance"]
-        nets = self.model.nets["pw"]
         kernel = _block_kernels.pw_blocks if len(size) > rows else _block_kernels.pw_one_block
-        totals, j = kernel(
-            rows, size, pose, wall, float(lo), float(hi), nets.in_lo, nets.in_gain, _RANGE_TOL,
-            nets.status.args, nets.regressors.args, nets.out_lo, nets.out_half_span, out,
-        )  # fmt: skip
+        totals, j = kernel(rows, (size, pose, wall), *self.model.pw_nets, out)
         self._count(totals, "particle-wall pairs")
         if len(j):
             exact = np.empty((len(j), FEATURE_WIDTH))

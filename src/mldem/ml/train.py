@@ -21,11 +21,13 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 import torch
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import InputError
 from . import export, features, wall_table
@@ -34,66 +36,92 @@ from .nets import NetSpec, forward, init_params, jacobian, residual_outputs, unf
 from .sampling import Dataset, pp_radius_bounds, pw_distance_bounds
 
 
-@dataclass
-class TrainConfig:
-    """Training settings; defaults are the paper's Table 1 / MATLAB trainlm defaults."""
+def _one_line(exc: ValidationError) -> str:
+    """A pydantic ValidationError of TrainConfig as one line: "field: what is allowed, got
+    value" per error, "; "-separated."""
+    parts = []
+    for err in exc.errors():
+        field_name = ".".join(str(part) for part in err["loc"])
+        if err["type"] == "value_error":  # our own validators' messages name the value
+            message = str(err["ctx"]["error"])
+        elif err["type"] == "extra_forbidden":
+            message = f"unknown training option, got {err['input']!r}"
+        else:
+            message = f"{err['msg'][0].lower()}{err['msg'][1:]}, got {err['input']!r}"
+        parts.append(f"{field_name}: {message}" if field_name else message)
+    return "; ".join(parts)
 
-    optimizer: str = "lm"  # "lm", "adam" or "lbfgs"
+
+Optimizer = Literal["lm", "adam", "lbfgs"]
+
+
+class TrainConfig(BaseModel):
+    """Training settings; defaults are the paper's Table 1 / MATLAB trainlm defaults.
+
+    Validated on construction (pydantic, unknown fields refused): a bad value raises
+    InputError naming the field, the value and what is allowed. Frozen: ``replaced``
+    gives a validated copy with other values.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    optimizer: Optimizer = "lm"
     hidden: tuple[int, ...] = (15, 15, 15)
     classifier_hidden: tuple[int, ...] | None = None  # None: same as ``hidden``
     shared_regressor: bool = False  # one multi-output regressor instead of one per feature
-    max_epochs: int = 5000
-    max_fail: int = 10
-    val_fraction: float = 0.1
-    mu: float = 1e-3
+    max_epochs: int = Field(5000, ge=1)
+    max_fail: int = Field(10, ge=1)  # epochs without a new best validation MSE
+    val_fraction: float = Field(0.1, gt=0.0, lt=1.0)
+    mu: float = Field(1e-3, gt=0.0)  # initial LM damping, below mu_max
     mu_dec: float = 0.1
     mu_inc: float = 10.0
     mu_max: float = 1e10
     min_grad: float = 1e-7
-    chunk: int = 16384  # rows of J held at once
+    chunk: int = Field(16384, ge=1)  # rows of J held at once
     time_limit_s: float | None = None  # per net
     max_train: int | None = None  # cap on training rows per net (None: all)
-    lr: float = 1e-3  # Adam
-    batch_size: int = 256  # Adam
-    classifier_loss: str = "mse"  # "mse" (softmax MSE) or "ce" (cross-entropy; not with LM)
-    classifier_optimizer: str | None = None  # None: same as ``optimizer``
+    lr: float = Field(1e-3, gt=0.0)  # Adam
+    batch_size: int = Field(256, ge=1)  # Adam
+    classifier_loss: Literal["mse", "ce"] = "mse"  # softmax MSE or cross-entropy (not LM)
+    classifier_optimizer: Optimizer | None = None  # None: same as ``optimizer``
     max_train_classifier: int | None = None  # None: same as ``max_train``
     centre_line: bool = False  # pp centre-line gap inputs and rules (features docstring)
-    pw_method: str = "nets"  # or "support_table": walls from a table, no pw nets (wall_table)
+    # "nets", or "support_table": walls from a table, no pw nets (wall_table)
+    pw_method: Literal[wall_table.PW_METHODS] = "nets"
     hull_rule: bool = False  # with centre_line: the hull rule decides more pairs (hull_rule)
     seed: int = 0
     threads: int | None = None
 
-    def validate(self) -> None:
+    def __init__(self, **options: Any) -> None:
+        try:
+            super().__init__(**options)
+        except ValidationError as exc:
+            raise InputError(_one_line(exc)) from None
+
+    @field_validator("hidden", "classifier_hidden")
+    @classmethod
+    def _positive_widths(cls, widths: tuple[int, ...] | None) -> tuple[int, ...] | None:
+        if widths is not None and (not widths or any(h < 1 for h in widths)):
+            raise ValueError(f"hidden layer widths must be positive integers, got {widths!r}")
+        return widths
+
+    @model_validator(mode="after")
+    def _consistent(self) -> TrainConfig:
         if self.hull_rule and not self.centre_line:
-            raise InputError("hull_rule needs centre_line (it acts on the pairs the gaps leave)")
-        if self.pw_method not in wall_table.PW_METHODS:
-            raise InputError(
-                f"pw_method must be one of {wall_table.PW_METHODS}, got {self.pw_method!r}"
-            )
-        if self.optimizer not in ("lm", "adam", "lbfgs"):
-            raise InputError(f"optimizer must be lm, adam or lbfgs, got {self.optimizer!r}")
-        if self.classifier_loss not in ("mse", "ce"):
-            raise InputError(f"classifier_loss must be mse or ce, got {self.classifier_loss!r}")
-        if self.classifier_optimizer not in (None, "lm", "adam", "lbfgs"):
-            raise InputError(
-                f"classifier_optimizer must be lm, adam or lbfgs, got {self.classifier_optimizer!r}"
-            )
+            raise ValueError("hull_rule needs centre_line (it acts on the pairs the gaps leave)")
         if self.classifier_loss == "ce" and (self.classifier_optimizer or self.optimizer) == "lm":
-            raise InputError(
+            raise ValueError(
                 "classifier_loss 'ce' needs optimizer adam or lbfgs (LM is least squares)"
             )
-        for widths in (self.hidden, self.classifier_hidden or self.hidden):
-            if not widths or any(int(h) < 1 for h in widths):
-                raise InputError(f"hidden layer widths must be positive integers, got {widths!r}")
-        if not (0.0 < self.val_fraction < 1.0):
-            raise InputError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
-        if not (0.0 < self.mu < self.mu_max):
-            raise InputError(
+        if not self.mu < self.mu_max:
+            raise ValueError(
                 f"mu (initial LM damping) must be in (0, {self.mu_max}), got {self.mu}"
             )
-        if self.max_epochs < 1 or self.max_fail < 1:
-            raise InputError("max_epochs and max_fail must be >= 1")
+        return self
+
+    def replaced(self, **changes: Any) -> TrainConfig:
+        """A validated copy with ``changes`` applied."""
+        return TrainConfig(**{**self.model_dump(), **changes})
 
 
 @dataclass
@@ -250,8 +278,7 @@ def _fit_torch_opt(spec, theta, xt, yt, xv, yv, cfg: TrainConfig, log, t0, gen) 
 
 def classifier_config(cfg: TrainConfig) -> TrainConfig:
     """The settings the status classifier trains with (its own optimizer and row cap)."""
-    return replace(
-        cfg,
+    return cfg.replaced(
         optimizer=cfg.classifier_optimizer or cfg.optimizer,
         max_train=cfg.max_train_classifier if cfg.max_train_classifier else cfg.max_train,
     )
@@ -270,7 +297,6 @@ def fit_net(
 
     Classifier targets are one-hot (n, 2). 10 % (val_fraction) of the rows validate.
     """
-    cfg.validate()
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     rng = np.random.default_rng(seed)
@@ -341,7 +367,6 @@ def train_model(
     retrained nets from their weights there instead of a fresh initialization
     (same architecture needed). Returns ``out``.
     """
-    cfg.validate()
     out = Path(out)
     shape = dataset.shape
     k = features.symmetry_order(shape)
@@ -418,7 +443,7 @@ def train_model(
                     # continue at the damping the previous run ended with instead of the
                     # default (on the ellipse-0.5 normals the accepted first step was the
                     # same either way: measured, see models/README.md)
-                    net_cfg = replace(net_cfg, mu=max(net_cfg.mu, prev_mu))
+                    net_cfg = net_cfg.replaced(mu=max(net_cfg.mu, prev_mu))
                 res = fit_net(spec, xj, y_scaled, net_cfg, seed=seed, log=log, theta0=theta0)
                 if progress:
                     print(
@@ -452,7 +477,7 @@ def train_model(
     ranges = model_ranges(dataset)
     training = {
         "config": {
-            **asdict(cfg),
+            **cfg.model_dump(),
             "hidden": list(cfg.hidden),
             "classifier_hidden": list(cfg.classifier_hidden) if cfg.classifier_hidden else None,
         },

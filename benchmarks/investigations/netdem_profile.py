@@ -1,6 +1,6 @@
 """Where a NetDEM particle-particle call spends its time, per candidate pair.
 
-Run: ``.venv/bin/python benchmarks/netdem_profile.py [--models M ...]``. Writes
+Run: ``.venv/bin/python benchmarks/investigations/netdem_profile.py [--models M ...]``. Writes
 benchmarks/results/netdem_profile.json. For each model, one block of
 ``inference.BLOCK_ROWS`` candidate pairs from ``geometry.sampling_region``
 (seed 0) goes through the pieces of ``NetworkResolver.particle_particle_into``
@@ -14,7 +14,7 @@ one at a time, each timed as the best of ``repeats`` calls on one numba thread:
   output rows, classifier, touching rows, regressors);
 - total: the whole call, including the frame change back to world;
 - refine (models named with ``+refine``): the refinement of the pairs the nets
-  call touching, from their predicted features (``_seeded_kernels.refine_rows``).
+  call touching, from their predicted features (``geometry.kernels.refine_rows``).
 
 Times are ns per candidate pair of the block. The 1-minute load average is
 recorded: the machine may be shared.
@@ -25,20 +25,24 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from pathlib import Path
 
 import numba
 import numpy as np
 
-from mldem.geometry import _seeded_kernels
+from mldem.geometry import kernels as geometry_kernels
 from mldem.geometry.records import FEATURE_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases
 from mldem.ml import NetworkResolver, _net_kernels
 from mldem.ml._block_kernels import _nets
-from mldem.ml.bench import best_alternating
 from mldem.ml.inference import BLOCK_ROWS
 
-RESULTS = Path(__file__).resolve().parent / "results" / "netdem_profile.json"
+BENCHMARKS = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(BENCHMARKS))
+from netdem_rows import best_alternating  # noqa: E402  (benchmarks/netdem_rows.py)
+
+RESULTS = BENCHMARKS / "results" / "netdem_profile.json"
 
 
 def _best(fn, repeats: int) -> float:
@@ -57,12 +61,16 @@ def profile(name: str, repeats: int) -> dict:
     code = np.empty(n, dtype=np.int8)
     out = np.empty((n, FEATURE_WIDTH))
 
+    settings = model.pp_nets
+
     def prepare():
-        _net_kernels.pp_prepare(s1, p1, s2, p2, *model.pp_prepare_settings, x, code)
+        _net_kernels.pp_prepare(
+            s1, p1, s2, p2, settings.frame, settings.in_scaler, settings.rules, x, code
+        )
 
     prepare()
     evaluate = np.flatnonzero(code == _net_kernels.EVALUATE)
-    args = (nets.status.args, nets.regressors.args)
+    args = (settings.status, settings.regress)
     rows, *_ = _nets(x, code.copy(), *args, out)  # _nets rewrites the EVALUATE codes
     times = {
         "prepare": _best(prepare, repeats),
@@ -78,7 +86,7 @@ def profile(name: str, repeats: int) -> dict:
         refined = np.flatnonzero(seeds[:, 0] > 0)
         packed = resolver._geo.packed_shapes
         times["refine"] = _best(
-            lambda: _seeded_kernels.refine_rows(*packed, s1, p1, s2, p2, refined, seeds.copy()),
+            lambda: geometry_kernels.refine_rows(*packed, s1, p1, s2, p2, refined, seeds.copy()),
             repeats,
         )
     return {

@@ -1,4 +1,4 @@
-"""NetDEM rows for ``benchmarks/contacts.py``: NetworkResolver vs GeometricResolver pairs/s.
+"""NetDEM rows of ``benchmarks/contacts.py``: NetworkResolver vs GeometricResolver pairs/s.
 
 Both resolvers are timed on the same candidate pairs
 (``geometry.sampling_region``) through the path the engine takes
@@ -6,10 +6,12 @@ Both resolvers are timed on the same candidate pairs
 (n, 6) records.py rows out; the public methods add the same input validation
 and ContactBatch construction to both), best of ``repeats`` rounds that call
 the two in turn, after a warm-up round (numba compile excluded), with the
-same number of numba threads (NetDEM runs its blocks on that many Python
-threads). Status agreement and feature errors are measured through the public
-methods. A model name ending in "+refine" (and/or "+exact-band") times the resolver
-with those options. No torch.
+same number of numba threads (NetDEM runs its blocks on numba's threads too).
+Status agreement and feature errors (``mldem.ml.evaluate.feature_errors``) are
+measured through the public methods. A model name ending in "+refine" (and/or
+"+exact-band") times the resolver with those options. No torch.
+
+Imported by path (the benchmarks folder on ``sys.path``), not part of the package.
 """
 
 from __future__ import annotations
@@ -19,10 +21,11 @@ import time
 import numba
 import numpy as np
 
-from ..geometry import GeometricResolver
-from ..geometry.records import FEATURE_WIDTH
-from ..geometry.sampling_region import sample_pair_cases, sample_wall_cases
-from .inference import NetworkResolver
+from mldem.geometry import GeometricResolver
+from mldem.geometry.records import FEATURE_WIDTH
+from mldem.geometry.sampling_region import sample_pair_cases, sample_wall_cases
+from mldem.ml import NetworkResolver
+from mldem.ml.evaluate import feature_errors
 
 
 def best_alternating(fns, repeats: int) -> list[float]:
@@ -58,28 +61,6 @@ def _wall_call(cases):
         lambda r: r.particle_wall(*cases),
         lambda r: r.particle_wall_into(size, pose, wall, out),
     )
-
-
-def feature_errors(got, want, size: np.ndarray) -> dict:
-    """Feature errors of ``got`` against ``want`` (ContactBatch) on the pairs touching in
-    both, lengths in units of ``size`` (n,) (the smaller particle's size): mean absolute
-    errors of overlap, point (per coordinate) and normal (per component), and the fraction
-    of those pairs whose features all agree within 1e-9."""
-    both = got.touching & want.touching
-    if not np.any(both):
-        return {"overlap_mae": None, "point_mae": None, "normal_mae": None,
-                "features_within_1e-9": None}  # fmt: skip
-    scale = size[both]
-    d_overlap = np.abs(got.overlap[both] - want.overlap[both]) / scale
-    d_point = np.abs(got.point[both] - want.point[both]) / scale[:, None]
-    d_normal = np.abs(got.normal[both] - want.normal[both])
-    worst = np.maximum(d_overlap, np.maximum(d_point.max(axis=1), d_normal.max(axis=1)))
-    return {
-        "overlap_mae": float(d_overlap.mean()),
-        "point_mae": float(d_point.mean()),
-        "normal_mae": float(d_normal.mean()),
-        "features_within_1e-9": float(np.mean(worst <= 1e-9)),
-    }
 
 
 def benchmark_rows(

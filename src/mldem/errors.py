@@ -9,6 +9,11 @@ class InputError(MldemError, ValueError):
     """A user-supplied value (shape, pose, config field, model file) is invalid."""
 
 
+class NumericalError(MldemError, ArithmeticError):
+    """A run went wrong numerically: a non-finite state, or a particle or wall moving
+    so far in one time step that contacts could be missed (engine/guards.py)."""
+
+
 def require_finite(name: str, value) -> None:
     """Raise InputError if ``value`` (scalar or array) holds NaN or infinity."""
     import numpy as np

@@ -55,7 +55,7 @@ from .buffers import (
 )
 from .contact_law import LinearSpring, LocalDamping, critical_time_step
 from .inputs import per_particle, vec2
-from .record import ContactSnapshot, Frame, Record, record_from_frames
+from .record import ContactSnapshot, Frame, Record
 from .state import DynamicState, ParticleState
 from .walls import (
     W_ACTIVE,
@@ -505,76 +505,40 @@ class Simulation:
         record_every: float | None = None,
         progress: bool = False,
         checkpoint_path: str | Path | None = None,
+        on_frame: Callable[[Frame], None] | None = None,
+        checkpoint_every: float | None = None,
+        checkpoint_meta: dict | None = None,
     ) -> Record:
         """Advance ``duration`` s (rounded to whole steps) and return the frames.
 
         Frames: the state at the start, then every ``record_every`` s of simulated
         time counted from t = 0 (rounded to whole steps; default: only the start and
-        the end), and the end. Ctrl-C finishes the current step, writes a checkpoint
-        to ``checkpoint_path`` (default ./mldem-interrupted.ckpt.npz) and re-raises
-        KeyboardInterrupt.
+        the end), and the end; ``on_frame(frame)`` is called with each as it is taken.
+        ``checkpoint_every`` (s, counted from t = 0; None or 0: never) writes a
+        checkpoint to ``checkpoint_path`` (default ./mldem-interrupted.ckpt.npz) after
+        the frame of that step. SIGINT or SIGTERM finishes the current step, writes
+        the checkpoint and raises ``run_loop.RunInterrupted`` (a KeyboardInterrupt).
+        ``checkpoint_meta``: extra metadata of every checkpoint the run writes.
         """
-        duration = float(duration)
-        if not (math.isfinite(duration) and duration >= 0.0):
-            raise InputError(f"duration must be >= 0 s, got {duration!r}")
-        n_steps = round(duration / self.dt)
-        if record_every is None:
-            every = max(n_steps, 1)
-        else:
-            every = round(float(record_every) / self.dt)
-            if every < 1:
-                raise InputError(
-                    f"record_every must be >= dt = {self.dt:g} s, got {record_every!r}"
-                )
-        from ..progress import RunProgress
+        from . import run_loop
 
-        if not self._ready:
-            self._ensure_ready()
-        frames = [self.frame()]
-        self._interrupted = False
-        restore = self._install_sigint()
-        t0 = self.time
-        try:
-            with RunProgress(t0, t0 + n_steps * self.dt, enabled=progress) as bar:
-                for s in range(n_steps):
-                    self.step()
-                    k = self.step_count
-                    for cb in self._callbacks:
-                        if k % cb[1] == 0:
-                            cb[0](self)
-                    if k % every == 0 or s == n_steps - 1:
-                        frames.append(self.frame())
-                    if self._interrupted:
-                        raise KeyboardInterrupt
-                    if (s & 63) == 0:
-                        bar.update(self.time, s + 1)
-                bar.update(self.time, n_steps, force=True)
-        except KeyboardInterrupt:
-            path = Path(checkpoint_path or DEFAULT_CHECKPOINT)
-            self.save_checkpoint(path)
-            import sys
-
-            print(
-                f"\ninterrupted at t = {self.time:.6g} s; checkpoint written to {path}",
-                file=sys.stderr,
-            )
-            raise
-        finally:
-            restore()
-        st = self.state
-        return record_from_frames(
-            frames, st.size, st.shape_id, self.shapes, st.density, len(self.walls), self.config()
-        )
+        return run_loop.run(
+            self, duration, record_every, progress, checkpoint_path, on_frame,
+            checkpoint_every, checkpoint_meta,
+        )  # fmt: skip
 
     def _install_sigint(self) -> Callable[[], None]:
+        """Make SIGINT and SIGTERM set ``_interrupted`` (the signal number) instead of
+        stopping mid-step (main thread only); returns the call restoring the handlers."""
         if threading.current_thread() is not threading.main_thread():
             return lambda: None
 
         def handler(signum, frame):
-            self._interrupted = True
+            self._interrupted = signum
 
-        previous = signal.signal(signal.SIGINT, handler)
-        return lambda: signal.signal(signal.SIGINT, previous)
+        sigs = (signal.SIGINT, signal.SIGTERM)
+        previous = [signal.signal(s, handler) for s in sigs]
+        return lambda: [signal.signal(s, p) for s, p in zip(sigs, previous, strict=True)]
 
     # ------------------------------------------------------------ records
     def energies(self) -> dict[str, float]:
@@ -649,9 +613,10 @@ class Simulation:
         }
 
     # -------------------------------------------------------- checkpoints
-    def save_checkpoint(self, path: str | Path) -> None:
+    def save_checkpoint(self, path: str | Path, meta_extra: dict | None = None) -> None:
         """Write the configuration and the complete dynamic state to ``path`` (.npz), so
-        that :meth:`load_checkpoint` continues bit-for-bit; callbacks are not saved."""
+        that :meth:`load_checkpoint` continues bit-for-bit; callbacks are not saved.
+        ``meta_extra``: JSON-able entries added to the metadata (checkpoint.read_meta)."""
         dyn = self.dynamic
         meta = {
             "dt": self.dt,
@@ -666,6 +631,10 @@ class Simulation:
             "ready": bool(self._ready),
             **{checkpoint.COUNTER_KEYS[k]: v for k, v in dyn.counters().items()},
         }
+        clash = sorted(set(meta_extra or {}) & (set(meta) | {"format"}))
+        if clash:
+            raise InputError(f"save_checkpoint meta_extra: {clash} are reserved keys")
+        meta.update(meta_extra or {})
         arrays = dyn.arrays()
         if not self._ready:  # buffers of a run that has not started are not state
             arrays = {k: v for k, v in arrays.items() if not k.startswith(("pb.", "wb."))}

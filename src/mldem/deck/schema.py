@@ -203,6 +203,9 @@ class OutputSpec(DeckModel):
     hdf5: bool = True
     vtk_every: int = Field(0, ge=0, description="VTK files every n-th record; 0: none")
     checkpoint: bool = True
+    checkpoint_every: Real = Field(
+        0.0, ge=0, description="checkpoint every this much simulated time, s; 0: at the end only"
+    )
 
 
 # -- the deck -------------------------------------------------------------------------------------

@@ -3,6 +3,9 @@ events, tethers, the contact law and the resolver; resuming from a checkpoint.""
 
 from __future__ import annotations
 
+import hashlib
+import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -116,14 +119,41 @@ def make_resolver(deck: Deck):
     return net
 
 
-def resume_simulation(deck: Deck, checkpoint: str | Path):
+def deck_signature(deck: Deck) -> str:
+    """SHA-256 (hex) of the canonical JSON of the validated deck without ``run.duration``
+    and ``[output]``: what a checkpoint of the deck's run must match to be resumed."""
+    data = deck.model_dump(mode="json")
+    data.pop("output", None)
+    data.get("run", {}).pop("duration", None)
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def resume_simulation(deck: Deck, checkpoint: str | Path, warn=None):
     """Continue a run of ``deck`` from a checkpoint: ``(sim, run_kwargs)`` for the rest of it.
 
-    Wall events still ahead of the checkpoint's step are scheduled again (callbacks
-    are not part of a checkpoint); run_kwargs cover the remaining duration.
+    The checkpoint's ``deck_signature`` (written by ``mldem run``) must be the deck's
+    (:func:`deck_signature`); a checkpoint without one is accepted after
+    ``warn(message)`` (default: warnings.warn). Wall events still ahead of the
+    checkpoint's step are scheduled again (callbacks are not part of a checkpoint);
+    run_kwargs cover the remaining duration.
     """
     from ..engine import Simulation
+    from ..engine.checkpoint import read_meta
 
+    meta = read_meta(Path(checkpoint))
+    mine, theirs = deck_signature(deck), meta.get("deck_signature")
+    if theirs is None:
+        message = (
+            f"checkpoint {str(checkpoint)!r} carries no deck signature (written before "
+            "signatures); resuming without checking that it belongs to this deck"
+        )
+        (warn or warnings.warn)(message)
+    elif theirs != mine:
+        raise InputError(
+            f"checkpoint {str(checkpoint)!r} belongs to another deck (signature "
+            f"{theirs[:12]}, this deck's {mine[:12]})"
+        )
     sim = Simulation.load_checkpoint(checkpoint, make_resolver(deck))
     if len(sim.walls) != len(deck.walls):
         raise InputError(

@@ -108,24 +108,43 @@ def first_half_kick(p, dt, acc):
 
 @numba.njit(cache=True)
 def drift(p, dt):
-    """Phase "drift": x(n+1) = x(n) + dt v(n+1/2), angle likewise; returns the largest
-    displacement (m) of a particle since the last Verlet-list build (p.ref_pos)."""
+    """Phase "drift": x(n+1) = x(n) + dt v(n+1/2), angle likewise.
+
+    Returns (largest displacement (m) of a particle since the last Verlet-list build
+    (p.ref_pos), largest displacement in this step (m), that particle's index, probe):
+    probe is the sum of all new positions and angles, non-finite exactly when one of
+    them is NaN or infinite (a NaN or infinite velocity or omega makes its position or
+    angle so): the guards' finiteness check (engine/guards.py) without another pass.
+    """
     p_angle = p.angle
     p_omega = p.omega
     p_pos = p.pos
     p_ref_pos = p.ref_pos
     p_vel = p.vel
     d2max = 0.0
+    s2max = 0.0
+    imax = 0
+    probe = 0.0
     for i in range(p_pos.shape[0]):
-        p_pos[i, 0] += dt * p_vel[i, 0]
-        p_pos[i, 1] += dt * p_vel[i, 1]
-        p_angle[i] += dt * p_omega[i]
-        dx = p_pos[i, 0] - p_ref_pos[i, 0]
-        dy = p_pos[i, 1] - p_ref_pos[i, 1]
+        sx = dt * p_vel[i, 0]
+        sy = dt * p_vel[i, 1]
+        x = p_pos[i, 0] + sx
+        y = p_pos[i, 1] + sy
+        a = p_angle[i] + dt * p_omega[i]
+        p_pos[i, 0] = x
+        p_pos[i, 1] = y
+        p_angle[i] = a
+        probe += x + y + a
+        dx = x - p_ref_pos[i, 0]
+        dy = y - p_ref_pos[i, 1]
         d2 = dx * dx + dy * dy
         if d2 > d2max:
             d2max = d2
-    return math.sqrt(d2max)
+        s2 = sx * sx + sy * sy
+        if s2 > s2max:
+            s2max = s2
+            imax = i
+    return math.sqrt(d2max), math.sqrt(s2max), imax, probe
 
 
 @numba.njit(cache=True)

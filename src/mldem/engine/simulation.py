@@ -37,7 +37,7 @@ from ..errors import InputError, require_finite
 from ..geometry.kernels import use_threads
 from ..geometry.protocol import check_resolver
 from ..shapes import Ellipse, Shape, shape_from_descriptor
-from . import _kernels, checkpoint
+from . import _kernels, checkpoint, guards
 from .broadphase import candidate_pairs
 from .buffers import (
     ACC_DAMPING,
@@ -45,7 +45,6 @@ from .buffers import (
     ACC_STRAIN,
     ACC_WALL_WORK,
     PRM_ALPHA,
-    PRM_DT,
     PRM_GX,
     PRM_GY,
     PRM_INC,
@@ -114,9 +113,6 @@ class Simulation:
         dt_safety: float = DT_SAFETY,
     ):
         resolver = check_resolver(resolver)
-        dt = float(dt)
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
         contact = LinearSpring(kn=1e7, kt=1e7) if contact is None else contact
         if not isinstance(contact, LinearSpring):
             raise InputError(f"contact must be a LinearSpring, got {contact!r}")
@@ -127,7 +123,6 @@ class Simulation:
         if not (0.0 < float(dt_safety) <= 2.0):
             raise InputError(f"dt_safety must be in (0, 2], got {dt_safety!r}")
         self.resolver = resolver
-        self.dt = dt
         self.gravity = vec2("gravity", gravity)
         self.contact = contact
         self.damping = damping
@@ -140,7 +135,7 @@ class Simulation:
         self._callbacks: list[list] = []
         self._law = contact.as_array()
         self._prm = np.zeros(PRM_WIDTH)
-        self._prm[PRM_DT] = dt
+        self.dt = dt  # the property: validated, and copied into self._prm[PRM_DT]
         self._prm[PRM_GX], self._prm[PRM_GY] = self.gravity
         self._prm[PRM_ALPHA] = 0.0 if damping is None else damping.alpha
         self._ready = False
@@ -162,6 +157,8 @@ class Simulation:
     def rebuilds(self) -> int:
         """Verlet-list builds so far."""
         return self.dynamic.rebuilds
+
+    dt = property(lambda self: self._dt, guards.set_dt, doc="Time step (s); guards.set_dt.")
 
     @property
     def time(self) -> float:
@@ -365,6 +362,7 @@ class Simulation:
         if self.state.n == 0:
             raise InputError("the simulation has no particles; call add_particles first")
         self._check_dt()
+        self._step_limit = guards.step_limit(self.state.radius)
         self._rebuild()
         dyn = self.dynamic
         dyn.walls_buf = WallBuffers.allocate(dyn.walls, dyn.wall_hist, len(self.shapes))
@@ -379,10 +377,11 @@ class Simulation:
         _kernels.first_half_kick(self.state, self.dt, self.dynamic.acc)
 
     def _phase_drift(self) -> None:
-        self._max_displacement = _kernels.drift(self.state, self.dt)
+        self._max_displacement = guards.after_drift(self, *_kernels.drift(self.state, self.dt))
 
     def _phase_walls(self) -> None:
         if self._walls_move:
+            guards.check_walls(self)
             move_walls(self.dynamic.walls, self.dt)
 
     def _phase_broad(self) -> None:

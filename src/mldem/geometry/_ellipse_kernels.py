@@ -15,8 +15,8 @@ Newton on Q(t). Overlap: line-ellipse intersections (quadratics).
 Rules (docs/contact-geometry.md): more than two intersections -> the farthest
 pair; one intersection (tangency) -> not touching; no intersection and one
 ellipse inside the other -> containment contact with n = unit(O1 - O2);
-coincident boundaries (Q = 0 on all 8 samples, hence everywhere) -> the same
-containment contact.
+coincident boundaries (Q = 0 on all 8 samples, hence everywhere) or coincident
+centroids (any angles) -> the same containment contact, with n = (1, 0).
 
 Kernels fill ``out`` (n, 6) = [touching, overlap, px, py, nx, ny] in place.
 """
@@ -264,6 +264,8 @@ def _pair_trig(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2):
     """Contact row (touching, overlap, px, py, nx, ny) of one ellipse pair whose bounding
     circles overlap, given the cosines and sines of the angles (see ``_pair``)."""
     dx, dy = x2 - x1, y2 - y1
+    if dx == 0.0 and dy == 0.0:  # coincident centroids, any angles: containment, n = (1, 0)
+        return _containment(a1, b1, x1, y1, c1, s1, a2, b2, x2, y2, c2, s2)
     # separating axis along the centre line: h1(u) + h2(-u) < |d| (ellipses are symmetric)
     u1, v1 = a1 * (c1 * dx + s1 * dy), b1 * (-s1 * dx + c1 * dy)
     u2, v2 = a2 * (c2 * dx + s2 * dy), b2 * (-s2 * dx + c2 * dy)

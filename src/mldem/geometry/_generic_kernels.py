@@ -17,7 +17,10 @@ gauge. The second boundary is walked too when either shape is a polygon (a
 smooth walker can step over a corner) or when the first walk found fewer than
 two crossings; it skips crossings already found by the first. More than two
 crossings are grouped into overlap regions and the region of the largest
-overlap is reported (docs/contact-geometry.md).
+overlap is reported (docs/contact-geometry.md). Coincident centroids (identical
+particles, or a concentric pair of any shapes and angles) skip the walks and get the
+containment contact with n = (1, 0): a walk of two coincident outlines sees only
+rounding noise.
 """
 
 from __future__ import annotations
@@ -136,6 +139,11 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, scratch):
             return
     f1 = np.array([0.0, 0.0, c1, n1, size1])
     f2 = np.array([x2, y2, c2, n2, size2])
+    if dist == 0.0:  # coincident centroids: the containment rule with n = (1, 0)
+        _containment(s1, s2, f1, f2, row)
+        row[2] += ox
+        row[3] += oy
+        return
     ncross = _pair_crossings(s1, s2, f1, f2, scratch)
     if ncross < 2:
         if ncross == 1:

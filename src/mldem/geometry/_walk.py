@@ -110,7 +110,8 @@ def _root(g, a, b, ga, gb):
     side = 0
     c = a
     for _ in range(100):
-        c = (a * gb - b * ga) / (gb - ga)
+        den = gb - ga  # 0 only for two zero values (coincident outlines): bisect
+        c = (a * gb - b * ga) / den if den != 0.0 else 0.5 * (a + b)
         if not (a < c < b) and not (b < c < a):
             c = 0.5 * (a + b)
         gc = _gauge_at(mode, sa, sb, xf, piece, c)

@@ -2,33 +2,73 @@
 
 from __future__ import annotations
 
+import operator
+import re
+import reprlib
+
 import numpy as np
+import shapely
+from shapely.validation import explain_validity
 
 from ..errors import InputError
 from .base import UNIT_AREA, Shape, polygon_area_centroid_inertia
 
+MAX_VERTICES = 100_000  # generous: contact walks get slow long before this
 
-def _segments_cross(p1, p2, q1, q2) -> bool:
-    """True if closed segments p1p2 and q1q2 share a point."""
+_EXTENT = (1e-150, 1e150)  # vertex extents whose squared areas stay finite and normal
 
-    def orient(a, b, c):
-        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
 
-    def on_segment(a, b, c):
-        return min(a[0], b[0]) <= c[0] <= max(a[0], b[0]) and min(a[1], b[1]) <= c[1] <= max(
-            a[1], b[1]
-        )
+def _whole(value) -> int | None:
+    """``value`` as an int if it is an integer (not a bool), else None."""
+    if isinstance(value, bool):
+        return None
+    try:
+        return operator.index(value)
+    except TypeError:
+        return None
 
-    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
-    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
-    if ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4)):
-        return True
-    return (
-        (d1 == 0 and on_segment(q1, q2, p1))
-        or (d2 == 0 and on_segment(q1, q2, p2))
-        or (d3 == 0 and on_segment(p1, p2, q1))
-        or (d4 == 0 and on_segment(p1, p2, q2))
-    )
+
+def _star_about_a_candidate(v: np.ndarray) -> bool:
+    """True if ``v`` winds once around the origin, the vertex mean or the bounding-box
+    centre with every edge turning by a clear margin in (0, pi): such a polygon is simple
+    (edges sweep disjoint sectors). O(n); GEOS decides every other case."""
+    for c in (np.zeros(2), v.mean(axis=0), 0.5 * (v.min(axis=0) + v.max(axis=0))):
+        a = v - c
+        b = np.roll(a, -1, axis=0)
+        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        r, rc = np.hypot(a[:, 0], a[:, 1]), np.hypot(*c)
+        margin = 1e-13 * (r + rc) * (np.roll(r, -1) + rc)  # >> rounding of a and cross
+        for sign in (1.0, -1.0):
+            if np.all(sign * cross > margin):
+                turn = np.arctan2(sign * cross, np.sum(a * b, axis=1)).sum()
+                if abs(turn - 2.0 * np.pi) < 1e-6:
+                    return True
+    return False
+
+
+def _simplicity_error(v: np.ndarray) -> str | None:
+    """Why the closed polygon ``v`` (no zero-length edges) is not simple, or None.
+
+    shapely (GEOS, robust predicates) decides, O(n log n); a ring whose vertices all
+    lie on one line has zero area rather than crossing edges."""
+    order = np.lexsort((v[:, 1], v[:, 0]))
+    same = np.all(v[order[1:]] == v[order[:-1]], axis=1)
+    if np.any(same):
+        k = int(np.argmax(same))
+        i, j = sorted((int(order[k]), int(order[k + 1])))
+        return f"Polygon is self-intersecting: vertex {j} repeats vertex {i}"
+    if _star_about_a_candidate(v) or shapely.LinearRing(v).is_simple:
+        return None
+    if shapely.MultiPoint(v).convex_hull.area == 0.0:
+        return "Polygon has zero area (all vertices on one line)"
+    where = re.search(r"\[([^\]]+)\]", explain_validity(shapely.Polygon(v)))
+    if where is None:
+        return "Polygon is self-intersecting"
+    x, y = (float(t) for t in where.group(1).split()[:2])
+    edges = shapely.linestrings(np.stack([v, np.roll(v, -1, axis=0)], axis=1))
+    near = np.flatnonzero(shapely.distance(edges, shapely.Point(x, y)) <= 1e-9 * np.ptp(v))
+    names = ", ".join(str(k) for k in near[:4]) + (", ..." if len(near) > 4 else "")
+    return f"Polygon is self-intersecting: edges {names} cross or touch at ({x:.6g}, {y:.6g})"
 
 
 class Polygon(Shape):
@@ -43,21 +83,30 @@ class Polygon(Shape):
     family = "polygon"
 
     def __init__(self, vertices):
-        v = np.array(vertices, dtype=float)
+        try:
+            v = np.array(vertices, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"Polygon vertices must be (n, 2) numbers, got {reprlib.repr(vertices)}"
+            ) from None
         if v.ndim != 2 or v.shape[1] != 2 or v.shape[0] < 3:
             raise InputError(f"Polygon vertices must have shape (n >= 3, 2), got {v.shape}")
+        if v.shape[0] > MAX_VERTICES:
+            raise InputError(f"Polygon has {v.shape[0]} vertices; at most {MAX_VERTICES}")
         if not np.all(np.isfinite(v)):
-            raise InputError("Polygon vertices must be finite")
-        n = len(v)
+            k = int(np.flatnonzero(~np.all(np.isfinite(v), axis=1))[0])
+            raise InputError(f"Polygon vertices must be finite, vertex {k} is {v[k].tolist()}")
+        if not _EXTENT[0] <= np.ptp(v) <= _EXTENT[1]:
+            raise InputError(
+                f"Polygon extent must be in [{_EXTENT[0]:g}, {_EXTENT[1]:g}], got {np.ptp(v):g}"
+            )
         edges = np.roll(v, -1, axis=0) - v
         if np.any(np.hypot(edges[:, 0], edges[:, 1]) == 0.0):
-            raise InputError("Polygon has repeated consecutive vertices (zero-length edge)")
-        for i in range(n):
-            for j in range(i + 2, n):
-                if i == 0 and j == n - 1:
-                    continue  # adjacent through the closing edge
-                if _segments_cross(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n]):
-                    raise InputError(f"Polygon is self-intersecting: edges {i} and {j} cross")
+            k = int(np.flatnonzero(np.hypot(edges[:, 0], edges[:, 1]) == 0.0)[0])
+            raise InputError(f"Polygon has repeated consecutive vertices (zero-length edge {k})")
+        reason = _simplicity_error(v)
+        if reason is not None:
+            raise InputError(reason)
         x, y = v[:, 0], v[:, 1]
         if 0.5 * abs(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)) <= 1e-14 * np.ptp(v) ** 2:
             raise InputError("Polygon has zero area")
@@ -77,9 +126,12 @@ class Polygon(Shape):
     @classmethod
     def regular(cls, n_sides: int) -> Polygon:
         """Regular polygon with ``n_sides`` sides, a vertex on the body x axis."""
-        if int(n_sides) < 3:
-            raise InputError(f"regular polygon needs n_sides >= 3, got {n_sides!r}")
-        t = np.linspace(0.0, 2.0 * np.pi, int(n_sides), endpoint=False)
+        n = _whole(n_sides)
+        if n is None or not 3 <= n <= MAX_VERTICES:
+            raise InputError(
+                f"regular polygon needs an integer n_sides in [3, {MAX_VERTICES}], got {n_sides!r}"
+            )
+        t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
         return cls(np.column_stack([np.cos(t), np.sin(t)]))
 
     def __repr__(self) -> str:
@@ -117,8 +169,10 @@ class Polygon(Shape):
         extra = max(int(n) - len(v), 0)
         share = np.floor(extra * length / length.sum()).astype(int)
         share[np.argsort(-(extra * length / length.sum() - share))[: extra - share.sum()]] += 1
-        parts = [v[i] + np.outer(np.arange(k + 1) / (k + 1), d[i]) for i, k in enumerate(share)]
-        return np.vstack(parts)
+        per_edge = share + 1  # edge i: its start vertex and share[i] points after it
+        edge = np.repeat(np.arange(len(v)), per_edge)
+        step = np.arange(len(edge)) - np.repeat(np.cumsum(per_edge) - per_edge, per_edge)
+        return v[edge] + (step / per_edge[edge])[:, None] * d[edge]
 
     def radial(self, theta) -> np.ndarray:
         if not self._star:

@@ -12,7 +12,11 @@ exact for trigonometric polynomials.
 from __future__ import annotations
 
 import json
+import math
+import operator
+import re
 from importlib import resources
+from numbers import Real
 
 import numpy as np
 
@@ -20,6 +24,27 @@ from ..errors import InputError
 from .base import UNIT_AREA, Shape
 
 _N_QUAD = 8192  # periodic quadrature points; exact for degree < _N_QUAD / 4
+MAX_HARMONICS = _N_QUAD // 4 - 1  # 2047: the quadrature is exact below this degree
+_CHUNK = 1 << 24  # series evaluated in blocks of at most this many (point, harmonic) terms
+_TEMPLATE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
+
+
+def template_names() -> list[str]:
+    """Names of the shipped grain templates (``mldem/data/<name>.json``)."""
+    files = resources.files("mldem.data").iterdir()
+    return sorted(f.name[: -len(".json")] for f in files if f.name.endswith(".json"))
+
+
+def _integer(name: str, value, low: int, high: int | None = None) -> int:
+    """``value`` as an int in [low, high]; InputError naming ``name`` otherwise."""
+    try:
+        n = None if isinstance(value, bool) else operator.index(value)
+    except TypeError:
+        n = None
+    if n is None or n < low or (high is not None and n > high):
+        bounds = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise InputError(f"FourierShape {name} must be an integer {bounds}, got {value!r}")
+    return n
 
 
 class FourierShape(Shape):
@@ -33,7 +58,10 @@ class FourierShape(Shape):
     family = "fourier"
 
     def __init__(self, coeffs):
-        c = np.array(coeffs, dtype=float)
+        try:
+            c = np.array(coeffs, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("FourierShape coeffs must be a (K+1, 2) array of numbers") from None
         if c.ndim != 2 or c.shape[1] != 2 or c.shape[0] < 1:
             raise InputError(f"FourierShape coeffs must have shape (K+1, 2), got {c.shape}")
         if not np.all(np.isfinite(c)):
@@ -41,8 +69,8 @@ class FourierShape(Shape):
         c[0, 1] = 0.0
         self.coeffs = c
         self.n_harmonics = c.shape[0] - 1
-        if 4 * self.n_harmonics >= _N_QUAD:
-            raise InputError(f"FourierShape supports at most {_N_QUAD // 4 - 1} harmonics")
+        if self.n_harmonics > MAX_HARMONICS:
+            raise InputError(f"FourierShape supports at most {MAX_HARMONICS} harmonics")
         theta = np.linspace(0.0, 2.0 * np.pi, _N_QUAD, endpoint=False)
         r = self._series(theta)
         if np.min(r) <= 0.0:
@@ -99,11 +127,12 @@ class FourierShape(Shape):
             ("irregularity", irregularity),
             ("roughness", roughness),
         ):
-            if not np.isfinite(val) or not 0.0 <= val < 0.5:
+            ok = isinstance(val, Real) and not isinstance(val, bool)
+            if not ok or not math.isfinite(val) or not 0.0 <= val < 0.5:
                 raise InputError(f"FourierShape {name} must be in [0, 0.5), got {val!r}")
-        if int(n_harmonics) < 8:
-            raise InputError(f"FourierShape n_harmonics must be >= 8, got {n_harmonics!r}")
-        n = np.arange(int(n_harmonics) + 1)
+        n_harmonics = _integer("n_harmonics", n_harmonics, 8, MAX_HARMONICS)
+        seed = _integer("seed", seed, 0)
+        n = np.arange(n_harmonics + 1)
         amp = np.zeros(len(n))
         amp[2] = elongation
         amp[3] = irregularity
@@ -120,16 +149,27 @@ class FourierShape(Shape):
 
     @classmethod
     def template(cls, name: str) -> FourierShape:
-        """A shipped grain template by name (e.g. ``"grain-1"``)."""
+        """A shipped grain template by name (e.g. ``"grain-1"``; names only, no paths)."""
+        names = template_names()
+        if not isinstance(name, str) or not _TEMPLATE_NAME.fullmatch(name) or ".." in name:
+            raise InputError(
+                f"grain template must be a shipped template name (one of {names}), got {name!r}"
+            )
         try:
             text = resources.files("mldem.data").joinpath(f"{name}.json").read_text()
         except FileNotFoundError:
-            raise InputError(f"no shipped grain template named {name!r}") from None
+            raise InputError(
+                f"no shipped grain template named {name!r}; shipped: {names}"
+            ) from None
         return cls(np.asarray(json.loads(text)["coeffs"], dtype=float))
 
     # -- geometry -------------------------------------------------------------------
     def _series(self, theta, derivative: int = 0) -> np.ndarray:
         th = np.asarray(theta, dtype=float)
+        rows = max(_CHUNK // (self.n_harmonics + 1), 1)
+        if th.ndim == 1 and len(th) > rows:  # bound the (points, harmonics) temporaries
+            parts = [self._series(th[i : i + rows], derivative) for i in range(0, len(th), rows)]
+            return np.concatenate(parts)
         k = np.arange(self.n_harmonics + 1)
         kt = np.multiply.outer(th, k)
         a, b = self.coeffs[:, 0], self.coeffs[:, 1]

@@ -22,8 +22,18 @@ from pydantic import (
 
 from ..errors import InputError
 from ..shapes import Ellipse, FourierShape, Polygon, Shape
+from ..shapes.fourier import MAX_HARMONICS, template_names
+from ..shapes.polygon import MAX_VERTICES
 from .generators import ExplicitParticles, GeneratorBase, generator
-from .types import DeckModel, Real, Vec2
+from .types import (
+    MAX_DECK_PARTICLES,
+    MAX_RECORDS,
+    MAX_STEPS,
+    DeckModel,
+    Real,
+    Vec2,
+    short_repr,
+)
 
 # -- run, contact law, damping --------------------------------------------------------------------
 
@@ -42,6 +52,19 @@ class RunSpec(DeckModel):
         if dt is not None and v < dt:
             raise ValueError(f"must be >= dt ({dt!r} s), got {v!r}")
         return v
+
+    @model_validator(mode="after")
+    def _bounded_run(self):
+        if not self.duration / self.dt <= MAX_STEPS:
+            raise ValueError(
+                f"duration / dt = {self.duration / self.dt:.3g} steps; at most {MAX_STEPS:.0e}"
+            )
+        if not self.duration / self.record_every <= MAX_RECORDS:
+            raise ValueError(
+                f"duration / record_every = {self.duration / self.record_every:.3g} records; "
+                f"at most {MAX_RECORDS:.0e}"
+            )
+        return self
 
 
 class ContactSpec(DeckModel):
@@ -102,8 +125,18 @@ class FourierSpec(DeckModel):
     elongation: Real | None = None
     irregularity: Real | None = None
     roughness: Real | None = None
-    seed: int | None = None
-    n_harmonics: int = Field(32, ge=8)
+    seed: int | None = Field(None, ge=0)
+    n_harmonics: int = Field(32, ge=8, le=MAX_HARMONICS)
+    _shape: Shape | None = PrivateAttr(default=None)
+
+    @field_validator("template")
+    @classmethod
+    def _shipped_template(cls, v: str | None) -> str | None:
+        if v is not None and v not in template_names():
+            raise ValueError(
+                f"expected a shipped template name, one of {template_names()}, got {short_repr(v)}"
+            )
+        return v
 
     @model_validator(mode="after")
     def _template_or_morphology(self):
@@ -115,22 +148,39 @@ class FourierSpec(DeckModel):
                 "needs template (e.g. 'grain-1') or all of elongation, irregularity, "
                 f"roughness, seed; got {morph} for those four"
             )
+        if self.template is not None:
+            shape = FourierShape.template(self.template)
+        else:
+            try:
+                shape = FourierShape.from_morphology(
+                    self.elongation, self.irregularity, self.roughness, self.seed, self.n_harmonics
+                )
+            except InputError as exc:
+                raise ValueError(str(exc)) from None
+        self._shape = shape
         return self
 
     def build(self) -> Shape:
-        if self.template is not None:
-            return FourierShape.template(self.template)
-        return FourierShape.from_morphology(
-            self.elongation, self.irregularity, self.roughness, self.seed, self.n_harmonics
-        )
+        """The grain, built (and checked) once at validation."""
+        return self._shape
 
 
 class PolygonSpec(DeckModel):
     type: Literal["polygon"]
-    vertices: list[Vec2] = Field(min_length=3)
+    vertices: list[Vec2] = Field(min_length=3, max_length=MAX_VERTICES)
+    _shape: Shape | None = PrivateAttr(default=None)
+
+    @model_validator(mode="after")
+    def _simple(self):
+        try:
+            self._shape = Polygon(np.asarray(self.vertices, dtype=float))
+        except InputError as exc:
+            raise ValueError(str(exc)) from None
+        return self
 
     def build(self) -> Shape:
-        return Polygon(np.asarray(self.vertices, dtype=float))
+        """The polygon, built (and checked) once at validation."""
+        return self._shape
 
 
 ShapeSpec = Annotated[EllipseSpec | FourierSpec | PolygonSpec, Field(discriminator="type")]
@@ -256,6 +306,8 @@ def _loc_str(loc: tuple, raw: Any) -> str:
         if isinstance(part, int) and isinstance(node, list):
             out += f"[{part}]"
             node = node[part] if part < len(node) else None
+        elif isinstance(part, str) and isinstance(node, list | tuple | str | int | float):
+            continue  # tag of a union member (e.g. "float" in `Real | list[Real]`)
         elif isinstance(node, dict) and part in node:
             out += f".{part}" if out else str(part)
             node = node[part]
@@ -274,12 +326,12 @@ def _message(err: dict) -> str:
     if kind == "missing":
         return "required field is missing"
     if kind == "extra_forbidden":
-        return f"unknown field (value {inp!r})"
+        return f"unknown field (value {short_repr(inp)})"
     if kind == "union_tag_invalid":
         return f"expected one of {err['ctx']['expected_tags']}, got {err['ctx']['tag']!r}"
     if kind == "union_tag_not_found":
         return f"missing {err['ctx']['discriminator']} field"
-    return f"{err['msg'][0].lower()}{err['msg'][1:]}, got {inp!r}"
+    return f"{err['msg'][0].lower()}{err['msg'][1:]}, got {short_repr(inp)}"
 
 
 def _format(exc: ValidationError, raw: Any, prefix: str = "") -> str:
@@ -326,6 +378,8 @@ def _check_cross_fields(deck: Deck) -> None:
                     f"({deck.run.duration!r} s)"
                 )
     n = _count_known(deck)
+    if n is not None and n > MAX_DECK_PARTICLES:
+        raise InputError(f"particles: the deck defines {n} particles; at most {MAX_DECK_PARTICLES}")
     for i, tether in enumerate(deck.tethers):
         if n is not None and tether.particle >= n:
             raise InputError(
@@ -351,11 +405,22 @@ def load_deck(path: str | Path) -> Deck:
     """Read and validate a TOML deck file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        data = path.read_bytes()
     except OSError as exc:
         raise InputError(f"cannot read deck {str(path)!r}: {exc.strerror}") from None
     try:
+        text = data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")  # as read_text
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            f"deck {str(path)!r} is not UTF-8 text (byte {data[exc.start]:#04x} at offset "
+            f"{exc.start})"
+        ) from None
+    try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"deck {str(path)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"deck {str(path)!r} is not valid TOML: nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
         raise InputError(f"deck {str(path)!r} is not valid TOML: {exc}") from None
     return parse_deck(raw)

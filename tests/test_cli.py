@@ -158,7 +158,10 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path, monkeypatch):
     result, out = _run_small(tmp_path)
     assert result.exit_code == cli.EXIT_INTERRUPTED, result.output
     assert "checkpoint saved" in result.output and "Traceback" not in result.output
-    assert not (out / "record.h5").exists()
+    from mldem.engine.recorders import read_hdf5
+
+    # record.h5 is streamed: the frames up to the interrupt (t = 0, 0.005 s... none after 0)
+    assert read_hdf5(out / "record.h5").time.tolist() == [0.0]
     resolver = GeometricResolver(mldem.Ellipse(0.5))
     restored = Simulation.load_checkpoint(out / cli.CHECKPOINT_NAME, resolver)
     assert restored.step_count == interrupt_at
@@ -196,10 +199,11 @@ def test_interrupted_then_resumed_run_matches_the_uninterrupted_one(tmp_path, mo
     result = runner.invoke(cli.get_app(), [*args, "--resume", str(part / cli.CHECKPOINT_NAME)])
     assert result.exit_code == 0, result.output
     a, b = read_hdf5(full / "record.h5"), read_hdf5(part / "record.h5")
-    assert b.time[0] == pytest.approx(0.003) and b.time[-1] == pytest.approx(a.time[-1])
+    # the resumed run continues the same record.h5: the whole run, as uninterrupted
+    np.testing.assert_array_equal(b.time, a.time)
     assert np.nanmax(np.abs(a.walls[-1][1] - a.walls[0][1])) > 0.004  # the lid moved
-    np.testing.assert_array_equal(b.position[-1], a.position[-1])
-    np.testing.assert_array_equal(b.walls[-1], a.walls[-1])
+    np.testing.assert_array_equal(b.position, a.position)
+    np.testing.assert_array_equal(np.stack(b.walls), np.stack(a.walls))
     assert json.loads((part / "summary.json").read_text())["steps"] == 70
 
 

@@ -24,8 +24,9 @@ from .jsonenc import to_json_or_repr
 SUBCOMMAND_MODULES = ("mldem.ml.cli", "mldem.experiments.cli", "mldem.demo")
 
 EXIT_INPUT_ERROR = 2
-EXIT_INTERRUPTED = 130  # conventional status after SIGINT
+EXIT_INTERRUPTED = 130  # conventional status after SIGINT (SIGTERM too)
 CHECKPOINT_NAME = "checkpoint.npz"
+RECORD_NAME = "record.h5"
 
 
 class _MldemGroup(TyperGroup):
@@ -79,6 +80,44 @@ def _summary(sim, record, deck_path: Path, wall_s: float, steps: int, outputs: l
     }
 
 
+#: files whose presence in OUT means it holds a run
+RUN_OUTPUTS = ("summary.json", RECORD_NAME, CHECKPOINT_NAME)
+
+
+def _clear_outputs(out: Path) -> None:
+    """Remove what an earlier run wrote under ``out`` (--overwrite)."""
+    for name in (*RUN_OUTPUTS, "config.json", "deck.toml", RECORD_NAME + ".tmp"):
+        (out / name).unlink(missing_ok=True)
+    if (out / "vtk").is_dir():
+        shutil.rmtree(out / "vtk")
+
+
+def _open_record(spec, sim, deck: Path, out: Path, appending: bool, warn):
+    """The RecordWriter of this run (None without [output] hdf5) and whether the run's
+    first frame (the checkpoint's state, already in the record) is to be skipped."""
+    from .engine.recorders import RecordWriter
+
+    if not spec.output.hdf5:
+        return None, False
+    path = out / RECORD_NAME
+    if appending and path.is_file():
+        writer = RecordWriter.resume(path, until=sim.time + 0.5 * sim.dt)
+        every = round(spec.run.record_every / sim.dt)
+        expected = (sim.step_count // every) * every * sim.dt
+        if writer.last_time is None or writer.last_time < expected - 0.5 * sim.dt:
+            warn(
+                f"{path} ends at t = {writer.last_time} s, before the frame at "
+                f"t = {expected:.6g} s: the record has a gap there"
+            )
+        return writer, True
+    st = sim.state
+    writer = RecordWriter.open(
+        path, sim.config(), {"deck": deck.read_text()}, size=st.size,
+        shape_id=st.shape_id, density=st.density, shapes=sim.shapes, n_walls=len(sim.walls),
+    )  # fmt: skip
+    return writer, False
+
+
 @app.command()
 def run(
     deck: Annotated[Path, typer.Argument(help="TOML input deck")],
@@ -86,7 +125,11 @@ def run(
     duration: Annotated[float | None, typer.Option(help="override run.duration (s)")] = None,
     progress: Annotated[bool, typer.Option(help="show a progress bar")] = True,
     resume: Annotated[
-        Path | None, typer.Option(help="continue from this checkpoint of the same deck")
+        Path | None,
+        typer.Option(
+            help="continue from this checkpoint of the same deck (OUT/checkpoint.npz: "
+            "record.h5 is continued)"
+        ),
     ] = None,
     model: Annotated[
         str | None,
@@ -95,63 +138,112 @@ def run(
             "+exact-band suffixes), overriding the deck's [resolver]"
         ),
     ] = None,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="replace the outputs of a run already in OUT")
+    ] = False,
 ) -> None:
     """Run a deck; write record.h5, vtk/, summary.json, deck.toml and config.json under OUT.
 
-    The deck's [resolver] table chooses GeoDEM (type = "geo", the default) or NetDEM
-    (type = "net", model = "..."); --model overrides it."""
+    record.h5 is written frame by frame as the run goes; SIGINT or SIGTERM stops at a
+    step boundary with a checkpoint (exit 130). The deck's [resolver] table chooses
+    GeoDEM (type = "geo", the default) or NetDEM (type = "net", model = "...");
+    --model overrides it."""
     from .deck import build_simulation, load_deck, resume_simulation
-    from .engine.recorders import write_hdf5, write_vtk
+    from .deck.build import deck_signature
+    from .engine.recorders import read_hdf5, write_vtk
     from .errors import InputError
+
+    def warn(message: str) -> None:
+        typer.echo(f"warning: {message}", err=True)
 
     spec = load_deck(deck)
     if model is not None:
         spec = spec.with_model(model)
     if duration is not None and not duration > 0:
         raise InputError(f"--duration must be > 0 s, got {duration!r}")
+    every = spec.output.checkpoint_every
+    if 0.0 < every < spec.run.dt:
+        raise InputError(f"output.checkpoint_every must be 0 or >= run.dt, got {every!r}")
+    checkpoint = out / CHECKPOINT_NAME
+    appending = resume is not None and resume.resolve() == checkpoint.resolve()
+    held = [name for name in RUN_OUTPUTS if (out / name).exists()]
+    if held and not (overwrite or appending):
+        raise InputError(
+            f"{str(out)!r} already holds a run ({', '.join(held)}); pass --overwrite to "
+            f"replace it or --resume {checkpoint} to continue it"
+        )
+    signature = deck_signature(spec)
     # the simulation (resolver and model included) first: a bad deck or model touches no file
     if resume is not None:
-        sim, run_kwargs = resume_simulation(spec, resume)
+        sim, run_kwargs = resume_simulation(spec, resume, warn=warn)
     else:
         sim, run_kwargs = build_simulation(spec)
+    sim._check_dt()  # the run's first check (dt against the critical time step), here
     out.mkdir(parents=True, exist_ok=True)
+    if overwrite and not appending:
+        _clear_outputs(out)
     if deck.resolve() != (out / "deck.toml").resolve():
         shutil.copyfile(deck, out / "deck.toml")
     if duration is not None:
         run_kwargs["duration"] = duration
     _write_json(out / "config.json", sim.config())
-
-    checkpoint = out / CHECKPOINT_NAME
-    if resume is None or resume.resolve() != checkpoint.resolve():
+    if not appending:
         checkpoint.unlink(missing_ok=True)  # a stale one must not pass for this run's
+    writer, skip_first = _open_record(spec, sim, deck, out, appending, warn)
+
+    def on_frame(frame) -> None:
+        nonlocal skip_first
+        if skip_first:  # the checkpoint's state: the record's last frame already
+            skip_first = False
+            return
+        st = sim.state
+        writer.append(frame, st.size, st.shape_id, st.density, sim.shapes)
+
     steps_before = sim.step_count
     start = time.perf_counter()
     try:
-        # the engine stops at a step boundary on Ctrl-C and writes the checkpoint
-        record = sim.run(**run_kwargs, progress=progress, checkpoint_path=checkpoint)
-    except KeyboardInterrupt:
+        # the engine stops at a step boundary on SIGINT / SIGTERM and writes the checkpoint
+        record = sim.run(
+            **run_kwargs, progress=progress, checkpoint_path=checkpoint,
+            on_frame=None if writer is None else on_frame, checkpoint_every=every or None,
+            checkpoint_meta={"deck_signature": signature},
+        )  # fmt: skip
+    except KeyboardInterrupt as exc:
+        if writer is not None:
+            writer.close()
         if not checkpoint.exists():
-            sim.save_checkpoint(checkpoint)
+            sim.save_checkpoint(checkpoint, meta_extra={"deck_signature": signature})
+        name = exc.args[0] if exc.args else "SIGINT"
         typer.echo(
-            f"interrupted at t = {sim.time:.6g} s; checkpoint saved to {checkpoint}", err=True
+            f"interrupted ({name}) at t = {sim.time:.6g} s; checkpoint saved to {checkpoint}",
+            err=True,
         )
         raise typer.Exit(EXIT_INTERRUPTED) from None
+    except BaseException:
+        if writer is not None:
+            writer.close()
+        raise
     wall_s = time.perf_counter() - start
 
     outputs = ["deck.toml", "config.json"]
-    if spec.output.hdf5:
-        write_hdf5(record, out / "record.h5", attrs={"deck": deck.read_text()})
-        outputs.append("record.h5")
+    if writer is not None:
+        writer.close(config=record.config)
+        outputs.append(RECORD_NAME)
     if spec.output.vtk_every > 0:
-        frames = range(0, len(record.time), spec.output.vtk_every)
-        write_vtk(record, out / "vtk", frames=frames)
+        source = read_hdf5(out / RECORD_NAME) if appending and writer is not None else record
+        frames = range(0, len(source.time), spec.output.vtk_every)
+        write_vtk(source, out / "vtk", frames=frames)
         outputs.append("vtk/")
     if spec.output.checkpoint:
-        sim.save_checkpoint(checkpoint)
+        sim.save_checkpoint(checkpoint, meta_extra={"deck_signature": signature})
         outputs.append(CHECKPOINT_NAME)
+    else:
+        checkpoint.unlink(missing_ok=True)  # a periodic one: not an output of this deck
     outputs.append("summary.json")
     steps = sim.step_count - steps_before
     summary = _summary(sim, record, deck, wall_s, steps, outputs)
+    if writer is not None:
+        summary["records"] = writer.frames  # the whole record.h5, resumed parts included
     summary["resumed_from"] = None if resume is None else str(resume)
     _write_json(out / "summary.json", summary)
     typer.echo(f"wrote {', '.join(outputs)} under {out}")

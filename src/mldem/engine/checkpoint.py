@@ -46,3 +46,13 @@ def read(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
             raise InputError(f"checkpoint format must be {FORMAT!r}, got {meta.get('format')!r}")
         arrays = {k: data[k] for k in data.files if k != "meta"}
     return meta, arrays
+
+
+def read_meta(path: Path) -> dict:
+    """The metadata of a checkpoint file only (engine entries and ``meta_extra``)."""
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"checkpoint {str(path)!r} cannot be read: {exc}") from None
+    with data:
+        return json.loads(str(data["meta"]))

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..jsonenc import to_json_or_repr
+from .record import ENERGY_KEYS
 
 FORMAT_NAME = "mldem-record"
 FORMAT_VERSION = 1
@@ -56,6 +57,14 @@ CONTACT_UNITS = {
     "shear_force": "N/m",
 }
 ENERGY_UNITS = "J/m"
+#: trailing shape of each contact dataset's rows
+CONTACT_WIDTHS = {
+    "pairs": (2,),
+    "point": (2,),
+    "normal": (2,),
+    "normal_force": (),
+    "shear_force": (),
+}
 
 
 def _dataset(group: h5py.Group, name: str, data, units: str) -> h5py.Dataset:
@@ -108,13 +117,7 @@ def write_hdf5(record, path: str | Path, attrs: dict[str, str] | None = None) ->
         if len(snaps) != n_frames:
             raise InputError(f"record.contacts has {len(snaps)} frames, record.time has {n_frames}")
         _dataset(contacts, "offsets", _ragged_offsets(len(s.pairs) for s in snaps), "1")
-        widths = {
-            "pairs": (2,),
-            "point": (2,),
-            "normal": (2,),
-            "normal_force": (),
-            "shear_force": (),
-        }
+        widths = CONTACT_WIDTHS
         for name, units in CONTACT_UNITS.items():
             dtype = np.int64 if name == "pairs" else float
             parts = [
@@ -141,7 +144,7 @@ def _read_fields(path: str | Path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"record file {str(path)!r} does not exist")
-    with h5py.File(path, "r") as f:
+    with _open_for_reading(path) as f:
         if f.attrs.get("format") != FORMAT_NAME:
             raise InputError(f"{str(path)!r} is not an mldem record (format attribute missing)")
         version = int(f.attrs["format_version"])
@@ -150,32 +153,325 @@ def _read_fields(path: str | Path) -> dict:
                 f"{str(path)!r} has record format_version {version}; this mldem reads <= "
                 f"{FORMAT_VERSION}"
             )
-        fields = {"time": f["time"][()]}
+        t = _frame_count(f)  # a streamed record cut off by a kill: its complete frames
+        fields = {"time": f["time"][:t]}
         for name in PARTICLE_UNITS:
-            fields[name] = f["particles"][name][()]
+            ds = f["particles"][name]
+            fields[name] = ds[:t] if name in PARTICLE_SERIES else ds[()]
         descriptors = json.loads(f["shapes"].attrs["descriptors"])
         fields["shapes"] = [shape_from_descriptor(d) for d in descriptors]
-        fields["energy"] = {name: ds[()] for name, ds in f["energy"].items()}
+        fields["energy"] = {name: ds[:t] for name, ds in f["energy"].items()}
         c = f["contacts"]
-        off = c["offsets"][()]
-        arrays = {name: c[name][()] for name in CONTACT_UNITS}
+        off = c["offsets"][: t + 1]
+        arrays = {name: c[name][: off[-1]] for name in CONTACT_UNITS}
         fields["contacts"] = [
-            ContactSnapshot(**{name: arr[off[t] : off[t + 1]] for name, arr in arrays.items()})
-            for t in range(len(off) - 1)
+            ContactSnapshot(**{name: arr[off[i] : off[i + 1]] for name, arr in arrays.items()})
+            for i in range(t)
         ]
         w = f["walls"]
-        woff, segs = w["offsets"][()], w["segments"][()]
-        fields["walls"] = [segs[woff[t] : woff[t + 1]] for t in range(len(woff) - 1)]
-        fields["wall_force"] = w["force"][()] if "force" in w else None
+        woff = w["offsets"][: t + 1]
+        segs = w["segments"][: woff[-1]]
+        fields["walls"] = [segs[woff[i] : woff[i + 1]] for i in range(t)]
+        fields["wall_force"] = w["force"][:t] if "force" in w else None
         fields["config"] = json.loads(f.attrs["config"])
     return fields
 
 
 def read_hdf5(path: str | Path):
-    """Read a record written by :func:`write_hdf5` back into an engine Record."""
+    """Read a record written by :func:`write_hdf5` or :class:`RecordWriter` back into an
+    engine Record; of a streamed record cut off by a kill, the frames flushed before it."""
     from .record import Record
 
     return Record(**_read_fields(path))
+
+
+# -- streaming -------------------------------------------------------------------------------
+
+#: rows per chunk of the growing 1D series and ragged arrays (frames or contact rows)
+SERIES_CHUNK = 1024
+#: per-frame particle series [T,N,...] (the other particle datasets are [N])
+PARTICLE_SERIES = ("position", "angle", "velocity", "omega")
+
+
+def _open_for_reading(path: Path) -> h5py.File:
+    """Open a record read-only; a file a live or killed streaming writer holds in SWMR
+    mode (consistency flags set) is opened as an SWMR reader."""
+    try:
+        return h5py.File(path, "r")
+    except OSError:
+        return h5py.File(path, "r", swmr=True)
+
+
+def _frame_count(f: h5py.File) -> int:
+    """Complete frames in a record: a file cut off by a kill may have some per-frame
+    datasets one frame longer than others (``time`` is appended last)."""
+    lengths = [len(f["time"]), len(f["contacts/offsets"]) - 1, len(f["walls/offsets"]) - 1]
+    lengths += [len(f["particles"][k]) for k in PARTICLE_SERIES]
+    lengths += [len(ds) for ds in f["energy"].values()]
+    if "force" in f["walls"]:
+        lengths.append(len(f["walls/force"]))
+    return max(min(lengths), 0)
+
+
+def _growing(group, name: str, data: np.ndarray, units: str, chunk_rows: int) -> h5py.Dataset:
+    """A chunked, gzip-compressed dataset resizable along every axis but the last."""
+    maxshape = (None,) * data.ndim
+    chunks = (chunk_rows,) + tuple(max(s, 1) for s in data.shape[1:])
+    kwargs = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+    fill = {"fillvalue": np.nan} if data.dtype.kind == "f" else {}
+    ds = group.create_dataset(
+        name, data=data, maxshape=maxshape, chunks=chunks, dtype=data.dtype, **kwargs, **fill
+    )
+    ds.attrs["units"] = units
+    return ds
+
+
+class RecordWriter:
+    """Streams the frames of a run into an HDF5 record (the layout of :func:`write_hdf5`).
+
+    ``open`` creates the file and switches it to HDF5's SWMR mode (single writer,
+    multiple readers: the file stays consistent at every moment, so a process killed
+    mid-write leaves a readable record); ``append`` adds one
+    :class:`~mldem.engine.record.Frame` and flushes it; ``close`` writes the final
+    config. ``resume`` reopens a record to continue a run from a checkpoint.
+    """
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.frames = 0  # frames in the file
+        self.last_time: float | None = None  # time of its last frame (s)
+        self._f: h5py.File | None = None
+        self._n = 0
+        self._n_shapes = 0
+
+    # -- creating and reopening
+    @classmethod
+    def open(
+        cls,
+        path: str | Path,
+        config: dict,
+        attrs: dict[str, str] | None = None,
+        *,
+        size,
+        shape_id,
+        density,
+        shapes,
+        n_walls: int,
+    ) -> RecordWriter:
+        """Create a new record at ``path`` for N particles (size (N,) m, shape_id,
+        density kg/m^3), their ``shapes`` and ``n_walls`` walls; no frames yet."""
+        n = len(size)
+        initial = {
+            "time": np.zeros(0),
+            "particles": {
+                "position": np.zeros((0, n, 2)),
+                "angle": np.zeros((0, n)),
+                "velocity": np.zeros((0, n, 2)),
+                "omega": np.zeros((0, n)),
+                "size": np.asarray(size, dtype=float),
+                "shape_id": np.asarray(shape_id, dtype=np.int64),
+                "density": np.asarray(density, dtype=float),
+            },
+            "energy": {k: np.zeros(0) for k in ENERGY_KEYS},
+            "contacts": {
+                "offsets": np.zeros(1, dtype=np.int64),
+                **{
+                    k: np.zeros((0,) + w, dtype=np.int64 if k == "pairs" else float)
+                    for k, w in CONTACT_WIDTHS.items()
+                },
+            },
+            "walls": {
+                "offsets": np.zeros(1, dtype=np.int64),
+                "segments": np.zeros((0, 2, 2)),
+                "force": np.zeros((0, int(n_walls), 2)),
+            },
+        }
+        from .._version import __version__
+
+        root = {
+            "format": FORMAT_NAME,
+            "format_version": FORMAT_VERSION,
+            "mldem_version": __version__,
+            "config": json.dumps(config or {}, default=to_json_or_repr, sort_keys=True),
+        }
+        for key, value in (attrs or {}).items():
+            if key in root:
+                raise InputError(f"RecordWriter attrs: {key!r} is a reserved attribute name")
+            root[key] = str(value)
+        descriptors = json.dumps([s.descriptor() for s in shapes])
+        writer = cls(Path(path))
+        writer._create(root, descriptors, initial)
+        return writer
+
+    @classmethod
+    def resume(cls, path: str | Path, until: float) -> RecordWriter:
+        """Reopen the record at ``path`` to continue it after time ``until`` (s): frames
+        after it (written by a killed run after its last checkpoint) are dropped, the
+        file rewritten atomically (temporary file renamed into place) and reopened."""
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"record file {str(path)!r} does not exist")
+        with _open_for_reading(path) as f:
+            if f.attrs.get("format") != FORMAT_NAME:
+                raise InputError(f"{str(path)!r} is not an mldem record (format attribute missing)")
+            n_frames = _frame_count(f)
+            time = f["time"][:n_frames]
+            keep = int(np.searchsorted(time, until, side="right"))
+            root = {k: f.attrs[k] for k in f.attrs}
+            descriptors = f["shapes"].attrs["descriptors"]
+            p = f["particles"]
+            c_off = f["contacts/offsets"][: keep + 1]
+            w_off = f["walls/offsets"][: keep + 1]
+            initial = {
+                "time": time[:keep],
+                "particles": {
+                    k: (p[k][:keep] if k in PARTICLE_SERIES else p[k][()]) for k in PARTICLE_UNITS
+                },
+                "energy": {k: ds[:keep] for k, ds in f["energy"].items()},
+                "contacts": {
+                    "offsets": c_off,
+                    **{k: f["contacts"][k][: c_off[-1]] for k in CONTACT_UNITS},
+                },
+                "walls": {"offsets": w_off, "segments": f["walls/segments"][: w_off[-1]]},
+            }
+            if "force" in f["walls"]:
+                initial["walls"]["force"] = f["walls/force"][:keep]
+        writer = cls(path)
+        writer._create(root, descriptors, initial)
+        writer.frames = keep
+        writer.last_time = float(time[keep - 1]) if keep else None
+        return writer
+
+    def _create(self, root: dict, descriptors: str, initial: dict) -> None:
+        """Write a complete file from ``initial`` arrays next to ``path``, rename it into
+        place and reopen it as the SWMR writer."""
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with h5py.File(tmp, "w", libver="latest") as f:
+            for key, value in root.items():
+                f.attrs[key] = value
+            _growing(f, "time", np.asarray(initial["time"], dtype=float), "s", SERIES_CHUNK)
+            particles = f.create_group("particles")
+            for name, units in PARTICLE_UNITS.items():
+                data = np.asarray(initial["particles"][name])
+                rows = 1 if data.ndim > 1 else SERIES_CHUNK
+                _growing(particles, name, data, units, rows)
+            f.create_group("shapes").attrs["descriptors"] = descriptors
+            energy = f.create_group("energy")
+            for name, values in initial["energy"].items():
+                _growing(energy, name, np.asarray(values, dtype=float), ENERGY_UNITS, SERIES_CHUNK)
+            contacts = f.create_group("contacts")
+            for name, data in initial["contacts"].items():
+                _growing(contacts, name, data, CONTACT_UNITS.get(name, "1"), SERIES_CHUNK)
+            walls = f.create_group("walls")
+            _growing(walls, "offsets", initial["walls"]["offsets"], "1", SERIES_CHUNK)
+            _growing(walls, "segments", initial["walls"]["segments"], "m", SERIES_CHUNK)
+            if "force" in initial["walls"]:
+                _growing(walls, "force", initial["walls"]["force"], "N/m", 1)
+        tmp.replace(self.path)
+        self._reopen()
+
+    def _reopen(self) -> None:
+        f = self._f = h5py.File(self.path, "r+", libver="latest")
+        f.swmr_mode = True
+        self._n = f["particles/size"].shape[0]
+        self._n_shapes = len(json.loads(f["shapes"].attrs["descriptors"]))
+        # dataset handles and lengths, looked up once (h5py lookups cost more than writes)
+        names = ["time", *(f"particles/{k}" for k in PARTICLE_SERIES)]
+        names += [f"energy/{k}" for k in f["energy"]]
+        names += [f"contacts/{k}" for k in ("offsets", *CONTACT_WIDTHS)]
+        names += [f"walls/{k}" for k in ("offsets", "segments", "force") if k in f["walls"]]
+        self._ds = {name: f[name] for name in names}
+        self._len = {name: ds.shape[0] for name, ds in self._ds.items()}
+        self._k0 = int(self._ds["contacts/offsets"][-1])
+        self._s0 = int(self._ds["walls/offsets"][-1])
+
+    def _append(self, name: str, rows: np.ndarray) -> None:
+        """Append ``rows`` to dataset ``name`` along axis 0 (rows narrower than the
+        dataset along axis 1 leave its NaN fill value)."""
+        ds, n = self._ds[name], self._len[name]
+        ds.resize(n + len(rows), axis=0)
+        if len(rows):
+            if ds.ndim > 1 and rows.shape[1] < ds.shape[1]:
+                ds[n:, : rows.shape[1]] = rows
+            else:
+                ds[n:] = rows
+        self._len[name] = n + len(rows)
+
+    def _set_attrs(self, root: dict | None = None, descriptors: str | None = None) -> None:
+        """Change attributes (not allowed in SWMR mode): close, edit, reopen."""
+        self._f.close()
+        with h5py.File(self.path, "r+", libver="latest") as f:
+            for key, value in (root or {}).items():
+                f.attrs[key] = value
+            if descriptors is not None:
+                f["shapes"].attrs["descriptors"] = descriptors
+        self._reopen()
+
+    # -- frames
+    def append(self, frame, size=None, shape_id=None, density=None, shapes=None) -> None:
+        """Append one Frame and flush. When the run added particles (or shapes) since
+        the last frame, pass the particle arrays size, shape_id, density (N,) and shapes."""
+        f = self._f
+        if f is None:
+            raise InputError(f"record {str(self.path)!r} is closed")
+        n = len(frame.position)
+        if n > self._n:
+            if size is None or shape_id is None or density is None:
+                raise InputError(
+                    f"frame has {n} particles, the record {self._n}: append needs the new "
+                    "size, shape_id and density arrays"
+                )
+            for name, values in (("size", size), ("shape_id", shape_id), ("density", density)):
+                ds = f["particles"][name]
+                ds.resize(n, axis=0)
+                ds[:] = np.asarray(values)[:n]
+            for name in PARTICLE_SERIES:
+                self._ds[f"particles/{name}"].resize(n, axis=1)
+            self._n = n
+        if shapes is not None and len(shapes) > self._n_shapes:
+            self._set_attrs(descriptors=json.dumps([s.descriptor() for s in shapes]))
+            f = self._f
+        snap = frame.contacts
+        for name, width in CONTACT_WIDTHS.items():
+            dtype = np.int64 if name == "pairs" else float
+            rows = np.asarray(getattr(snap, name), dtype=dtype).reshape((-1,) + width)
+            self._append(f"contacts/{name}", rows)
+        self._k0 += len(snap)
+        self._append("contacts/offsets", np.array([self._k0], dtype=np.int64))
+        segs = np.asarray(frame.walls, dtype=float).reshape(-1, 2, 2)
+        self._append("walls/segments", segs)
+        self._s0 += len(segs)
+        self._append("walls/offsets", np.array([self._s0], dtype=np.int64))
+        if "walls/force" in self._ds:
+            wf = np.asarray(frame.wall_force, dtype=float).reshape(1, -1, 2)
+            self._append("walls/force", wf)
+        for name in self._ds:
+            if name.startswith("energy/"):
+                self._append(name, np.array([frame.energy[name[7:]]], dtype=float))
+        for name in PARTICLE_SERIES:
+            self._append(f"particles/{name}", np.asarray(getattr(frame, name), dtype=float)[None])
+        self._append("time", np.array([frame.time], dtype=float))  # last: the frame is complete
+        f.flush()
+        self.frames += 1
+        self.last_time = float(frame.time)
+
+    def close(self, config: dict | None = None) -> None:
+        """Flush and close; ``config`` (the run's final Simulation.config()) replaces the
+        one given at open."""
+        if self._f is None:
+            return
+        self._f.flush()
+        if config is not None:
+            self._set_attrs({"config": json.dumps(config, default=to_json_or_repr, sort_keys=True)})
+        self._f.close()
+        self._f = None
+
+    def __enter__(self) -> RecordWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 # -- VTK -------------------------------------------------------------------------------------

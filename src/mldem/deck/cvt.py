@@ -32,8 +32,8 @@ from ..errors import InputError
 from ..geometry import GeometricResolver
 from ..placement import OverlapReport, box_walls, cvt_positions, resolve_initial_overlaps
 from ..shapes import Shape
-from .generators import GeneratorBase, Placement, register_generator
-from .types import Box, Range, Real
+from .generators import GeneratorBase, Placement, check_count, register_generator
+from .types import MAX_CVT_PARTICLES, Box, Range, Real
 
 log = logging.getLogger("mldem")
 
@@ -45,15 +45,15 @@ class CVTParticles(GeneratorBase):
 
     generator: str = "cvt"
     box: Box = Field(description="[xmin, ymin, xmax, ymax], m")
-    count: int = Field(gt=0)
+    count: int = Field(gt=0, le=MAX_CVT_PARTICLES)
     size: Range = Field(description="equivalent diameter or [min, max] (uniform), m")
     angle: Range = (0.0, math.pi)
     seed: int | None = Field(None, ge=0, description="default: derived from run.seed")
-    iterations: int = Field(100, ge=0, description="Lloyd iterations at most")
+    iterations: int = Field(100, ge=0, le=100_000, description="Lloyd iterations at most")
     tol: Real = Field(1e-4, gt=0, description="Lloyd stop: max shift / mean spacing")
     walls: bool = Field(True, description="treat the box edges as walls for overlaps")
-    tries: int = Field(8, ge=1, description="rotations tried per redraw")
-    max_rounds: int = Field(200, ge=1, description="overlap-removal rounds at most")
+    tries: int = Field(8, ge=1, le=64, description="rotations tried per redraw (count x tries)")
+    max_rounds: int = Field(200, ge=1, le=100_000, description="overlap-removal rounds at most")
 
     @model_validator(mode="after")
     def _check(self):
@@ -70,6 +70,7 @@ def place_cvt(
     spec: CVTParticles, shape: Shape, rng: np.random.Generator
 ) -> tuple[Placement, OverlapReport]:
     """CVT placement of ``spec`` and the report of the overlaps removed."""
+    check_count(spec.count, MAX_CVT_PARTICLES)
     positions = cvt_positions(spec.count, spec.box, rng, spec.iterations, spec.tol)
     sizes = rng.uniform(spec.size[0], spec.size[1], spec.count)
     angles = rng.uniform(spec.angle[0], spec.angle[1], spec.count)

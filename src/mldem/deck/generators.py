@@ -16,7 +16,9 @@ from pydantic import Field, model_validator
 
 from ..errors import InputError
 from ..shapes import Shape
-from .types import Box, DeckModel, Range, Real, Vec2
+from .types import MAX_BLOCK_PARTICLES, Box, DeckModel, Range, Real, Vec2, short_repr
+
+MAX_ATTEMPTS = 1_000_000  # random placement: tries per particle at most
 
 
 class Placement(NamedTuple):
@@ -39,7 +41,7 @@ class GeneratorBase(DeckModel):
 
 class ExplicitParticles(GeneratorBase):
     generator: Literal["explicit"] = "explicit"
-    positions: list[Vec2] = Field(min_length=1)
+    positions: list[Vec2] = Field(min_length=1, max_length=MAX_BLOCK_PARTICLES)
     sizes: Real | list[Real]
     angles: Real | list[Real] = 0.0
     velocities: list[Vec2] | None = None
@@ -54,7 +56,7 @@ class ExplicitParticles(GeneratorBase):
                 raise ValueError(f"{name} has {len(v)} entries, positions has {n}")
         sizes = self.sizes if isinstance(self.sizes, list) else [self.sizes]
         if any(s <= 0 for s in sizes):
-            raise ValueError(f"sizes must be > 0, got {self.sizes!r}")
+            raise ValueError(f"sizes must be > 0, got {short_repr(self.sizes)}")
         return self
 
 
@@ -71,7 +73,7 @@ def _place_explicit(spec: ExplicitParticles, shape: Shape, rng: np.random.Genera
 
 class _BoxParticles(GeneratorBase):
     box: Box = Field(description="[xmin, ymin, xmax, ymax], m")
-    count: int = Field(gt=0)
+    count: int = Field(gt=0, le=MAX_BLOCK_PARTICLES)
     size: Range = Field(description="equivalent diameter or [min, max] (uniform), m")
     angle: Range = (0.0, 2 * math.pi)
     seed: int | None = Field(None, ge=0, description="default: derived from run.seed")
@@ -90,10 +92,23 @@ class GridParticles(_BoxParticles):
     gap: Real = Field(0.05, ge=0, description="extra spacing, fraction of the bounding diameter")
 
 
+def check_count(count: int, limit: int = MAX_BLOCK_PARTICLES) -> None:
+    """InputError at ``count`` unless 0 < count <= limit: a generator calls it before
+    allocating its arrays (models built without validation included)."""
+    if not isinstance(count, int) or isinstance(count, bool) or not 0 < count <= limit:
+        raise InputError(f"count: expected an integer in [1, {limit}], got {short_repr(count)}")
+
+
 def _place_grid(spec: GridParticles, shape: Shape, rng: np.random.Generator) -> Placement:
+    check_count(spec.count)
     xmin, ymin, xmax, ymax = spec.box
     pitch = 2.0 * shape.bounding_radius * spec.size[1] * (1.0 + spec.gap)
-    cols, rows = int((xmax - xmin) // pitch), int((ymax - ymin) // pitch)
+    if not 0.0 < pitch < math.inf:
+        raise InputError(f"size: grid pitch {pitch!r} m from size {list(spec.size)} is unusable")
+    # cells per row and rows, capped at count (the same positions; no huge or infinite ints)
+    cols, rows = (
+        int(min((hi - lo) // pitch, spec.count)) for lo, hi in ((xmin, xmax), (ymin, ymax))
+    )
     if cols * rows < spec.count:
         raise InputError(
             f"count: {spec.count} particles at grid pitch {pitch:.4g} m need more room; box "
@@ -110,10 +125,13 @@ class RandomParticles(_BoxParticles):
     """Random sequential placement, largest first; bounding circles never overlap."""
 
     generator: Literal["random"] = "random"
-    attempts: int = Field(2000, gt=0, description="tries per particle before giving up")
+    attempts: int = Field(
+        2000, gt=0, le=MAX_ATTEMPTS, description="tries per particle before giving up"
+    )
 
 
 def _place_random(spec: RandomParticles, shape: Shape, rng: np.random.Generator) -> Placement:
+    check_count(spec.count)
     xmin, ymin, xmax, ymax = spec.box
     sizes = np.sort(rng.uniform(spec.size[0], spec.size[1], spec.count))[::-1].copy()
     radii = shape.bounding_radius * sizes
@@ -160,6 +178,8 @@ register_generator("random", RandomParticles, _place_random)
 
 def generator(name: Any, loc: str) -> Generator:
     """The registered generator ``name``; InputError at ``loc`` naming the known ones."""
-    if name in GENERATORS:
+    if isinstance(name, str) and name in GENERATORS:
         return GENERATORS[name]
-    raise InputError(f"{loc}.generator: expected one of {sorted(GENERATORS)}, got {name!r}")
+    raise InputError(
+        f"{loc}.generator: expected one of {sorted(GENERATORS)}, got {short_repr(name)}"
+    )

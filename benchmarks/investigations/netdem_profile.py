@@ -61,16 +61,14 @@ def profile(name: str, repeats: int) -> dict:
     code = np.empty(n, dtype=np.int8)
     out = np.empty((n, FEATURE_WIDTH))
 
-    settings = model.pp_nets
+    frame, in_scaler, rules, status, regress, *_ = model.pp_nets  # _block_kernels.PairNets
 
     def prepare():
-        _net_kernels.pp_prepare(
-            s1, p1, s2, p2, settings.frame, settings.in_scaler, settings.rules, x, code
-        )
+        _net_kernels.pp_prepare(s1, p1, s2, p2, frame, in_scaler, rules, x, code)
 
     prepare()
     evaluate = np.flatnonzero(code == _net_kernels.EVALUATE)
-    args = (settings.status, settings.regress)
+    args = (status, regress)
     rows, *_ = _nets(x, code.copy(), *args, out)  # _nets rewrites the EVALUATE codes
     times = {
         "prepare": _best(prepare, repeats),

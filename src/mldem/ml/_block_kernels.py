@@ -13,11 +13,16 @@ while after each call, and a second pool of NetDEM threads competed with them
 (200000 grain-1 pairs, 2 threads, right after a GeoDEM call: 190 ns per pair
 with a Python thread pool, 133 ns without the GeoDEM call before it).
 
-A model's nets and settings travel as NamedTuples: :class:`NetStack` (the
-arrays of ``forward_rows``), :class:`PairNets` / :class:`WallNets` (everything
-of one kind: frame, scalers, rules, stacks; the entry points take their fields,
-see ``pp_blocks``) and :class:`Refinement`; cases as the tuple (s1, p1, s2, p2)
-of records.py arrays, or (s, p, wall). A call
+A model's nets and settings travel in groups laid out by NamedTuples:
+:class:`NetStack` (the arrays of ``forward_rows``), :class:`PairNets` /
+:class:`WallNets` (everything of one kind: frame, scalers, rules, stacks; the
+entry points take their fields, see ``pp_blocks``) and :class:`Refinement`;
+cases as the tuple (s1, p1, s2, p2) of records.py arrays, or (s, p, wall). The
+kernels unpack the groups by position, and the callers pass them as plain
+tuples (:func:`plain`): numba's dispatcher types a NamedTuple argument in
+Python, about 1.2 us per NamedTuple per call (numba 0.68), which made a NetDEM
+call of 64 pairs 8-10 us (30 %) slower with the seven groups as NamedTuples
+(26-28 us per call before, 34-37 us); plain tuples are typed in C. A call
 returns its totals (cases evaluated, rows refined, refined rows that needed
 the exact kernel, fallback cases) and its FALLBACK rows, which it leaves zero
 for the caller. Everything a call needs is allocated here, so that a small
@@ -81,6 +86,11 @@ class Refinement(NamedTuple):
     shape2: np.ndarray
 
 
+def plain(group: tuple) -> tuple:
+    """A NamedTuple group as the plain tuple the kernels take, nested groups too."""
+    return tuple(plain(v) if isinstance(v, tuple) else v for v in group)
+
+
 @numba.njit(cache=True, nogil=True)
 def _nets(x, code, status, regress, out):
     """Zero ``out``, classify the EVALUATE rows (codes become TOUCHING or CLASSIFIED_APART)
@@ -90,12 +100,14 @@ def _nets(x, code, status, regress, out):
     n_by_rule = np.count_nonzero(code == nk.TOUCHING)
     evaluate = np.flatnonzero(code == nk.EVALUATE)
     z = np.empty((len(evaluate), 2), dtype=x.dtype)
-    forward_rows(x, evaluate, status.W, status.b, status.widths, status.columns, z)
+    W, b, widths, columns = status
+    forward_rows(x, evaluate, W, b, widths, columns, z)
     for j in range(len(evaluate)):
         code[evaluate[j]] = nk.TOUCHING if z[j, 1] > z[j, 0] else CLASSIFIED_APART
     rows = np.flatnonzero(code == nk.TOUCHING)
-    y = np.empty((len(rows), len(regress.columns)), dtype=x.dtype)
-    forward_rows(x, rows, regress.W, regress.b, regress.widths, regress.columns, y)
+    y = np.empty((len(rows), len(regress[3])), dtype=x.dtype)
+    W, b, widths, columns = regress
+    forward_rows(x, rows, W, b, widths, columns, y)
     return rows, y, len(evaluate) + n_by_rule
 
 
@@ -106,15 +118,16 @@ def _pp_block(lo, hi, pairs, nets, refinement, x, code, out):
     s1, p1, s2, p2 = pairs
     a1, b1, a2, b2 = s1[lo:hi], p1[lo:hi], s2[lo:hi], p2[lo:hi]
     xb, cb, ob = x[lo:hi], code[lo:hi], out[lo:hi]
-    nk.pp_prepare(a1, b1, a2, b2, nets.frame, nets.in_scaler, nets.rules, xb, cb)
-    rows, y, evaluated = _nets(xb, cb, nets.status, nets.regress, ob)
-    nk.pp_finish(a1, b1, a2, b2, rows, y, nets.out_scaler, nets.chord_rule, ob)
+    frame, in_scaler, rules, status, regress, out_scaler, chord_rule = nets
+    refine, exact_band, shape1, shape2 = refinement
+    nk.pp_prepare(a1, b1, a2, b2, frame, in_scaler, rules, xb, cb)
+    rows, y, evaluated = _nets(xb, cb, status, regress, ob)
+    nk.pp_finish(a1, b1, a2, b2, rows, y, out_scaler, chord_rule, ob)
     refined = exact = 0
-    shape1, shape2 = refinement.shape1, refinement.shape2
-    if refinement.refine:
+    if refine:
         refined = len(rows)
         exact = geometry_kernels.refine_rows(shape1, shape2, a1, b1, a2, b2, rows, ob)
-    if refinement.exact_band:
+    if exact_band:
         band_apart = np.flatnonzero(cb == CLASSIFIED_APART)
         geometry_kernels.exact_rows(shape1, shape2, a1, b1, a2, b2, band_apart, ob)
         refined += len(band_apart)
@@ -125,7 +138,7 @@ def _pp_block(lo, hi, pairs, nets, refinement, x, code, out):
 @numba.njit(cache=True)
 def _work(n, n_blocks, regress):
     """Work arrays of a call: scaled inputs x (n, n_in), codes (n,), counts (n_blocks, 3)."""
-    x = np.empty((n, regress.widths[0, 0]), dtype=regress.W.dtype)
+    x = np.empty((n, regress[2][0, 0]), dtype=regress[0].dtype)  # NetStack W, widths
     return x, np.empty(n, dtype=np.int8), np.zeros((n_blocks, 3), dtype=np.int64)
 
 
@@ -153,15 +166,14 @@ def pp_blocks(
     :class:`PairNets` (``kernel(rows, pairs, *pp_nets, refinement, out)``); refinement a
     :class:`Refinement`. FALLBACK rows of out are left zero.
     """
-    # The PairNets travels as its fields: a prange body takes a NamedTuple only as a
-    # function argument or built in the body, and one level deep (numba 0.68's gufunc
-    # arguments: a PairNets argument fails with "scalar type PairFrame given for non
-    # scalar argument"), so the body builds it from the argument groups.
+    # The PairNets travels as its fields: a prange body takes tuples of arrays one level
+    # deep only (numba 0.68's gufunc arguments: a PairNets argument fails with "scalar
+    # type PairFrame given for non scalar argument"), so the body rebuilds it.
     n = len(pairs[0])
     n_blocks = -(-n // rows)
     x, code, counts = _work(n, n_blocks, regress)
     for b in numba.prange(n_blocks):
-        nets = PairNets(frame, in_scaler, rules, status, regress, out_scaler, chord_rule)
+        nets = (frame, in_scaler, rules, status, regress, out_scaler, chord_rule)  # PairNets
         counts[b, 0], counts[b, 1], counts[b, 2] = _pp_block(
             b * rows, min(n, (b + 1) * rows), pairs, nets, refinement, x, code, out
         )
@@ -177,7 +189,7 @@ def pp_one_block(
     cases: a parallel function costs 20-30 us more per call even when it runs one block."""
     n = len(pairs[0])
     x, code, counts = _work(n, 1, regress)
-    nets = PairNets(frame, in_scaler, rules, status, regress, out_scaler, chord_rule)
+    nets = (frame, in_scaler, rules, status, regress, out_scaler, chord_rule)  # PairNets
     counts[0, 0], counts[0, 1], counts[0, 2] = _pp_block(
         0, n, pairs, nets, refinement, x, code, out
     )
@@ -190,9 +202,10 @@ def _pw_block(lo, hi, cases, nets, x, code, out):
     s, p, wall = cases
     sb, pb, wb = s[lo:hi], p[lo:hi], wall[lo:hi]
     xb, cb, ob = x[lo:hi], code[lo:hi], out[lo:hi]
-    nk.pw_prepare(sb, pb, wb, nets.frame, nets.in_scaler, xb, cb)
-    rows, y, evaluated = _nets(xb, cb, nets.status, nets.regress, ob)
-    nk.pw_finish(sb, pb, wb, rows, y, nets.out_scaler, ob)
+    frame, in_scaler, status, regress, out_scaler = nets
+    nk.pw_prepare(sb, pb, wb, frame, in_scaler, xb, cb)
+    rows, y, evaluated = _nets(xb, cb, status, regress, ob)
+    nk.pw_finish(sb, pb, wb, rows, y, out_scaler, ob)
     return evaluated
 
 
@@ -205,7 +218,7 @@ def pw_blocks(rows, cases, frame, in_scaler, status, regress, out_scaler, out):
     n_blocks = -(-n // rows)
     x, code, counts = _work(n, n_blocks, regress)
     for b in numba.prange(n_blocks):
-        nets = WallNets(frame, in_scaler, status, regress, out_scaler)
+        nets = (frame, in_scaler, status, regress, out_scaler)  # WallNets
         counts[b, 0] = _pw_block(b * rows, min(n, (b + 1) * rows), cases, nets, x, code, out)
     return _totals(counts, code)
 
@@ -215,7 +228,7 @@ def pw_one_block(rows, cases, frame, in_scaler, status, regress, out_scaler, out
     """pw_blocks as a single block on the calling thread (pp_one_block)."""
     n = len(cases[0])
     x, code, counts = _work(n, 1, regress)
-    nets = WallNets(frame, in_scaler, status, regress, out_scaler)
+    nets = (frame, in_scaler, status, regress, out_scaler)  # WallNets
     counts[0, 0] = _pw_block(0, n, cases, nets, x, code, out)
     return _totals(counts, code)
 

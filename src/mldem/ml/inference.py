@@ -141,8 +141,9 @@ class NetworkModel:
         return cls(export.load_model(path), dtype)
 
     @functools.cached_property
-    def pp_nets(self) -> _block_kernels.PairNets:
-        """The pp nets and settings as the kernels take them (``_block_kernels``)."""
+    def pp_nets(self) -> tuple:
+        """The pp nets and settings as the kernels take them: a _block_kernels.PairNets as
+        plain tuples (``_block_kernels.plain``)."""
         rng, nets = self.ranges["pp"], self.nets["pp"]
         frame = _net_kernels.PairFrame(
             float(self.symmetry), float(rng["rel_size"][1]), np.asarray(rng["r_lower"], float),
@@ -159,19 +160,22 @@ class NetworkModel:
             rules = _net_kernels.CentreLineRules(
                 tables, np.empty((0, 2)), 0.0, False, np.empty((0, 3)), 0.0
             )
-        return _block_kernels.PairNets(
+        return _block_kernels.plain(_block_kernels.PairNets(
             frame, nets.in_scaler, rules, nets.status.args, nets.regressors.args,
             nets.out_scaler, self.chord_rule,
-        )  # fmt: skip
+        ))  # fmt: skip
 
     @functools.cached_property
-    def pw_nets(self) -> _block_kernels.WallNets:
-        """The pw nets and settings as the kernels take them (models with pw nets)."""
+    def pw_nets(self) -> tuple:
+        """The pw nets and settings as the kernels take them (a _block_kernels.WallNets as
+        plain tuples), for models with pw nets."""
         lo, hi = self.ranges["pw"]["distance"]
         nets = self.nets["pw"]
         frame = _net_kernels.WallFrame(float(lo), float(hi), _RANGE_TOL)
-        return _block_kernels.WallNets(
-            frame, nets.in_scaler, nets.status.args, nets.regressors.args, nets.out_scaler
+        return _block_kernels.plain(
+            _block_kernels.WallNets(
+                frame, nets.in_scaler, nets.status.args, nets.regressors.args, nets.out_scaler
+            )
         )
 
     def predict(self, kind: str, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -381,8 +385,8 @@ class NetworkResolver:
         """
         rows = _block_rows(len(size1))
         kernel = _block_kernels.pp_blocks if len(size1) > rows else _block_kernels.pp_one_block
-        refinement = _block_kernels.Refinement(
-            self.refine, self.exact_band, *self._geo.packed_shapes
+        refinement = tuple(
+            _block_kernels.Refinement(self.refine, self.exact_band, *self._geo.packed_shapes)
         )
         pairs = (size1, pose1, size2, pose2)
         totals, j = kernel(rows, pairs, *self.model.pp_nets, refinement, out)

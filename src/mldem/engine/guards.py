@@ -1,5 +1,5 @@
 """Runtime guards of a run: a non-finite state, a step long enough to tunnel, a dt above
-the critical-step limit (docs/engine.md, "Guards"). Failures raise NumericalError
+the critical-step limit (docs/contact-geometry.md, "Runtime guards"). Failures raise NumericalError
 (mldem.errors) naming the particle or wall, the time (s) and the step.
 
 - Finiteness, every step at no extra pass: the drift kernel sums the new positions and

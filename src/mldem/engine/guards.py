@@ -64,9 +64,8 @@ def nonfinite(sim) -> NumericalError | None:
     if not what:
         return None
     return NumericalError(
-        f"particle {first}: {what} at {_when(sim)}; the run stopped (a checkpoint of the "
-        f"state is written where the run writes one); check dt = {sim.dt:.4g} s, the "
-        "contact stiffness and the loading"
+        f"particle {first}: {what} at {_when(sim)}; the run stopped; check dt = "
+        f"{sim.dt:.4g} s, the contact stiffness and the loading"
     )
 
 

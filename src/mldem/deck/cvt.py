@@ -33,7 +33,7 @@ from ..geometry import GeometricResolver
 from ..placement import OverlapReport, box_walls, cvt_positions, resolve_initial_overlaps
 from ..shapes import Shape
 from .generators import GeneratorBase, Placement, check_count, register_generator
-from .types import MAX_CVT_PARTICLES, Box, Range, Real
+from .types import MAX_CVT_PARTICLES, Box, Range, Real, check_sizes
 
 log = logging.getLogger("mldem")
 
@@ -59,8 +59,7 @@ class CVTParticles(GeneratorBase):
     def _check(self):
         if self.generator != "cvt":
             raise ValueError(f"generator must be 'cvt', got {self.generator!r}")
-        if self.size[0] <= 0:
-            raise ValueError(f"size must be > 0, got {list(self.size)}")
+        check_sizes("size", self.size[0], self.size[1], list(self.size))
         if self.angle[1] <= self.angle[0]:
             raise ValueError(f"angle must be [min, max] with max > min, got {list(self.angle)}")
         return self

@@ -16,7 +16,16 @@ from pydantic import Field, model_validator
 
 from ..errors import InputError
 from ..shapes import Shape
-from .types import MAX_BLOCK_PARTICLES, Box, DeckModel, Range, Real, Vec2, short_repr
+from .types import (
+    MAX_BLOCK_PARTICLES,
+    Box,
+    DeckModel,
+    Range,
+    Real,
+    Vec2,
+    check_sizes,
+    short_repr,
+)
 
 MAX_ATTEMPTS = 1_000_000  # random placement: tries per particle at most
 
@@ -55,8 +64,7 @@ class ExplicitParticles(GeneratorBase):
             if isinstance(v, list) and len(v) != n:
                 raise ValueError(f"{name} has {len(v)} entries, positions has {n}")
         sizes = self.sizes if isinstance(self.sizes, list) else [self.sizes]
-        if any(s <= 0 for s in sizes):
-            raise ValueError(f"sizes must be > 0, got {short_repr(self.sizes)}")
+        check_sizes("sizes", min(sizes), max(sizes), self.sizes)
         return self
 
 
@@ -80,8 +88,7 @@ class _BoxParticles(GeneratorBase):
 
     @model_validator(mode="after")
     def _positive_size(self):
-        if self.size[0] <= 0:
-            raise ValueError(f"size must be > 0, got {list(self.size)}")
+        check_sizes("size", self.size[0], self.size[1], list(self.size))
         return self
 
 

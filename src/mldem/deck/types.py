@@ -17,6 +17,8 @@ MAX_BLOCK_PARTICLES = 10_000_000
 MAX_DECK_PARTICLES = 10_000_000
 #: particles of one cvt block (a Voronoi tessellation of them per Lloyd iteration)
 MAX_CVT_PARTICLES = 1_000_000
+#: particle sizes (equivalent diameters), m: masses and inertias stay normal floats
+SIZE_RANGE = (1e-9, 1e9)
 #: time steps (duration / dt) and records (duration / record_every) of one run
 MAX_STEPS = 10**12
 MAX_RECORDS = 10**6
@@ -92,3 +94,13 @@ class DeckModel(BaseModel):
     accepted where floats are expected (``kn = 10000000``)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+def check_sizes(name: str, low: float, high: float, shown: Any) -> None:
+    """ValueError unless every size lies in SIZE_RANGE (``low``, ``high``: the extremes)."""
+    if low <= 0:
+        raise ValueError(f"{name} must be > 0, got {short_repr(shown)}")
+    if low < SIZE_RANGE[0] or high > SIZE_RANGE[1]:
+        raise ValueError(
+            f"{name} must be in [{SIZE_RANGE[0]:g}, {SIZE_RANGE[1]:g}] m, got {short_repr(shown)}"
+        )

@@ -76,6 +76,13 @@ class ContactSpec(DeckModel):
         0.0, ge=0, lt=1, description="viscous damping, fraction of critical"
     )
 
+    @field_validator("damping_ratio")
+    @classmethod
+    def _engine_bound(cls, v: float) -> float:
+        if v > 0.999999:  # LinearSpring's bound (engine/contact_law.py)
+            raise ValueError(f"must be <= 0.999999, got {v!r}")
+        return v
+
 
 class ResolverSpec(DeckModel):
     """``[resolver]``: exact geometry (``type = "geo"``, the default) or a trained model
@@ -102,6 +109,13 @@ class NoDamping(DeckModel):
 class LocalDampingSpec(DeckModel):
     type: Literal["local"]
     alpha: Real = Field(ge=0, lt=1, description="PFC local damping coefficient")
+
+    @field_validator("alpha")
+    @classmethod
+    def _engine_bound(cls, v: float) -> float:
+        if v > 0.999999:  # LocalDamping's bound (engine/contact_law.py)
+            raise ValueError(f"must be <= 0.999999, got {v!r}")
+        return v
 
 
 DampingSpec = Annotated[NoDamping | LocalDampingSpec, Field(discriminator="type")]

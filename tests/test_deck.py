@@ -282,8 +282,13 @@ def test_build_simulation_uses_a_passed_resolver():
     from mldem.deck import build_simulation
     from mldem.geometry import GeometricResolver
 
+    from mldem.geometry.protocol import BatchIntoMixin
+
     class Counting:
-        """Delegates to a GeometricResolver through the public batch methods only."""
+        """Delegates to a GeometricResolver through the public batch methods only (the
+        pair resolvers' _into methods come from BatchIntoMixin)."""
+
+        exact_ellipse_kernel = False
 
         def __init__(self, shape):
             self.inner = GeometricResolver(shape)
@@ -293,7 +298,7 @@ def test_build_simulation_uses_a_passed_resolver():
             inner = self.inner.for_pair(s1, s2)
             outer = self
 
-            class Pair:
+            class Pair(BatchIntoMixin):
                 def particle_particle(self, *a):
                     outer.calls += 1
                     return inner.particle_particle(*a)
@@ -303,6 +308,27 @@ def test_build_simulation_uses_a_passed_resolver():
                     return inner.particle_wall(*a)
 
             return Pair()
+
+        def particle_particle(self, *a):
+            return self.for_pair(*self.inner.shapes).particle_particle(*a)
+
+        def particle_wall(self, *a):
+            return self.for_pair(*self.inner.shapes).particle_wall(*a)
+
+        def particle_particle_into(self, *a):
+            self.for_pair(*self.inner.shapes).particle_particle_into(*a)
+
+        def particle_wall_into(self, *a):
+            self.for_pair(*self.inner.shapes).particle_wall_into(*a)
+
+        def counts(self):
+            return {"calls": self.calls}
+
+        def reset_counts(self):
+            self.calls = 0
+
+        def describe(self):
+            return {"type": "counting"}
 
     raw = _deck(
         particles=[

@@ -281,7 +281,6 @@ def test_build_simulation_uses_a_passed_resolver():
     exact stand-in gives the same run as the default GeometricResolver."""
     from mldem.deck import build_simulation
     from mldem.geometry import GeometricResolver
-
     from mldem.geometry.protocol import BatchIntoMixin
 
     class Counting:

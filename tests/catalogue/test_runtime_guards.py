@@ -67,10 +67,6 @@ def test_nan_velocity_in_settled_bed_stops_naming_particle_time_step(tmp_path):
     assert p["t"] == pytest.approx((done + 1) * DT, rel=1e-5)
 
 
-@pytest.mark.xfail(
-    reason="engine/run_loop.py must save_checkpoint(path) on NumericalError before re-raising",
-    strict=False,
-)
 def test_nan_velocity_writes_checkpoint_where_interrupt_does(tmp_path):
     sim = settled_bed()
     sim.state.vel[3, 0] = np.nan

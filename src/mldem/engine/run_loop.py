@@ -1,6 +1,7 @@
 """The run loop behind :meth:`Simulation.run`: steps, callbacks, record frames (each also
 handed to an ``on_frame`` callable, e.g. a streaming :class:`recorders.RecordWriter`),
-periodic checkpoints and a clean stop on SIGINT / SIGTERM at a step boundary."""
+periodic checkpoints, a clean stop on SIGINT / SIGTERM at a step boundary, and a
+checkpoint of the failed state when a runtime guard stops the run (NumericalError)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, NumericalError
 from .record import Frame, Record, record_from_frames
 from .simulation import DEFAULT_CHECKPOINT
 
@@ -80,6 +81,10 @@ def run(
                 if (s & 63) == 0:
                     bar.update(sim.time, s + 1)
             bar.update(sim.time, n_steps, force=True)
+    except NumericalError as exc:
+        # the state of the failed step (drifted, not counted), kept for inspection
+        sim.save_checkpoint(path, meta_extra=checkpoint_meta)
+        raise NumericalError(f"{exc}; the failed state is saved in {path}") from None
     except KeyboardInterrupt as exc:
         sim.save_checkpoint(path, meta_extra=checkpoint_meta)
         name = exc.args[0] if isinstance(exc, RunInterrupted) else "SIGINT"

@@ -27,6 +27,12 @@ DT = 1e-4
 SIZE = 0.05  # disk diameter (m)
 
 
+@pytest.fixture(autouse=True)
+def _in_tmp(tmp_path, monkeypatch):
+    """A run stopped by a guard saves the failed state (default: the working folder)."""
+    monkeypatch.chdir(tmp_path)
+
+
 def settled_bed() -> Simulation:
     """16 disks settled under gravity in a box (damped, 0.15 s)."""
     sim = Simulation(

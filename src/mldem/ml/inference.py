@@ -216,10 +216,17 @@ class NetworkModel:
 
 
 def _shipped_dirs() -> list[Path]:
+    """Folders holding the shipped models, searched in order: ``$MLDEM_MODELS`` when set,
+    then the package data ``mldem/models`` (read with ``importlib.resources``; a real
+    folder in a checkout, an editable install and an installed wheel alike)."""
+    from importlib.resources import files
+
     dirs = []
     if os.environ.get("MLDEM_MODELS"):
         dirs.append(Path(os.environ["MLDEM_MODELS"]))
-    dirs.append(Path(__file__).resolve().parents[3] / "models")  # source checkout
+    shipped = files("mldem") / "models"  # a pathlib.Path: mldem is a folder on disk
+    if isinstance(shipped, Path):  # (a zip import would have no model folders to read)
+        dirs.append(shipped)
     return dirs
 
 
@@ -231,12 +238,11 @@ def resolve_model_path(path_or_name: str | Path) -> Path:
     for d in _shipped_dirs():
         if (d / str(path_or_name)).is_dir():
             return d / str(path_or_name)
-    shipped = sorted(
-        q.name for d in _shipped_dirs() if d.is_dir() for q in d.iterdir() if q.is_dir()
-    )
+    dirs = _shipped_dirs()
+    shipped = sorted(q.name for d in dirs if d.is_dir() for q in d.iterdir() if q.is_dir())
     raise InputError(
         f"model {str(path_or_name)!r} is neither a directory nor a shipped model "
-        f"(shipped: {shipped})"
+        f"(shipped: {shipped}, in {', '.join(str(d) for d in dirs)})"
     )
 
 

@@ -11,6 +11,7 @@ yet, "both" runs GeoDEM alone and says so; "net" raises InputError.
 from __future__ import annotations
 
 import contextlib
+import importlib.resources
 import json
 import time
 from collections.abc import Iterator
@@ -30,8 +31,9 @@ Resolver = Literal["geo", "net", "both"]
 RESOLVER_CHOICES: tuple[str, ...] = ("geo", "net", "both")
 #: shipped model used for NetDEM when none is named (ellipses of aspect 0.5)
 DEFAULT_MODEL = "ellipse-0.5"
-#: committed decks of the experiments (source checkout)
-EXAMPLES_DIR = Path(__file__).resolve().parents[3] / "examples"
+#: committed decks of the experiments: the package data ``mldem/examples`` (importlib.resources;
+#: a folder on disk in a checkout, where ``examples/`` links to it, and in an installed wheel)
+EXAMPLES_DIR = Path(str(importlib.resources.files("mldem") / "examples"))
 RESULTS_DIR = Path("results")
 LABELS = {"geo": "GeoDEM", "net": "NetDEM", "analytical": "analytical"}
 #: line styles: NetDEM dashed over solid GeoDEM, analytical dotted black
@@ -46,7 +48,8 @@ STYLE: dict[str, dict[str, Any]] = {
 
 
 def deck_path(name: str) -> Path:
-    """The committed deck ``examples/<name>.toml``; InputError if it is missing."""
+    """The committed deck ``examples/<name>.toml`` (in the package data, ``EXAMPLES_DIR``);
+    InputError if it is missing."""
     path = EXAMPLES_DIR / f"{name}.toml"
     if not path.is_file():
         raise InputError(f"deck {name!r}: {path} does not exist (expected a committed deck)")

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import functools
 import json
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +27,7 @@ from ..errors import InputError
 from ..shapes import Shape, shape_from_descriptor
 from . import features, wall_table
 from .hull_rule import HullRule
+from .manifest import MAX_TABLE, MIN_TABLE, Manifest, check_manifest
 
 FORMAT = "mldem-netdem-model"
 FORMAT_VERSION = 1
@@ -157,17 +160,22 @@ def pw_method(manifest: dict) -> str:
 
 
 def _fail(path: Path, why: str):
+    why = " ".join(str(why).split())  # one line
     raise InputError(f"model at {str(path)!r} is corrupt or incompatible: {why}")
 
 
 def load_model(path: str | Path) -> LoadedModel:
-    """Read and check a model directory; InputError says what is wrong with it."""
+    """Read and check a model directory; InputError says what is wrong with it.
+
+    The manifest is validated (``manifest.check_manifest``) before anything is
+    allocated from it; weights are read member by member, their shapes checked
+    against the manifest's widths from the array headers before their data."""
     path = Path(path)
     if not (path / "manifest.json").is_file() or not (path / "weights.npz").is_file():
         _fail(path, "it needs manifest.json and weights.npz")
     try:
         manifest = json.loads((path / "manifest.json").read_text())
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:
         _fail(path, f"manifest.json is not valid JSON ({exc})")
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         _fail(path, f"manifest format must be {FORMAT!r}")
@@ -175,47 +183,49 @@ def load_model(path: str | Path) -> LoadedModel:
         _fail(
             path, f"format_version must be {FORMAT_VERSION}, got {manifest.get('format_version')!r}"
         )
-    try:
-        shape = shape_from_descriptor(manifest["shape"])
-    except (KeyError, TypeError, InputError) as exc:
-        _fail(path, f"shape descriptor unreadable ({exc})")
-    if shape.shape_hash() != manifest.get("shape_hash"):
-        _fail(path, "shape_hash does not match the shape descriptor")
-    try:
-        weights = np.load(path / "weights.npz", allow_pickle=False)
-        arrays = {k: weights[k] for k in weights.files}
-    except (OSError, ValueError) as exc:
-        _fail(path, f"weights.npz unreadable ({exc})")
-    scalers, nets = {}, {}
     for kind in KINDS:
         if kind == "pw" and isinstance(manifest.get("pw"), dict) and "method" in manifest["pw"]:
             _check_pw_method(path, manifest["pw"])
-            if manifest["pw"]["method"] == "support_table":
-                nets["pw"] = []
-                continue
-        try:
-            entry = manifest[kind]
-            scalers[kind] = features.MinMaxScaler.from_dict(entry["input_scaler"])
-            known = (
-                [list(features.PP_INPUTS), list(features.PP_INPUTS_CENTRE_LINE)]
-                if kind == "pp"
-                else [list(features.PW_INPUTS)]
-            )
-            if entry["inputs"] not in known:
-                _fail(path, f"{kind} inputs {entry['inputs']} are none of this version's {known}")
-            if entry.get("hull_rule") and entry["inputs"] != list(features.PP_INPUTS_CENTRE_LINE):
-                _fail(path, "the pp hull rule needs the centre-line inputs")
-            if len(scalers[kind].lo) != len(entry["inputs"]):
-                _fail(path, f"{kind} input scaler does not have {len(entry['inputs'])} columns")
-            nets[kind] = [_load_net(path, kind, spec, arrays) for spec in entry["nets"]]
-            for net in nets[kind]:
-                if net.layers[0][0].shape[1] != len(entry["inputs"]):
-                    _fail(path, f"{kind}/{net.name} does not take the {kind} inputs")
-        except (KeyError, TypeError) as exc:
-            _fail(path, f"{kind} section of manifest incomplete (missing {exc})")
+    prefix = f"model at {str(path)!r} is corrupt or incompatible: manifest.json "
+    schema = check_manifest(manifest, prefix)
+    try:
+        shape = shape_from_descriptor(manifest["shape"])
+    except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
+        _fail(path, f"shape descriptor unreadable ({exc})")
+    if shape.shape_hash() != manifest.get("shape_hash"):
+        _fail(path, "shape_hash does not match the shape descriptor")
+    arrays = _read_weights(path, schema)
+    scalers, nets = {}, {}
+    for kind in KINDS:
+        entry, spec = manifest[kind], getattr(schema, kind)
+        if kind == "pw" and spec.method == "support_table":
+            nets["pw"] = []
+            continue
+        scalers[kind] = features.MinMaxScaler.from_dict(entry["input_scaler"])
+        known = (
+            [list(features.PP_INPUTS), list(features.PP_INPUTS_CENTRE_LINE)]
+            if kind == "pp"
+            else [list(features.PW_INPUTS)]
+        )
+        if entry["inputs"] not in known:
+            _fail(path, f"{kind} inputs {entry['inputs']} are none of this version's {known}")
+        outputs = list(features.PP_OUTPUTS if kind == "pp" else features.PW_OUTPUTS)
+        if entry["outputs"] != outputs:
+            _fail(path, f"{kind} outputs {entry['outputs']} must be {outputs}")
+        if spec.hull_rule and entry["inputs"] != list(features.PP_INPUTS_CENTRE_LINE):
+            _fail(path, "the pp hull rule needs the centre-line inputs")
+        if len(scalers[kind].lo) != len(entry["inputs"]):
+            _fail(path, f"{kind} input scaler does not have {len(entry['inputs'])} columns")
+        nets[kind] = [_load_net(path, kind, net, arrays) for net in entry["nets"]]
+        for net in nets[kind]:
+            if net.layers[0][0].shape[1] != len(entry["inputs"]):
+                _fail(path, f"{kind}/{net.name} does not take the {kind} inputs")
         names = [n.name for n in nets[kind]]
         if "status" not in names or len(names) < 2:
             _fail(path, f"{kind} needs a status classifier and regressors, has {names}")
+        depths = {n.name: len(n.layers) for n in nets[kind] if n.name != "status"}
+        if len(set(depths.values())) != 1:
+            _fail(path, f"{kind} regressors must all have one depth, have {depths} layers")
     return LoadedModel(path, manifest, shape, scalers, nets)
 
 
@@ -223,24 +233,76 @@ def _check_pw_method(path: Path, entry: dict) -> None:
     if entry["method"] not in wall_table.PW_METHODS:
         _fail(path, f"pw method {entry['method']!r} is none of {wall_table.PW_METHODS}")
     size = entry.get("table_size")
-    if entry["method"] == "support_table" and not (isinstance(size, int) and size >= 64):
-        _fail(path, f"pw support table_size must be an integer >= 64, got {size!r}")
+    ok = type(size) is int and MIN_TABLE <= size <= MAX_TABLE
+    if entry["method"] == "support_table" and not ok:
+        _fail(
+            path,
+            f"pw support table_size must be an integer in [{MIN_TABLE}, {MAX_TABLE}], got {size!r}",
+        )
+
+
+def _read_weights(path: Path, schema: Manifest) -> dict[str, np.ndarray]:
+    """The arrays of weights.npz the manifest's nets name, each checked against its
+    widths from the array header before its data is read."""
+    wanted = {}
+    for kind in KINDS:
+        for net in getattr(schema, kind).nets:
+            w = net.widths
+            for i in range(len(w) - 1):
+                wanted[f"{kind}/{net.name}/W{i}"] = (w[i + 1], w[i])
+                wanted[f"{kind}/{net.name}/b{i}"] = (w[i + 1],)
+    arrays = {}
+    try:
+        with zipfile.ZipFile(path / "weights.npz") as archive:
+            members = set(archive.namelist())
+            for key, expected in wanted.items():
+                if key + ".npy" not in members:
+                    layer = key.rsplit("/", 1)
+                    _fail(path, f"weights for {layer[0]} layer {layer[1][1:]} missing")
+                with archive.open(key + ".npy") as fp:
+                    arrays[key] = _read_array(path, fp, key, expected)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        if isinstance(exc, InputError):
+            raise
+        _fail(path, f"weights.npz unreadable ({type(exc).__name__}: {exc})")
+    return arrays
+
+
+def _read_array(path: Path, fp, key: str, expected: tuple) -> np.ndarray:
+    """One .npy member: float, of shape ``expected`` (from its header), finite."""
+    version = np.lib.format.read_magic(fp)
+    read_header = {
+        (1, 0): np.lib.format.read_array_header_1_0,
+        (2, 0): np.lib.format.read_array_header_2_0,
+    }.get(version)
+    if read_header is None:
+        _fail(path, f"weights.npz member {key} has .npy version {version}")
+    shape, fortran, dtype = read_header(fp)
+    if dtype.kind != "f" or dtype.itemsize not in (4, 8):
+        _fail(path, f"weights {key} are {dtype}, not float64")
+    if tuple(shape) != expected:
+        _fail(path, f"{key} has shape {tuple(shape)}, manifest says {expected}")
+    size = int(np.prod(expected)) * dtype.itemsize
+    data = fp.read(size)
+    if len(data) != size:
+        _fail(path, f"weights {key} are truncated ({len(data)} of {size} bytes)")
+    order = "F" if fortran else "C"
+    array = np.frombuffer(data, dtype=dtype).reshape(expected, order=order).astype(np.float64)
+    if not np.all(np.isfinite(array)):
+        _fail(path, f"{key} holds NaN or infinity")
+    if np.any(np.abs(array) > _FLOAT32_MAX):
+        _fail(path, f"{key} holds values beyond float32 (|w| > {_FLOAT32_MAX:.3g})")
+    return array
+
+
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def _load_net(path: Path, kind: str, spec: dict, arrays: dict) -> LoadedNet:
-    widths = spec["widths"]
-    layers = []
-    for i in range(len(widths) - 1):
-        key = f"{kind}/{spec['name']}"
-        try:
-            W, b = arrays[f"{key}/W{i}"], arrays[f"{key}/b{i}"]
-        except KeyError:
-            _fail(path, f"weights for {key} layer {i} missing")
-        if W.shape != (widths[i + 1], widths[i]) or b.shape != (widths[i + 1],):
-            _fail(path, f"{key} layer {i} has shape {W.shape}, manifest says {widths}")
-        if not (np.all(np.isfinite(W)) and np.all(np.isfinite(b))):
-            _fail(path, f"{key} layer {i} holds NaN or infinity")
-        layers.append((W, b))
+    key = f"{kind}/{spec['name']}"
+    layers = [
+        (arrays[f"{key}/W{i}"], arrays[f"{key}/b{i}"]) for i in range(len(spec["widths"]) - 1)
+    ]
     scaler = spec.get("output_scaler")
     return LoadedNet(
         spec["name"],

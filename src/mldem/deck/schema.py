@@ -25,6 +25,7 @@ from ..shapes import Ellipse, FourierShape, Polygon, Shape
 from ..shapes.fourier import MAX_HARMONICS, template_names
 from ..shapes.polygon import MAX_VERTICES
 from .generators import ExplicitParticles, GeneratorBase, generator
+from .state_file import StateParticles
 from .types import (
     MAX_DECK_PARTICLES,
     MAX_RECORDS,
@@ -359,8 +360,11 @@ def _format(exc: ValidationError, raw: Any, prefix: str = "") -> str:
     return "; ".join(lines)
 
 
-def parse_deck(raw: dict[str, Any]) -> Deck:
-    """Validate a deck given as a dict (parsed TOML); raises InputError naming the field."""
+def parse_deck(raw: dict[str, Any], base: str | Path | None = None) -> Deck:
+    """Validate a deck given as a dict (parsed TOML); raises InputError naming the field.
+
+    ``base``: the folder of the deck file (``load_deck`` passes it); a relative
+    ``packing_state`` file is looked up there when it is not in the working folder."""
     try:
         deck = Deck.model_validate(raw)
     except ValidationError as exc:
@@ -377,6 +381,8 @@ def parse_deck(raw: dict[str, Any]) -> Deck:
             raise InputError(
                 f"{loc}.shape: unknown shape {spec.shape!r}; defined: {sorted(deck.shapes)}"
             )
+        if base is not None and isinstance(spec, StateParticles):
+            spec._deck_dir = Path(base)
         blocks.append(spec)
     deck._blocks = blocks
     _check_cross_fields(deck)
@@ -437,4 +443,4 @@ def load_deck(path: str | Path) -> Deck:
         raise InputError(f"deck {str(path)!r} is not valid TOML: nested too deeply") from None
     except ValueError as exc:  # e.g. an integer of more than 4300 digits
         raise InputError(f"deck {str(path)!r} is not valid TOML: {exc}") from None
-    return parse_deck(raw)
+    return parse_deck(raw, base=path.parent)

@@ -2,6 +2,8 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# make demo installs mldem alone (no torch: the demo and NetDEM inference never import it)
+DEMO_STAMP := $(VENV)/.installed-demo
 
 .PHONY: demo test lint format bench clean
 
@@ -13,7 +15,11 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install -q -e '.[test,train]'
 	touch $(STAMP)
 
-demo: $(STAMP)
+$(DEMO_STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -q -e .
+	touch $(DEMO_STAMP)
+
+demo: $(DEMO_STAMP)
 	NUMBA_CACHE_DIR=$(CURDIR)/.numba_cache $(BIN)/mldem demo --out results/demo
 	NUMBA_CACHE_DIR=$(CURDIR)/.numba_cache $(BIN)/mldem paper --quick
 

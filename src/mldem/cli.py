@@ -207,6 +207,7 @@ def run(
             **run_kwargs, progress=progress, checkpoint_path=checkpoint,
             on_frame=None if writer is None else on_frame, checkpoint_every=every or None,
             checkpoint_meta={"deck_signature": signature},
+            before_checkpoint=None if writer is None else writer.flush,
         )  # fmt: skip
     except KeyboardInterrupt as exc:
         if writer is not None:

@@ -71,6 +71,16 @@ motion = [{ at = 0.0, omega = 2.0, center = [0.0, 0.1] }, { at = 0.006, omega = 
 """
 
 
+
+@pytest.fixture(autouse=True)
+def _flush_every_frame(monkeypatch):
+    """In-process tests inspect the file after each append: the writer then flushes at
+    every append (FLUSH_SECONDS = 0). Subprocess runs keep the default interval."""
+    from mldem.engine import recorders
+
+    monkeypatch.setattr(recorders, "FLUSH_SECONDS", 0.0)
+
+
 def deck_text(duration=0.01, record_every=0.001, checkpoint_every=0.0, kn=1e6, motion=""):
     return DECK.format(
         duration=duration, record_every=record_every, checkpoint_every=checkpoint_every,
@@ -203,7 +213,8 @@ def test_streamed_record_keeps_the_hdf5_layout(tmp_path):
 
 
 def test_a_record_cut_off_after_any_flush_reads_the_frames_flushed(tmp_path):
-    """A copy of the file taken right after each append is what a SIGKILL leaves."""
+    """A copy of the file taken right after each flush is what a SIGKILL leaves (the
+    writer flushes at every append when FLUSH_SECONDS is 0)."""
     sim, kwargs = small_sim()
     writer = open_writer(sim, tmp_path / "s.h5")
     copies = []
@@ -329,11 +340,11 @@ def test_resume_after_sigkill_from_a_periodic_checkpoint_gives_the_uninterrupted
     out = tmp_path / "out"
     proc = spawn(deck, out)
 
-    def frames_past_the_checkpoint():  # a kill then leaves frames to drop (most likely)
+    def past_a_periodic_checkpoint():  # the record is written up to it before it is saved
         step = ckpt_file.read_meta(out / cli.CHECKPOINT_NAME)["step_count"]
-        return 20 < frames_in(out / "record.h5") * 10 - step < 60
+        return step >= 200 and frames_in(out / "record.h5") * 10 >= step
 
-    wait_for(proc, frames_past_the_checkpoint)
+    wait_for(proc, past_a_periodic_checkpoint)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     step = ckpt_file.read_meta(out / cli.CHECKPOINT_NAME)["step_count"]

@@ -24,6 +24,7 @@ meshio, indexed by time in ``particles.pvd``, ``contacts.pvd``, ``walls.pvd``.
 from __future__ import annotations
 
 import json
+import time
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
 from pathlib import Path
@@ -189,6 +190,8 @@ def read_hdf5(path: str | Path):
 
 #: rows per chunk of the growing 1D series and ragged arrays (frames or contact rows)
 SERIES_CHUNK = 1024
+#: a streaming record writes its buffered frames at least this often (s of wall time)
+FLUSH_SECONDS = 1.0
 #: per-frame particle series [T,N,...] (the other particle datasets are [N])
 PARTICLE_SERIES = ("position", "angle", "velocity", "omega")
 
@@ -243,6 +246,8 @@ class RecordWriter:
         self._f: h5py.File | None = None
         self._n = 0
         self._n_shapes = 0
+        self._pending: list = []  # frames appended, not yet written
+        self._last_flush = time.monotonic()
 
     # -- creating and reopening
     @classmethod
@@ -315,15 +320,15 @@ class RecordWriter:
             if f.attrs.get("format") != FORMAT_NAME:
                 raise InputError(f"{str(path)!r} is not an mldem record (format attribute missing)")
             n_frames = _frame_count(f)
-            time = f["time"][:n_frames]
-            keep = int(np.searchsorted(time, until, side="right"))
+            times = f["time"][:n_frames]
+            keep = int(np.searchsorted(times, until, side="right"))
             root = {k: f.attrs[k] for k in f.attrs}
             descriptors = f["shapes"].attrs["descriptors"]
             p = f["particles"]
             c_off = f["contacts/offsets"][: keep + 1]
             w_off = f["walls/offsets"][: keep + 1]
             initial = {
-                "time": time[:keep],
+                "time": times[:keep],
                 "particles": {
                     k: (p[k][:keep] if k in PARTICLE_SERIES else p[k][()]) for k in PARTICLE_UNITS
                 },
@@ -339,7 +344,7 @@ class RecordWriter:
         writer = cls(path)
         writer._create(root, descriptors, initial)
         writer.frames = keep
-        writer.last_time = float(time[keep - 1]) if keep else None
+        writer.last_time = float(times[keep - 1]) if keep else None
         return writer
 
     def _create(self, root: dict, descriptors: str, initial: dict) -> None:
@@ -410,12 +415,19 @@ class RecordWriter:
 
     # -- frames
     def append(self, frame, size=None, shape_id=None, density=None, shapes=None) -> None:
-        """Append one Frame and flush. When the run added particles (or shapes) since
-        the last frame, pass the particle arrays size, shape_id, density (N,) and shapes."""
+        """Add one Frame. Frames are buffered and written together (one resize and write
+        per dataset instead of one per frame and dataset: h5py calls cost more than the
+        data) at least every FLUSH_SECONDS of wall time, on :meth:`flush` and on
+        :meth:`close`; a killed process loses at most the frames of that interval. When
+        the run added particles (or shapes) since the last frame, pass the particle
+        arrays size, shape_id, density (N,) and shapes."""
         f = self._f
         if f is None:
             raise InputError(f"record {str(self.path)!r} is closed")
         n = len(frame.position)
+        grows = n > self._n or (shapes is not None and len(shapes) > self._n_shapes)
+        if grows:
+            self.flush()  # the buffered frames at the old particle count first
         if n > self._n:
             if size is None or shape_id is None or density is None:
                 raise InputError(
@@ -431,37 +443,58 @@ class RecordWriter:
             self._n = n
         if shapes is not None and len(shapes) > self._n_shapes:
             self._set_attrs(descriptors=json.dumps([s.descriptor() for s in shapes]))
-            f = self._f
-        snap = frame.contacts
+        self._pending.append(frame)
+        self.frames += 1
+        self.last_time = float(frame.time)
+        if time.monotonic() - self._last_flush >= FLUSH_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered frames and flush the file (a reader then sees them all)."""
+        if self._f is None:
+            return
+        frames, self._pending = self._pending, []
+        if frames:
+            self._write(frames)
+        self._f.flush()
+        self._last_flush = time.monotonic()
+
+    def _write(self, frames: list) -> None:
+        """Append ``frames`` (all with the record's current particle count), dataset by
+        dataset, ``time`` last: a kill in between leaves the frames incomplete, and
+        readers count only complete ones (_frame_count)."""
+        snaps = [fr.contacts for fr in frames]
         for name, width in CONTACT_WIDTHS.items():
             dtype = np.int64 if name == "pairs" else float
-            rows = np.asarray(getattr(snap, name), dtype=dtype).reshape((-1,) + width)
-            self._append(f"contacts/{name}", rows)
-        self._k0 += len(snap)
-        self._append("contacts/offsets", np.array([self._k0], dtype=np.int64))
-        segs = np.asarray(frame.walls, dtype=float).reshape(-1, 2, 2)
-        self._append("walls/segments", segs)
-        self._s0 += len(segs)
-        self._append("walls/offsets", np.array([self._s0], dtype=np.int64))
+            rows = [np.asarray(getattr(c, name), dtype=dtype).reshape((-1,) + width) for c in snaps]
+            self._append(f"contacts/{name}", np.concatenate(rows))
+        ends = self._k0 + np.cumsum([len(c) for c in snaps], dtype=np.int64)
+        self._append("contacts/offsets", ends)
+        self._k0 = int(ends[-1])
+        segs = [np.asarray(fr.walls, dtype=float).reshape(-1, 2, 2) for fr in frames]
+        self._append("walls/segments", np.concatenate(segs))
+        ends = self._s0 + np.cumsum([len(g) for g in segs], dtype=np.int64)
+        self._append("walls/offsets", ends)
+        self._s0 = int(ends[-1])
         if "walls/force" in self._ds:
-            wf = np.asarray(frame.wall_force, dtype=float).reshape(1, -1, 2)
+            wf = np.stack([np.asarray(fr.wall_force, dtype=float).reshape(-1, 2) for fr in frames])
             self._append("walls/force", wf)
         for name in self._ds:
             if name.startswith("energy/"):
-                self._append(name, np.array([frame.energy[name[7:]]], dtype=float))
+                self._append(name, np.array([fr.energy[name[7:]] for fr in frames], dtype=float))
         for name in PARTICLE_SERIES:
-            self._append(f"particles/{name}", np.asarray(getattr(frame, name), dtype=float)[None])
-        self._append("time", np.array([frame.time], dtype=float))  # last: the frame is complete
-        f.flush()
-        self.frames += 1
-        self.last_time = float(frame.time)
+            self._append(
+                f"particles/{name}",
+                np.stack([np.asarray(getattr(fr, name), float) for fr in frames]),
+            )
+        self._append("time", np.array([fr.time for fr in frames], dtype=float))  # complete
 
     def close(self, config: dict | None = None) -> None:
         """Flush and close; ``config`` (the run's final Simulation.config()) replaces the
         one given at open."""
         if self._f is None:
             return
-        self._f.flush()
+        self.flush()
         if config is not None:
             self._set_attrs({"config": json.dumps(config, default=to_json_or_repr, sort_keys=True)})
         self._f.close()

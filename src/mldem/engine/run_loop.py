@@ -43,8 +43,15 @@ def run(
     on_frame: Callable[[Frame], None] | None = None,
     checkpoint_every: float | None = None,
     checkpoint_meta: dict | None = None,
+    before_checkpoint: Callable[[], None] | None = None,
 ) -> Record:
     """Advance ``sim`` by ``duration`` s and return the frames; see :meth:`Simulation.run`."""
+
+    def save() -> None:
+        if before_checkpoint is not None:
+            before_checkpoint()  # e.g. a buffered record writes its frames first
+        sim.save_checkpoint(path, meta_extra=checkpoint_meta)
+
     duration = float(duration)
     if not (math.isfinite(duration) and duration >= 0.0):
         raise InputError(f"duration must be >= 0 s, got {duration!r}")
@@ -75,7 +82,7 @@ def run(
                     if on_frame is not None:
                         on_frame(frames[-1])  # before the checkpoint: a resume finds it
                 if ckpt_every and k % ckpt_every == 0:
-                    sim.save_checkpoint(path, meta_extra=checkpoint_meta)
+                    save()
                 if sim._interrupted:
                     raise RunInterrupted(sim._interrupted)
                 if (s & 63) == 0:
@@ -83,10 +90,10 @@ def run(
             bar.update(sim.time, n_steps, force=True)
     except NumericalError as exc:
         # the state of the failed step (drifted, not counted), kept for inspection
-        sim.save_checkpoint(path, meta_extra=checkpoint_meta)
+        save()
         raise NumericalError(f"{exc}; the failed state is saved in {path}") from None
     except KeyboardInterrupt as exc:
-        sim.save_checkpoint(path, meta_extra=checkpoint_meta)
+        save()
         name = exc.args[0] if isinstance(exc, RunInterrupted) else "SIGINT"
         print(
             f"\ninterrupted ({name}) at t = {sim.time:.6g} s; checkpoint written to {path}",

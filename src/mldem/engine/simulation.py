@@ -507,6 +507,7 @@ class Simulation:
         on_frame: Callable[[Frame], None] | None = None,
         checkpoint_every: float | None = None,
         checkpoint_meta: dict | None = None,
+        before_checkpoint: Callable[[], None] | None = None,
     ) -> Record:
         """Advance ``duration`` s (rounded to whole steps) and return the frames.
 
@@ -517,13 +518,14 @@ class Simulation:
         checkpoint to ``checkpoint_path`` (default ./mldem-interrupted.ckpt.npz) after
         the frame of that step. SIGINT or SIGTERM finishes the current step, writes
         the checkpoint and raises ``run_loop.RunInterrupted`` (a KeyboardInterrupt).
-        ``checkpoint_meta``: extra metadata of every checkpoint the run writes.
+        ``checkpoint_meta``: extra metadata of every checkpoint the run writes;
+        ``before_checkpoint()`` is called before each (a buffered record flushes).
         """
         from . import run_loop
 
         return run_loop.run(
             self, duration, record_every, progress, checkpoint_path, on_frame,
-            checkpoint_every, checkpoint_meta,
+            checkpoint_every, checkpoint_meta, before_checkpoint,
         )  # fmt: skip
 
     def _install_sigint(self) -> Callable[[], None]:

@@ -24,10 +24,11 @@ Python, about 1.2 us per NamedTuple per call (numba 0.68), which made a NetDEM
 call of 64 pairs 8-10 us (30 %) slower with the seven groups as NamedTuples
 (26-28 us per call before, 34-37 us); plain tuples are typed in C. A call
 returns its totals (cases evaluated, rows refined, refined rows that needed
-the exact kernel, fallback cases) and its FALLBACK rows, which it leaves zero
-for the caller. Everything a call needs is allocated here, so that a small
-call (the engine's single-particle experiments) costs little Python; a call
-of one block runs ``pp_one_block`` / ``pw_one_block`` on the calling thread.
+the exact kernel, fallback cases, cases whose net outputs were NaN or infinite)
+and its FALLBACK and INVALID rows, which it leaves zero for the caller.
+Everything a call needs is allocated here, so that a small call (the engine's
+single-particle experiments) costs little Python; a call of one block runs
+``pp_one_block`` / ``pw_one_block`` on the calling thread.
 """
 
 from __future__ import annotations
@@ -93,17 +94,23 @@ def plain(group: tuple) -> tuple:
 
 @numba.njit(cache=True, nogil=True)
 def _nets(x, code, status, regress, out):
-    """Zero ``out``, classify the EVALUATE rows (codes become TOUCHING or CLASSIFIED_APART)
-    and run the regressors on the touching rows: (touching rows, their scaled outputs,
-    number of rows the nets evaluated)."""
+    """Zero ``out``, classify the EVALUATE rows (codes become TOUCHING or CLASSIFIED_APART,
+    INVALID where the classifier's outputs are NaN) and run the regressors on the
+    touching rows: (touching rows, their scaled outputs, number of rows the nets
+    evaluated)."""
     out[:, :] = 0.0
     n_by_rule = np.count_nonzero(code == nk.TOUCHING)
     evaluate = np.flatnonzero(code == nk.EVALUATE)
     z = np.empty((len(evaluate), 2), dtype=x.dtype)
     W, b, widths, columns = status
     forward_rows(x, evaluate, W, b, widths, columns, z)
-    for j in range(len(evaluate)):
-        code[evaluate[j]] = nk.TOUCHING if z[j, 1] > z[j, 0] else CLASSIFIED_APART
+    for j in range(len(evaluate)):  # not fastmath: a NaN output fails both tests
+        if z[j, 1] > z[j, 0]:
+            code[evaluate[j]] = nk.TOUCHING
+        elif z[j, 1] <= z[j, 0]:
+            code[evaluate[j]] = CLASSIFIED_APART
+        else:
+            code[evaluate[j]] = nk.INVALID
     rows = np.flatnonzero(code == nk.TOUCHING)
     y = np.empty((len(rows), len(regress[3])), dtype=x.dtype)
     W, b, widths, columns = regress
@@ -122,7 +129,8 @@ def _pp_block(lo, hi, pairs, nets, refinement, x, code, out):
     refine, exact_band, shape1, shape2 = refinement
     nk.pp_prepare(a1, b1, a2, b2, frame, in_scaler, rules, xb, cb)
     rows, y, evaluated = _nets(xb, cb, status, regress, ob)
-    nk.pp_finish(a1, b1, a2, b2, rows, y, out_scaler, chord_rule, ob)
+    if nk.pp_finish(a1, b1, a2, b2, rows, y, out_scaler, chord_rule, cb, ob):
+        rows = rows[cb[rows] == nk.TOUCHING]  # INVALID rows go to exact geometry
     refined = exact = 0
     if refine:
         refined = len(rows)
@@ -144,14 +152,15 @@ def _work(n, n_blocks, regress):
 
 @numba.njit(cache=True)
 def _totals(counts, code):
-    """(evaluated, refined, sent to the exact kernel, fallback) of a call, and its
-    FALLBACK rows."""
-    fallback = np.flatnonzero(code == nk.FALLBACK)
-    totals = np.zeros(4, dtype=np.int64)
+    """(evaluated, refined, sent to the exact kernel, fallback, invalid) of a call, and
+    its FALLBACK and INVALID rows (for the exact geometry)."""
+    exact_rows = np.flatnonzero((code == nk.FALLBACK) | (code == nk.INVALID))
+    totals = np.zeros(5, dtype=np.int64)
     for c in range(3):
         totals[c] = counts[:, c].sum()
-    totals[3] = len(fallback)
-    return totals, fallback
+    totals[4] = np.count_nonzero(code == nk.INVALID)
+    totals[3] = len(exact_rows) - totals[4]
+    return totals, exact_rows
 
 
 @numba.njit(cache=True, parallel=True)
@@ -205,7 +214,7 @@ def _pw_block(lo, hi, cases, nets, x, code, out):
     frame, in_scaler, status, regress, out_scaler = nets
     nk.pw_prepare(sb, pb, wb, frame, in_scaler, xb, cb)
     rows, y, evaluated = _nets(xb, cb, status, regress, ob)
-    nk.pw_finish(sb, pb, wb, rows, y, out_scaler, ob)
+    nk.pw_finish(sb, pb, wb, rows, y, out_scaler, cb, ob)
     return evaluated
 
 

@@ -8,8 +8,9 @@ centre-line inputs also calls apart the pairs its hull gap separates) and
 write the mapminmax-scaled net inputs (``features.pp_model_inputs`` /
 ``pw_inputs``) for class 1 and 3 rows. ``pp_finish`` / ``pw_finish`` un-scale
 the regressors' outputs of the touching rows and write them, back in world
-coordinates, into the kernel-layout (n, 6) array of records.py. Same arithmetic as the numpy
-reference path (``frame.py`` + ``features.py``), one pass, no temporaries.
+coordinates, into the kernel-layout (n, 6) array of records.py; a row whose
+outputs are NaN or infinite becomes INVALID (5), left to exact geometry. Same
+arithmetic as the numpy reference path (``frame.py`` + ``features.py``), one pass, no temporaries.
 ``pw_table_contacts`` resolves walls from a support table instead of nets
 (``wall_table``); ``hull_test`` (GJK on the support table) and
 ``outlines_cross`` (outline probes) are the exact rules of ``hull_rule``.
@@ -26,7 +27,12 @@ import numpy as np
 from ._sincos import sincos
 
 APART, EVALUATE, FALLBACK, TOUCHING = 0, 1, 2, 3
+INVALID = 5  # the nets gave NaN or infinity: exact fallback, counted apart
 _TWO_PI = 2.0 * math.pi
+# pp_finish / pw_finish: numba's fastmath=True less nnan and ninf, under which LLVM
+# would fold their tests for NaN and infinity away (same arithmetic on finite values);
+# the tests are abs(v) < inf: math.isfinite is v - v == 0, which reassoc folds too
+_FINISH_FLAGS = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 class PairFrame(NamedTuple):
@@ -180,17 +186,21 @@ def pp_prepare(s1, p1, s2, p2, frame, scaler, rules, x, code):
         _scale_into(x, i, 4, sin_theta, lo, gain)
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
-def pp_finish(s1, p1, s2, p2, rows, y, scaler, chord_rule, out):
-    """Write the touching pairs ``rows`` (m,) from scaled regressor outputs y (m, 5).
+@numba.njit(cache=True, nogil=True, fastmath=_FINISH_FLAGS)
+def pp_finish(s1, p1, s2, p2, rows, y, scaler, chord_rule, code, out):
+    """Write the touching pairs ``rows`` (m,) from scaled regressor outputs y (m, 5);
+    returns the number of rows left INVALID.
 
     y columns [px, py, overlap, nx, ny] in the standardized frame, un-scaled by
     the :class:`OutputScaler`; chord_rule re-signs n so that n . M <= 0
     (legacy "chord" models). The normal is normalized, a negative overlap
-    clipped to 0; the record's normal points toward world particle 1.
+    clipped to 0; the record's normal points toward world particle 1. A row whose
+    un-scaled outputs are not finite, or whose normal is zero, is not written: its
+    code becomes INVALID (the caller resolves it exactly).
     """
     out_lo, out_half_span = scaler
     f = np.empty(5)
+    invalid = 0
     for j in range(len(rows)):
         i = rows[j]
         for c in range(5):
@@ -198,7 +208,12 @@ def pp_finish(s1, p1, s2, p2, rows, y, scaler, chord_rule, out):
         nx, ny = f[3], f[4]
         if chord_rule and nx * f[0] + ny * f[1] > 0.0:
             nx, ny = -nx, -ny
-        norm = math.hypot(nx, ny)
+        norm = math.hypot(nx, ny)  # NaN or inf if f[3] or f[4] is
+        finite = abs(f[0]) < math.inf and abs(f[1]) < math.inf and abs(f[2]) < math.inf
+        if not (finite and 0.0 < norm < math.inf):
+            code[i] = INVALID
+            invalid += 1
+            continue
         nx, ny = nx / norm, ny / norm
         swapped = s2[i] < s1[i]
         if swapped:
@@ -213,6 +228,7 @@ def pp_finish(s1, p1, s2, p2, rows, y, scaler, chord_rule, out):
         out[i, 3] = oy + (s * f[0] + c * f[1]) * os
         out[i, 4] = c * nx - s * ny
         out[i, 5] = s * nx + c * ny
+    return invalid
 
 
 @numba.njit(cache=True, inline="always")
@@ -254,20 +270,26 @@ def pw_prepare(s, p, wall, frame, scaler, x, code):
         _scale_into(x, i, 2, dist, lo, gain)
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
-def pw_finish(s, p, wall, rows, y, scaler, out):
+@numba.njit(cache=True, nogil=True, fastmath=_FINISH_FLAGS)
+def pw_finish(s, p, wall, rows, y, scaler, code, out):
     """Write the touching cases ``rows`` from scaled outputs y (m, 3) = [px, py, overlap],
-    un-scaled by the :class:`OutputScaler`.
+    un-scaled by the :class:`OutputScaler`; returns the number of rows left INVALID
+    (non-finite outputs, as pp_finish).
 
     The normal is exact: from the wall's foot point toward the particle.
     """
     out_lo, out_half_span = scaler
+    invalid = 0
     for j in range(len(rows)):
         i = rows[j]
         a, d = _wall_local(s, p, wall, i)
         px = (y[j, 0] + 1.0) * out_half_span[0] + out_lo[0]
         py = (y[j, 1] + 1.0) * out_half_span[1] + out_lo[1]
         ov = (y[j, 2] + 1.0) * out_half_span[2] + out_lo[2]
+        if not (abs(px) < math.inf and abs(py) < math.inf and abs(ov) < math.inf):
+            code[i] = INVALID
+            invalid += 1
+            continue
         sign = -1.0 if d > 0.0 else (1.0 if d < 0.0 else 0.0)
         sin_a, cos_a = sincos(a)
         nx, ny = sign * sin_a, -sign * cos_a
@@ -278,6 +300,7 @@ def pw_finish(s, p, wall, rows, y, scaler, out):
         out[i, 3] = p[i, 1] + (sn * px + c * py) * s[i]
         out[i, 4] = c * nx - sn * ny
         out[i, 5] = sn * nx + c * ny
+    return invalid
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)

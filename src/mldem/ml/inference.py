@@ -252,7 +252,8 @@ class NetworkResolver:
     ``particle_particle(size1, pose1, size2, pose2)`` and ``particle_wall(size, pose,
     alpha, d_o)`` return a Contact / None for scalar input, a ContactBatch for
     arrays. ``fallback_count`` counts pairs resolved exactly because they fell
-    outside the trained ranges; ``strict=True`` raises InputError instead.
+    outside the trained ranges, ``invalid_count`` those resolved exactly because the
+    nets gave NaN or infinity for them; ``strict=True`` raises InputError instead.
 
     ``refine=True``: the nets decide the status and give the contact point; the
     features of every pair they call touching are then computed by the exact
@@ -296,6 +297,7 @@ class NetworkResolver:
         self.evaluated_count = 0
         self.refined_count = 0
         self.refine_exact_count = 0
+        self.invalid_count = 0
         self._geo = GeometricResolver(model.shape)
 
     @classmethod
@@ -341,12 +343,14 @@ class NetworkResolver:
 
     def counts(self) -> dict[str, int]:
         """Pairs since the last reset: evaluated by the nets, sent to exact geometry as
-        outside the trained ranges (fallbacks), refined, and refined by the exact kernel."""
+        outside the trained ranges (fallbacks), refined, refined by the exact kernel, and
+        sent to exact geometry because the nets gave NaN or infinity (invalid_outputs)."""
         return {
             "evaluated": int(self.evaluated_count),
             "fallbacks": int(self.fallback_count),
             "refined": int(self.refined_count),
             "refine_exact": int(self.refine_exact_count),
+            "invalid_outputs": int(self.invalid_count),
         }
 
     def describe(self) -> dict:
@@ -366,6 +370,7 @@ class NetworkResolver:
         self.evaluated_count = 0
         self.refined_count = 0
         self.refine_exact_count = 0
+        self.invalid_count = 0
 
     def particle_particle(self, size1, pose1, size2, pose2):
         """Contact between particle 1 and particle 2 (sizes in metres, poses (x, y, angle))."""
@@ -421,14 +426,21 @@ class NetworkResolver:
             out[j] = exact
 
     def _count(self, totals: np.ndarray, what: str) -> None:
-        """Add a call's totals (evaluated, refined, refined by the exact kernel, fallback)
-        to the resolver's counts; in strict mode, refuse fallback cases."""
-        evaluated, refined, exact, fallback = totals.tolist()
+        """Add a call's totals (evaluated, refined, refined by the exact kernel, fallback,
+        invalid outputs) to the resolver's counts; in strict mode, refuse fallback cases
+        and NaN or infinite outputs."""
+        evaluated, refined, exact, fallback, invalid = totals.tolist()
         if fallback and self.strict:
             raise InputError(
                 f"{fallback} {what} outside the trained ranges {self.model.ranges} (strict mode)"
+            )
+        if invalid and self.strict:
+            raise InputError(
+                f"{invalid} {what} got NaN or infinite outputs from the nets of model "
+                f"{self.model.manifest.get('name')!r} (strict mode)"
             )
         self.evaluated_count += evaluated
         self.refined_count += refined
         self.refine_exact_count += exact
         self.fallback_count += fallback
+        self.invalid_count += invalid

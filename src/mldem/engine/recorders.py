@@ -137,14 +137,35 @@ def write_hdf5(record, path: str | Path, attrs: dict[str, str] | None = None) ->
     return path
 
 
-def _read_fields(path: str | Path) -> dict:
-    """Read an HDF5 record into a dict of Record constructor arguments."""
-    from ..shapes import shape_from_descriptor
-    from .record import ContactSnapshot
+#: what h5py, json and the Record types raise on a damaged record's content
+_CORRUPT_RECORD = (OSError, KeyError, ValueError, TypeError, AttributeError, IndexError)
 
+
+def _corrupt(path: Path, exc: Exception) -> InputError:
+    why = " ".join(str(exc).split())
+    return InputError(
+        f"record file {str(path)!r} is corrupt or incomplete ({type(exc).__name__}: {why})"
+    )
+
+
+def _read_fields(path: str | Path) -> dict:
+    """Read an HDF5 record into a dict of Record constructor arguments; InputError naming
+    the file if it is missing, not HDF5, or lacks or mangles a dataset or attribute."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"record file {str(path)!r} does not exist")
+    try:
+        return _read_record_file(path)
+    except _CORRUPT_RECORD as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise _corrupt(path, exc) from None
+
+
+def _read_record_file(path: Path) -> dict:
+    from ..shapes import shape_from_descriptor
+    from .record import ContactSnapshot
+
     with _open_for_reading(path) as f:
         if f.attrs.get("format") != FORMAT_NAME:
             raise InputError(f"{str(path)!r} is not an mldem record (format attribute missing)")
@@ -183,7 +204,13 @@ def read_hdf5(path: str | Path):
     engine Record; of a streamed record cut off by a kill, the frames flushed before it."""
     from .record import Record
 
-    return Record(**_read_fields(path))
+    fields = _read_fields(path)
+    try:
+        return Record(**fields)
+    except _CORRUPT_RECORD as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise _corrupt(Path(path), exc) from None
 
 
 # -- streaming -------------------------------------------------------------------------------
@@ -198,11 +225,17 @@ PARTICLE_SERIES = ("position", "angle", "velocity", "omega")
 
 def _open_for_reading(path: Path) -> h5py.File:
     """Open a record read-only; a file a live or killed streaming writer holds in SWMR
-    mode (consistency flags set) is opened as an SWMR reader."""
+    mode (consistency flags set) is opened as an SWMR reader. InputError naming the file
+    if HDF5 cannot open it (not HDF5, truncated, unreadable)."""
     try:
         return h5py.File(path, "r")
     except OSError:
+        pass
+    try:
         return h5py.File(path, "r", swmr=True)
+    except OSError as exc:
+        why = " ".join(str(exc).split())
+        raise InputError(f"record file {str(path)!r} cannot be read as HDF5 ({why})") from None
 
 
 def _frame_count(f: h5py.File) -> int:

@@ -179,7 +179,11 @@ def run(
     else:
         sim, run_kwargs = build_simulation(spec)
     sim._check_dt()  # the run's first check (dt against the critical time step), here
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # strerror: "File exists", "Permission denied", "Not a directory"
+        why = exc.strerror or type(exc).__name__
+        raise InputError(f"--out {str(out)!r} cannot be created as a folder: {why}") from None
     if overwrite and not appending:
         _clear_outputs(out)
     if deck.resolve() != (out / "deck.toml").resolve():

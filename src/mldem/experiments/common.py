@@ -14,6 +14,8 @@ import contextlib
 import importlib.resources
 import json
 import time
+import zipfile
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..deck import Deck, build_simulation, load_deck
-from ..errors import InputError
+from ..errors import InputError, MldemError
 from ..geometry import GeometricResolver
 from ..jsonenc import to_json
 from ..shapes import Shape
@@ -78,8 +80,18 @@ def load_network(shape: Shape, model: str = DEFAULT_MODEL):
         return None, f"mldem.ml.inference cannot be imported ({exc})"
     try:
         return NetworkResolver.load(model, shape=shape), None
-    except (InputError, OSError, ValueError, KeyError) as exc:
-        return None, f"NetDEM model {model!r} not available: {exc}"
+    except _BROKEN_MODEL as exc:  # load_model validates; this covers what it may miss
+        kind = "" if isinstance(exc, InputError) else f"{type(exc).__name__}: "
+        why = " ".join(str(exc).split())
+        return None, f"NetDEM model {model!r} not available: {kind}{why}"
+
+
+#: what loading a damaged model directory may raise (zipfile.BadZipFile and zlib.error
+#: derive from Exception only)
+_BROKEN_MODEL = (
+    MldemError, OSError, ValueError, KeyError, TypeError, AttributeError, IndexError,
+    ArithmeticError, EOFError, RecursionError, zipfile.BadZipFile, zlib.error,
+)  # fmt: skip
 
 
 def select_resolvers(
@@ -224,9 +236,14 @@ def onsets(flags: np.ndarray) -> np.ndarray:
 
 
 def output_dir(experiment: str, out: str | Path | None = None) -> Path:
-    """``out`` or ``results/<experiment>``, created."""
+    """``out`` or ``results/<experiment>``, created; InputError if it cannot be (a file
+    there, a read-only parent)."""
     folder = Path(out) if out is not None else RESULTS_DIR / experiment
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # strerror: "File exists", "Permission denied", "Not a directory"
+        why = exc.strerror or type(exc).__name__
+        raise InputError(f"output folder {str(folder)!r} cannot be created: {why}") from None
     return folder
 
 

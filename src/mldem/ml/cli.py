@@ -6,6 +6,7 @@ torch is imported inside ``train`` only, so the other commands run without it.
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 from typing import Annotated
@@ -24,9 +25,49 @@ def parse_shape(text: str) -> Shape:
         except ValueError:
             raise InputError(f"--shape ellipse:<aspect> needs a number, got {text!r}") from None
     p = Path(text)
-    if p.suffix == ".json" and p.is_file():
-        return shape_from_descriptor(json.loads(p.read_text()))
+    if p.suffix == ".json" or p.exists():
+        return _shape_file(p)
     return FourierShape.template(text)
+
+
+def _shape_file(p: Path) -> Shape:
+    """The shape of a descriptor JSON file (Shape.descriptor); InputError naming the file."""
+    where = f"--shape {str(p)!r}"
+    if not p.is_file():
+        raise InputError(f"{where}: no such file (or not a file)")
+    try:
+        desc = json.loads(p.read_text())
+    except (OSError, ValueError, RecursionError) as exc:
+        why = " ".join(str(exc).split())
+        raise InputError(f"{where} is not a JSON shape descriptor ({why})") from None
+    if not isinstance(desc, dict):
+        raise InputError(f"{where}: a shape descriptor is a JSON object, got {type(desc).__name__}")
+    try:
+        return shape_from_descriptor(desc)
+    except (KeyError, TypeError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise InputError(f"{where}: {exc}") from None
+        raise InputError(f"{where}: bad shape descriptor ({type(exc).__name__}: {exc})") from None
+
+
+def out_folder(path: Path, option: str = "--out", create: bool = False) -> Path:
+    """``path`` checked (before any work) to be a folder or creatable as one, and created
+    if ``create``; InputError naming ``option`` otherwise."""
+    where = f"{option} {str(path)!r} cannot be created as a folder"
+    if create:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # strerror: "File exists", "Permission denied", ...
+            raise InputError(f"{where}: {exc.strerror or type(exc).__name__}") from None
+        return path
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InputError(f"{where}: {str(existing)!r} is a file")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"{where}: {str(existing)!r} is not writable")
+    return path
 
 
 def _sizes(text: str) -> list[int]:
@@ -56,7 +97,9 @@ def register(app: typer.Typer) -> None:
         from .sampling import SamplingConfig, make_dataset
 
         t0 = time.perf_counter()
-        ds = make_dataset(parse_shape(shape), SamplingConfig(pp, pw, r_max, seed), progress=True)
+        sh = parse_shape(shape)
+        out_folder(out)
+        ds = make_dataset(sh, SamplingConfig(pp, pw, r_max, seed), progress=True)
         ds.save(out)
         typer.echo(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
 
@@ -138,8 +181,8 @@ def register(app: typer.Typer) -> None:
 
         t0 = time.perf_counter()
         sh = parse_shape(shape)
-        res_dir = results or Path("results/models") / out.name
-        res_dir.mkdir(parents=True, exist_ok=True)
+        out_folder(out)
+        res_dir = out_folder(results or Path("results/models") / out.name, "--results", True)
         if data is not None:
             ds = Dataset.load(data)
         else:
@@ -209,7 +252,7 @@ def register(app: typer.Typer) -> None:
         from .inference import resolve_model_path
 
         path = resolve_model_path(model)
-        res_dir = out or Path("results/models") / path.name
+        res_dir = out_folder(out or Path("results/models") / path.name)
         if data is None and (res_dir / "dataset").exists():
             data = res_dir / "dataset"
         m = evaluate_model(path, res_dir, data, figures, _sizes(size_study) or None, size_epochs)

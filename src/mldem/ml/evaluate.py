@@ -137,8 +137,17 @@ def dataset_for(model: NetworkModel, data: str | Path | None, progress: bool = T
                 f"dataset {str(data)!r} is for {ds.shape!r}, model for {model.shape!r}"
             )
         return ds
-    cfg = model.manifest["training"]["dataset"]["config"]
-    return make_dataset(model.shape, SamplingConfig(**cfg), progress=progress)
+    cfg = model.manifest.get("training", {}).get("dataset", {}).get("config")
+    try:
+        config = SamplingConfig(**cfg)
+    except TypeError:  # None or other fields: a hand-made or damaged manifest
+        from ..errors import InputError
+
+        raise InputError(
+            f"model {model.manifest.get('name')!r}: its manifest's training.dataset.config "
+            f"= {cfg!r} is no sampling config; pass --data DIR"
+        ) from None
+    return make_dataset(model.shape, config, progress=progress)
 
 
 # -- figures ---------------------------------------------------------------------------

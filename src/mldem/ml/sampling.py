@@ -19,6 +19,8 @@ and |d| uniformly in [0.9 r1, R1]. Labels come from a GeometricResolver.
 from __future__ import annotations
 
 import json
+import zipfile
+import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -171,23 +173,40 @@ class Dataset:
 
     @classmethod
     def load(cls, path: str | Path) -> Dataset:
-        """Read a dataset directory written by :meth:`save`."""
+        """Read a dataset directory written by :meth:`save`; InputError naming it if it is
+        missing, corrupt or inconsistent."""
         path = Path(path)
+        where = f"dataset at {str(path)!r} is missing or corrupt"
         try:
             meta = json.loads((path / "dataset.json").read_text())
-            data = np.load(path / "dataset.npz", allow_pickle=False)
-            arrays = {k: data[k] for k in _ARRAYS}
-        except (OSError, ValueError, KeyError) as exc:
-            raise InputError(f"dataset at {str(path)!r} is missing or corrupt: {exc}") from None
-        if meta.get("format") != "mldem-dataset":
+            with np.load(path / "dataset.npz", allow_pickle=False) as data:
+                arrays = {k: data[k] for k in _ARRAYS}
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+            why = " ".join(str(exc).split())
+            raise InputError(f"{where}: {type(exc).__name__}: {why}") from None
+        if not isinstance(meta, dict) or meta.get("format") != "mldem-dataset":
             raise InputError(f"{str(path)!r} is not an mldem dataset (format field)")
+        for kind, widths in (("pp", (4, 5)), ("pw", (2, 3))):
+            raw, status, targets = (arrays[f"{kind}_{f}"] for f in ("raw", "status", "targets"))
+            n = len(raw)
+            shapes = (raw.shape, status.shape, targets.shape)
+            if shapes != ((n, widths[0]), (n,), (n, widths[1])):
+                raise InputError(f"{where}: {kind} arrays of shapes {shapes} do not match")
+        try:
+            shape = shape_from_descriptor(meta["shape"])
+            r_max, seed = float(meta["r_max"]), meta["seed"]
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            if isinstance(exc, InputError):
+                raise InputError(f"{where}: {exc}") from None
+            raise InputError(f"{where}: dataset.json {type(exc).__name__}: {exc}") from None
         extra = {k: v for k, v in meta.items() if k in ("label_seconds", "config")}
-        return cls(
-            shape_from_descriptor(meta["shape"]), meta["r_max"], meta["seed"], meta=extra, **arrays
-        )
+        return cls(shape, r_max, seed, meta=extra, **arrays)
 
 
 _ARRAYS = tuple(f"{k}_{f}" for k in ("pp", "pw") for f in ("raw", "status", "targets"))
+
+
+MAX_SAMPLES = 20_000_000  # per kind: about 2 GB of labelled samples
 
 
 @dataclass
@@ -202,8 +221,12 @@ class SamplingConfig:
     def validate(self) -> None:
         for name in ("n_pp", "n_pw"):
             v = getattr(self, name)
-            if not isinstance(v, (int, np.integer)) or v < 0:
-                raise InputError(f"{name} must be a non-negative integer, got {v!r}")
+            if not isinstance(v, (int, np.integer)) or not 0 <= v <= MAX_SAMPLES:
+                raise InputError(f"{name} must be an integer in [0, {MAX_SAMPLES}], got {v!r}")
+        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise InputError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if not isinstance(self.r_max, (int, float)) or isinstance(self.r_max, bool):
+            raise InputError(f"r_max must be a number, got {self.r_max!r}")
         if not np.isfinite(self.r_max) or self.r_max < 1.0:
             raise InputError(
                 f"r_max (largest cue/object size ratio) must be >= 1, got {self.r_max}"

@@ -181,8 +181,9 @@ def run(
     sim._check_dt()  # the run's first check (dt against the critical time step), here
     try:
         out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # strerror: "File exists", "Permission denied", "Not a directory"
+    except OSError as exc:  # a file there; "Permission denied", "Not a directory", ...
         why = exc.strerror or type(exc).__name__
+        why = "it is a file" if isinstance(exc, FileExistsError) else why
         raise InputError(f"--out {str(out)!r} cannot be created as a folder: {why}") from None
     if overwrite and not appending:
         _clear_outputs(out)

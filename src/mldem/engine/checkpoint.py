@@ -43,7 +43,7 @@ def read(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
     cannot be read (not a zip, truncated, corrupt members) or lacks what
     ``Simulation.load_checkpoint`` needs (``check``)."""
     try:
-        with np.load(path, allow_pickle=False) as data:
+        with _open(path) as data:
             meta = _meta(path, data)
             arrays = {k: data[k] for k in data.files if k != "meta"}
     except _READ_ERRORS as exc:
@@ -57,7 +57,7 @@ def read(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
 def read_meta(path: Path) -> dict:
     """The metadata of a checkpoint file only (engine entries and ``meta_extra``)."""
     try:
-        with np.load(path, allow_pickle=False) as data:
+        with _open(path) as data:
             return _meta(path, data)
     except _READ_ERRORS as exc:
         if isinstance(exc, InputError):
@@ -67,6 +67,14 @@ def read_meta(path: Path) -> dict:
 
 #: what reading a broken .npz raises (BadZipFile and zlib.error are not OSErrors)
 _READ_ERRORS = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
+
+
+def _open(path: Path):
+    """np.load of a checkpoint, which must be a zip (.npz) file."""
+    with open(path, "rb") as f:
+        if f.read(4) != b"PK\x03\x04":
+            _fail(path, "is not a checkpoint (.npz) file")
+    return np.load(path, allow_pickle=False)
 
 
 def _fail(path: Path, why: str):

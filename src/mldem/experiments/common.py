@@ -241,8 +241,9 @@ def output_dir(experiment: str, out: str | Path | None = None) -> Path:
     folder = Path(out) if out is not None else RESULTS_DIR / experiment
     try:
         folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # strerror: "File exists", "Permission denied", "Not a directory"
+    except OSError as exc:  # a file there; "Permission denied", "Not a directory", ...
         why = exc.strerror or type(exc).__name__
+        why = "it is a file" if isinstance(exc, FileExistsError) else why
         raise InputError(f"output folder {str(folder)!r} cannot be created: {why}") from None
     return folder
 

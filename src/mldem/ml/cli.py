@@ -21,9 +21,13 @@ def parse_shape(text: str) -> Shape:
     """ "ellipse:<aspect>", a shipped grain template name ("grain-1"), or a descriptor JSON file."""
     if text.startswith("ellipse:"):
         try:
-            return Ellipse(float(text.split(":", 1)[1]))
+            aspect = float(text.split(":", 1)[1])
         except ValueError:
             raise InputError(f"--shape ellipse:<aspect> needs a number, got {text!r}") from None
+        try:
+            return Ellipse(aspect)
+        except InputError as exc:
+            raise InputError(f"--shape {text!r}: {exc}") from None
     p = Path(text)
     if p.suffix == ".json" or p.exists():
         return _shape_file(p)
@@ -57,7 +61,9 @@ def out_folder(path: Path, option: str = "--out", create: bool = False) -> Path:
     if create:
         try:
             path.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:  # strerror: "File exists", "Permission denied", ...
+        except FileExistsError:
+            raise InputError(f"{where}: it is a file") from None
+        except OSError as exc:  # "Permission denied", "Not a directory", ...
             raise InputError(f"{where}: {exc.strerror or type(exc).__name__}") from None
         return path
     existing = path
@@ -70,11 +76,11 @@ def out_folder(path: Path, option: str = "--out", create: bool = False) -> Path:
     return path
 
 
-def _sizes(text: str) -> list[int]:
+def _sizes(text: str, option: str) -> list[int]:
     try:
         return [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise InputError(f"--size-study must be comma-separated integers, got {text!r}") from None
+        raise InputError(f"{option} must be comma-separated integers, got {text!r}") from None
 
 
 def register(app: typer.Typer) -> None:
@@ -193,8 +199,10 @@ def register(app: typer.Typer) -> None:
         t_data = time.perf_counter() - t0
         cfg = TrainConfig(
             optimizer=optimizer,
-            hidden=tuple(_sizes(hidden)),
-            classifier_hidden=tuple(_sizes(classifier_hidden)) if classifier_hidden else None,
+            hidden=tuple(_sizes(hidden, "--hidden")),
+            classifier_hidden=tuple(_sizes(classifier_hidden, "--classifier-hidden"))
+            if classifier_hidden
+            else None,
             shared_regressor=shared_regressor,
             max_epochs=max_epochs,
             max_fail=max_fail,
@@ -255,6 +263,8 @@ def register(app: typer.Typer) -> None:
         res_dir = out_folder(out or Path("results/models") / path.name)
         if data is None and (res_dir / "dataset").exists():
             data = res_dir / "dataset"
-        m = evaluate_model(path, res_dir, data, figures, _sizes(size_study) or None, size_epochs)
+        m = evaluate_model(
+            path, res_dir, data, figures, _sizes(size_study, "--size-study") or None, size_epochs
+        )
         typer.echo(json.dumps({k: m[k] for k in ("pp", "pw")}, indent=1))
         typer.echo(f"wrote {res_dir / 'metrics.json'}")

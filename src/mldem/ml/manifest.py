@@ -155,12 +155,12 @@ class Manifest(_Open):
     @model_validator(mode="after")
     def _pw_range(self):
         if self.pw.method != "support_table" and self.ranges.pw is None:
-            raise ValueError("ranges.pw is missing (the pw nets need their trained distances)")
+            raise ValueError("field ranges.pw is missing (the pw nets need their trained range)")
         return self
 
 
 def _where(loc: tuple) -> str:
-    return ".".join(str(part) for part in loc) or "(top level)"
+    return ".".join(str(part) for part in loc)
 
 
 def _value(value) -> str:
@@ -180,6 +180,8 @@ def check_manifest(data, prefix: str) -> Manifest:
         loc, why = _where(err["loc"]), err["msg"].removeprefix("Value error, ")
         if err["type"] == "missing":
             raise InputError(f"{prefix}field {loc} is missing") from None
+        if err["type"] == "value_error" and not err["loc"]:  # the message names the field
+            raise InputError(f"{prefix}{why}") from None
         if err["type"] == "value_error":  # the message names the values
             raise InputError(f"{prefix}field {loc}: {why}") from None
         raise InputError(f"{prefix}field {loc} = {_value(err['input'])}: {why}") from None

@@ -20,7 +20,7 @@ in docs/contact-geometry.md and docs/experiments.md (beds, sweep, changed NetDEM
 labels) were made with an earlier version of this script, when the kernel still
 had that rule behind a flag.
 
-Run: ``.venv/bin/python scripts/rough_contacts.py settle|sweep``; prints JSON.
+Run: ``.venv/bin/python benchmarks/investigations/rough_contacts.py settle|sweep``; prints JSON.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from mldem import FourierShape
 from mldem.deck import build_simulation, parse_deck
 from mldem.geometry import _generic_kernels
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 VARIANTS = {
     "grain-1": {"type": "fourier", "template": "grain-1"},
     "grain-1 without roughness": {"type": "fourier", "elongation": 0.15, "irregularity": 0.06,

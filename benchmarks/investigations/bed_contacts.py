@@ -10,7 +10,7 @@ units of the smaller size), the share of those within 1e-9 of GeoDEM, the
 pairs that went to the exact kernel, and microseconds per pair (best of 5
 alternating rounds, one thread).
 
-Run: ``.venv/bin/python scripts/bed_contacts.py STATE.npz [MODEL ...]``
+Run: ``.venv/bin/python benchmarks/investigations/bed_contacts.py STATE.npz [MODEL ...]``
 (default models: grain-1-gap, grain-1-gap+refine, grain-1-gap+refine+exact-band);
 prints JSON.
 """
@@ -28,7 +28,7 @@ from mldem import GeometricResolver, NetworkResolver
 from mldem.geometry.records import FEATURE_WIDTH
 from mldem.ml.evaluate import feature_errors
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 from netdem_rows import best_alternating  # noqa: E402  (benchmarks/netdem_rows.py)
 
 DEFAULT_MODELS = ["grain-1-gap", "grain-1-gap+refine", "grain-1-gap+refine+exact-band"]

@@ -413,11 +413,11 @@ def test_region_births_keep_the_overlap_continuous():
     Bound: sliding the cue by ds moves N2 along n by ds / cos(angle between n and the
     local outline normal at N2), so on smooth parts |d overlap| / ds is set by the
     rough outline's local slopes: at most 6.6 with the per-region rule over the nine
-    circles of benchmarks/investigations/rough_contacts.py sweep, and every step of 20 step lengths or
-    more is a discontinuity (refined 1000x, one sub-step carries > 92 % of it); 20 is
-    3x the steepest smooth slope. At a region birth or death (the smallest region below
-    1e-7 size^2 on one side of the step, where the previous rule jumps) the per-region
-    rule must stay below 20; what still jumps is a region splitting or two merging
+    circles of benchmarks/investigations/rough_contacts.py sweep, and every step of 20
+    step lengths or more is a discontinuity (refined 1000x, one sub-step carries > 92 %
+    of it); 20 is 3x the steepest smooth slope. At a region birth or death (the smallest
+    region below 1e-7 size^2 on one side of the step, where the previous rule jumps) the
+    per-region rule must stay below 20; what still jumps is a region splitting or two merging
     (both pieces of finite area; documented in docs/contact-geometry.md).
     """
     packed = _packing.pack_shape(GRAIN)

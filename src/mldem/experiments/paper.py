@@ -14,7 +14,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from . import compression, irregular, packing, pendulum, repose, rockfall
+from . import common, compression, irregular, packing, pendulum, repose, rockfall
 from .report import EXPERIMENTS, collect
 from .report_render import git_commit, write_report
 
@@ -60,8 +60,7 @@ def run(
 ) -> tuple[Path, Path]:
     """Run the experiments (unless ``report_only``) and write the report from the summaries
     under ``out``; returns (report.md, report.html)."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = common.output_dir("paper", out)
     start = time.perf_counter()
     commit = None if report_only else git_commit()  # the code that ran, not the code at the end
     ran = {} if report_only else run_all(out, quick, resolver, progress, only)

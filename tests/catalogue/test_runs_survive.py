@@ -71,7 +71,6 @@ motion = [{ at = 0.0, omega = 2.0, center = [0.0, 0.1] }, { at = 0.006, omega = 
 """
 
 
-
 @pytest.fixture(autouse=True)
 def _flush_every_frame(monkeypatch):
     """In-process tests inspect the file after each append: the writer then flushes at

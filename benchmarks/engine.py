@@ -174,6 +174,9 @@ def timed_steps(sim: mldem.Simulation, steps: int) -> dict:
     around each; seconds per phase name."""
     clock = time.perf_counter
     phases = sim.phases()
+    for _, call in phases:  # one untimed step: kernels the fused step never called load
+        call()
+    sim.dynamic.step_count += 1
     t = {name: 0.0 for name, _ in phases}
     for _ in range(steps):
         for name, call in phases:

@@ -20,6 +20,7 @@ from typer.core import TyperGroup
 
 from .errors import MldemError
 from .jsonenc import to_json_or_repr
+from .outputs import output_folder
 
 SUBCOMMAND_MODULES = ("mldem.ml.cli", "mldem.experiments.cli", "mldem.demo")
 
@@ -179,12 +180,7 @@ def run(
     else:
         sim, run_kwargs = build_simulation(spec)
     sim._check_dt()  # the run's first check (dt against the critical time step), here
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # a file there; "Permission denied", "Not a directory", ...
-        why = exc.strerror or type(exc).__name__
-        why = "it is a file" if isinstance(exc, FileExistsError) else why
-        raise InputError(f"--out {str(out)!r} cannot be created as a folder: {why}") from None
+    output_folder(out, "--out")
     if overwrite and not appending:
         _clear_outputs(out)
     if deck.resolve() != (out / "deck.toml").resolve():

@@ -27,6 +27,7 @@ from ..deck import Deck, build_simulation, load_deck
 from ..errors import InputError, MldemError
 from ..geometry import GeometricResolver
 from ..jsonenc import to_json
+from ..outputs import output_folder
 from ..shapes import Shape
 
 Resolver = Literal["geo", "net", "both"]
@@ -239,13 +240,7 @@ def output_dir(experiment: str, out: str | Path | None = None) -> Path:
     """``out`` or ``results/<experiment>``, created; InputError if it cannot be (a file
     there, a read-only parent)."""
     folder = Path(out) if out is not None else RESULTS_DIR / experiment
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # a file there; "Permission denied", "Not a directory", ...
-        why = exc.strerror or type(exc).__name__
-        why = "it is a file" if isinstance(exc, FileExistsError) else why
-        raise InputError(f"output folder {str(folder)!r} cannot be created: {why}") from None
-    return folder
+    return output_folder(folder, "output folder")
 
 
 def write_summary(folder: Path, data: dict[str, Any]) -> Path:

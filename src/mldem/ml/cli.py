@@ -6,7 +6,6 @@ torch is imported inside ``train`` only, so the other commands run without it.
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 from typing import Annotated
@@ -14,6 +13,7 @@ from typing import Annotated
 import typer
 
 from ..errors import InputError
+from ..outputs import output_folder
 from ..shapes import Ellipse, FourierShape, Shape, shape_from_descriptor
 
 
@@ -56,24 +56,8 @@ def _shape_file(p: Path) -> Shape:
 
 def out_folder(path: Path, option: str = "--out", create: bool = False) -> Path:
     """``path`` checked (before any work) to be a folder or creatable as one, and created
-    if ``create``; InputError naming ``option`` otherwise."""
-    where = f"{option} {str(path)!r} cannot be created as a folder"
-    if create:
-        try:
-            path.mkdir(parents=True, exist_ok=True)
-        except FileExistsError:
-            raise InputError(f"{where}: it is a file") from None
-        except OSError as exc:  # "Permission denied", "Not a directory", ...
-            raise InputError(f"{where}: {exc.strerror or type(exc).__name__}") from None
-        return path
-    existing = path
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
-    if not existing.is_dir():
-        raise InputError(f"{where}: {str(existing)!r} is a file")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise InputError(f"{where}: {str(existing)!r} is not writable")
-    return path
+    if ``create``; InputError naming ``option`` otherwise (mldem.outputs.output_folder)."""
+    return output_folder(path, option, create)
 
 
 def _sizes(text: str, option: str) -> list[int]:

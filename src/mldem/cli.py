@@ -179,7 +179,7 @@ def run(
         sim, run_kwargs = resume_simulation(spec, resume, warn=warn)
     else:
         sim, run_kwargs = build_simulation(spec)
-    sim._check_dt()  # the run's first check (dt against the critical time step), here
+    sim.check_time_step()  # the run's first check, before any file is written
     output_folder(out, "--out")
     if overwrite and not appending:
         _clear_outputs(out)

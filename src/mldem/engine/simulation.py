@@ -303,7 +303,8 @@ class Simulation:
             st.mass, st.inertia, st.radius, self.contact, self.dynamic.tethers
         )
 
-    def _check_dt(self) -> None:
+    def check_time_step(self) -> None:
+        """InputError unless dt <= dt_safety x the critical time step (run does this)."""
         dtc, why = self.critical_time_step()
         if self.dt > self.dt_safety * dtc:
             raise InputError(
@@ -361,7 +362,7 @@ class Simulation:
         """Lists, buffers and the forces at the current positions (no time advance)."""
         if self.state.n == 0:
             raise InputError("the simulation has no particles; call add_particles first")
-        self._check_dt()
+        self.check_time_step()
         self._step_limit = guards.step_limit(self.state.radius)
         self._rebuild()
         dyn = self.dynamic

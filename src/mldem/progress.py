@@ -59,3 +59,44 @@ class RunProgress:
         if self._progress is not None:
             self._progress.__exit__(*exc)
             self._progress = None
+
+
+class TaskProgress:
+    """Context manager showing a bar over runs: done / total, running, failed and ETA.
+
+    ``update(done, running, failed)`` redraws; disabled, it does nothing.
+    """
+
+    def __init__(self, total: int, label: str = "runs", enabled: bool = True):
+        self.total = int(total)
+        self.label = label
+        self.enabled = bool(enabled)
+        self._progress = None
+        self._task = None
+
+    def __enter__(self) -> TaskProgress:
+        if self.enabled:
+            self._progress = Progress(
+                TextColumn(f"[bold]{self.label}"),
+                BarColumn(),
+                TextColumn("{task.completed:.0f}/{task.total:.0f} done"),
+                TextColumn("{task.fields[running]} running"),
+                TextColumn("{task.fields[failed]} failed"),
+                TimeRemainingColumn(),
+                transient=False,
+            )
+            self._progress.__enter__()
+            self._task = self._progress.add_task(
+                self.label, total=max(self.total, 1), running=0, failed=0
+            )
+        return self
+
+    def update(self, done: int, running: int, failed: int) -> None:
+        """``done`` runs finished (``failed`` of them failed), ``running`` in progress."""
+        if self._progress is not None:
+            self._progress.update(self._task, completed=done, running=running, failed=failed)
+
+    def __exit__(self, *exc) -> None:
+        if self._progress is not None:
+            self._progress.__exit__(*exc)
+            self._progress = None

@@ -137,3 +137,6 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"wrote {md} and {page}")
 
     app.add_typer(group, name="experiment")
+    from .sweep_cli import register_sweep
+
+    register_sweep(app)

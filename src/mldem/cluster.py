@@ -118,7 +118,10 @@ def map_tasks(
     done_count = 0
     last_tick = 0.0
     while pending:
-        finished, pending = wait(pending, timeout=poll_s, return_when="FIRST_COMPLETED")
+        try:
+            finished, pending = wait(pending, timeout=poll_s, return_when="FIRST_COMPLETED")
+        except TimeoutError:  # distributed.wait raises when nothing finished in time
+            finished = set()
         for fut in finished:
             i = futures[fut]
             try:

@@ -4,7 +4,7 @@ from ._version import __version__
 from .engine import LinearSpring, LocalDamping, Record, Simulation, Wall
 from .geometry import Contact, ContactBatch, GeometricResolver
 from .ml import NetworkResolver
-from .shapes import Ellipse, FourierShape, Polygon, Shape
+from .shapes import Ellipse, FourierShape, Polygon, Shape, load_shape
 
 __all__ = [
     "Contact",
@@ -21,4 +21,5 @@ __all__ = [
     "Simulation",
     "Wall",
     "__version__",
+    "load_shape",
 ]

@@ -22,7 +22,7 @@ from .errors import MldemError
 from .jsonenc import to_json_or_repr
 from .outputs import output_folder
 
-SUBCOMMAND_MODULES = ("mldem.ml.cli", "mldem.experiments.cli", "mldem.demo")
+SUBCOMMAND_MODULES = ("mldem.ml.cli", "mldem.experiments.cli", "mldem.demo", "mldem.shapes.cli")
 
 EXIT_INPUT_ERROR = 2
 EXIT_INTERRUPTED = 130  # conventional status after SIGINT (SIGTERM too)

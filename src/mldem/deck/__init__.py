@@ -27,7 +27,7 @@ resolver its ``[resolver]`` table names. Lengths m, times s, angles rad, densiti
     type = "local"
     alpha = 0.7
 
-    [shapes.ell]         # type = "ellipse" | "fourier" | "polygon"
+    [shapes.ell]         # type = "ellipse" | "fourier" | "polygon" | "file" | "library"
     type = "ellipse"
     aspect = 0.5
 
@@ -83,7 +83,9 @@ from .schema import (
     ContactSpec,
     Deck,
     EllipseSpec,
+    FileShapeSpec,
     FourierSpec,
+    LibraryShapeSpec,
     LineWallSpec,
     LocalDampingSpec,
     NoDamping,
@@ -101,7 +103,8 @@ from .types import Box, DeckModel, Range, Real, Vec2
 
 __all__ = [
     "GENERATORS", "Box", "ContactSpec", "Deck", "DeckModel", "EllipseSpec", "ExplicitParticles",
-    "FourierSpec", "Generator", "GeneratorBase", "GridParticles", "LineWallSpec",
+    "FileShapeSpec", "FourierSpec", "LibraryShapeSpec", "Generator", "GeneratorBase",
+    "GridParticles", "LineWallSpec",
     "LocalDampingSpec", "NoDamping", "OutputSpec", "Placement", "PolygonSpec",
     "RandomParticles", "Range", "Real", "ResolverSpec", "RunSpec", "SegmentWallSpec",
     "TetherSpec", "Vec2", "WallEvent", "build_simulation", "load_deck", "make_resolver",

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import InputError
 from .generators import GENERATORS, Placement
-from .schema import Deck, LocalDampingSpec, SegmentWallSpec, WallEvent
+from .schema import Deck, LocalDampingSpec, SegmentWallSpec, WallEvent, spec_shapes
 
 
 def place_particles(deck: Deck) -> list[tuple[str, Placement]]:
@@ -43,7 +43,6 @@ def build_simulation(deck: Deck, resolver=None):
     """
     from .. import engine
 
-    shapes = {name: spec.build() for name, spec in deck.shapes.items()}
     damping = (
         engine.LocalDamping(deck.damping.alpha)
         if isinstance(deck.damping, LocalDampingSpec)
@@ -59,16 +58,15 @@ def build_simulation(deck: Deck, resolver=None):
         ),
         damping=damping,
     )
-    for block, (name, p) in zip(deck.blocks, place_particles(deck), strict=True):
-        sim.add_particles(
-            shapes[name],
-            p.sizes,
-            p.positions,
-            p.angles,
-            density=block.density,
-            velocities=p.velocities,
-            omegas=p.omegas,
-        )
+    for i, (block, (name, p)) in enumerate(zip(deck.blocks, place_particles(deck), strict=True)):
+        library = spec_shapes(deck.shapes[name])
+        if len(library) == 1:
+            _add(sim, library[0], p, block.density)
+            continue
+        which = library_assignment(len(p.sizes), len(library), deck.run.seed, i)
+        for k, shape in enumerate(library):
+            if np.any(which == k):
+                _add(sim, shape, p, block.density, which == k)
     for spec in deck.walls:
         wall = (
             engine.Wall.segment(spec.p0, spec.p1)
@@ -82,13 +80,37 @@ def build_simulation(deck: Deck, resolver=None):
     return sim, {"duration": deck.run.duration, "record_every": deck.run.record_every}
 
 
+def _add(sim, shape, p: Placement, density: float, mask=None) -> None:
+    """Add the particles of placement ``p`` (those of ``mask``) with ``shape``."""
+    m = slice(None) if mask is None else mask
+    sim.add_particles(
+        shape,
+        p.sizes[m],
+        p.positions[m],
+        p.angles[m],
+        density=density,
+        velocities=None if p.velocities is None else p.velocities[m],
+        omegas=None if p.omegas is None else p.omegas[m],
+    )
+
+
+def library_assignment(n: int, n_shapes: int, seed: int, block: int) -> np.ndarray:
+    """Shape index (n,) of each particle of block ``block`` drawing from a library of
+    ``n_shapes``: every shape n // n_shapes or one more times, in a random order from
+    ``default_rng([seed, block, 1])`` (independent of the block's placement stream)."""
+    rng = np.random.default_rng([seed, block, 1])
+    which = np.resize(rng.permutation(n_shapes), n)
+    rng.shuffle(which)
+    return which
+
+
 def deck_shapes(deck: Deck) -> list:
-    """The shapes the particle blocks use, in block order, each once."""
+    """The shapes the particle blocks use, in block order, each once (a library's: all)."""
     out = []
     for block in deck.blocks:
-        shape = deck.shapes[block.shape].build()
-        if shape not in out:
-            out.append(shape)
+        for shape in spec_shapes(deck.shapes[block.shape]):
+            if shape not in out:
+                out.append(shape)
     return out
 
 

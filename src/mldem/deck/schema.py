@@ -21,7 +21,7 @@ from pydantic import (
 )
 
 from ..errors import InputError
-from ..shapes import Ellipse, FourierShape, Polygon, Shape
+from ..shapes import Ellipse, FourierShape, Polygon, Shape, load_shape
 from ..shapes.fourier import MAX_HARMONICS, template_names
 from ..shapes.polygon import MAX_VERTICES
 from .generators import ExplicitParticles, GeneratorBase, generator
@@ -198,7 +198,99 @@ class PolygonSpec(DeckModel):
         return self._shape
 
 
-ShapeSpec = Annotated[EllipseSpec | FourierSpec | PolygonSpec, Field(discriminator="type")]
+def deck_relative(path: str, info: ValidationInfo) -> Path:
+    """``path`` as given if absolute, else relative to the deck file's folder (the
+    ``base`` of ``parse_deck``; the working folder for a deck given as a dict)."""
+    p = Path(path)
+    base = (info.context or {}).get("base")
+    return p if p.is_absolute() or base is None else Path(base) / p
+
+
+class FileShapeSpec(DeckModel):
+    """``type = "file"``: one shape from a shape file (``mldem.load_shape``: our JSON,
+    CSV / NumPy outlines, SVG), ``path`` relative to the deck file."""
+
+    type: Literal["file"]
+    path: str = Field(min_length=1)
+    _shape: Shape | None = PrivateAttr(default=None)
+
+    @model_validator(mode="after")
+    def _load(self, info: ValidationInfo):
+        try:
+            self._shape = load_shape(deck_relative(self.path, info))
+        except InputError as exc:
+            raise ValueError(str(exc)) from None
+        return self
+
+    def build(self) -> Shape:
+        """The shape, read (and checked) once at validation."""
+        return self._shape
+
+
+class LibraryShapeSpec(DeckModel):
+    """``type = "library"``: the shape files matching ``glob`` in ``dir`` (relative to
+    the deck file; sorted by name), all of them (``pick = "all"``) or ``pick = N`` drawn
+    without replacement with ``seed``. A particle block of a library shape gives its
+    particles the library's shapes in turn, shuffled (each shape count // n or one
+    more times); its particles are then ordered by shape. Generators place them as if
+    all were the library's shape of largest bounding radius (exact for ``random`` and
+    ``grid``, which only use bounding circles; ``cvt`` checks initial overlaps on that
+    shape only)."""
+
+    type: Literal["library"]
+    dir: str = Field(min_length=1)
+    pick: Literal["all"] | int = "all"
+    glob: str = Field("*.json", min_length=1)
+    seed: int = Field(0, ge=0, description="which shapes pick = N draws")
+    _shapes: list[Shape] = PrivateAttr(default_factory=list)
+    _files: list[str] = PrivateAttr(default_factory=list)
+
+    @model_validator(mode="after")
+    def _load(self, info: ValidationInfo):
+        folder = deck_relative(self.dir, info)
+        if not folder.is_dir():
+            raise ValueError(f"shape library {str(folder)!r} is not a folder")
+        files = sorted(p for p in folder.glob(self.glob) if p.is_file())
+        if not files:
+            raise ValueError(f"shape library {str(folder)!r} has no files matching {self.glob!r}")
+        if isinstance(self.pick, int):
+            if not 1 <= self.pick <= len(files):
+                raise ValueError(
+                    f"pick = {self.pick}: the library {str(folder)!r} holds {len(files)} shape "
+                    f"files; pick 1 to {len(files)} or 'all'"
+                )
+            chosen = np.random.default_rng(self.seed).choice(len(files), self.pick, replace=False)
+            files = [files[k] for k in sorted(chosen)]
+        shapes = []
+        for f in files:
+            try:
+                shape = load_shape(f)
+            except InputError as exc:
+                raise ValueError(str(exc)) from None
+            if shape not in shapes:
+                shapes.append(shape)
+        self._shapes, self._files = shapes, [str(f) for f in files]
+        return self
+
+    def shapes(self) -> list[Shape]:
+        """The library's distinct shapes, in file order."""
+        return list(self._shapes)
+
+    def build(self) -> Shape:
+        """The library's shape of largest bounding radius (what generators place)."""
+        return max(self._shapes, key=lambda s: s.bounding_radius)
+
+
+ShapeSpec = Annotated[
+    EllipseSpec | FourierSpec | PolygonSpec | FileShapeSpec | LibraryShapeSpec,
+    Field(discriminator="type"),
+]
+
+
+def spec_shapes(spec) -> list[Shape]:
+    """Every shape a ``[shapes.<name>]`` table stands for (a library: several)."""
+    return spec.shapes() if isinstance(spec, LibraryShapeSpec) else [spec.build()]
+
 
 # -- walls and tethers ----------------------------------------------------------------------
 
@@ -364,9 +456,10 @@ def parse_deck(raw: dict[str, Any], base: str | Path | None = None) -> Deck:
     """Validate a deck given as a dict (parsed TOML); raises InputError naming the field.
 
     ``base``: the folder of the deck file (``load_deck`` passes it); a relative
-    ``packing_state`` file is looked up there when it is not in the working folder."""
+    ``packing_state`` file is looked up there when it is not in the working folder, and
+    shape ``path`` / ``dir`` (types "file", "library") are relative to it."""
     try:
-        deck = Deck.model_validate(raw)
+        deck = Deck.model_validate(raw, context={"base": base})
     except ValidationError as exc:
         raise InputError(_format(exc, raw)) from None
     blocks = []

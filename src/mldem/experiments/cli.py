@@ -38,6 +38,20 @@ ModelOpt = Annotated[
     ),
 ]
 
+RealizationsOpt = Annotated[
+    int | None,
+    typer.Option(
+        help="run N placements (seeds) per resolver as a sweep (no figures) and report "
+        "mean +- std across them"
+    ),
+]
+WorkersOpt = Annotated[
+    int | None, typer.Option(help="--realizations on a LocalCluster of N worker processes")
+]
+SchedulerOpt = Annotated[
+    str | None, typer.Option(help="--realizations on the Dask cluster at this address")
+]
+
 
 def _report(summary: dict, out: Path) -> None:
     for note in summary.get("notes", []):
@@ -86,13 +100,24 @@ def register(app: typer.Typer) -> None:
             quick: QuickOpt = False,
             model: ModelOpt = default_model,
             progress: Progress = False,
+            realizations: RealizationsOpt = None,
+            workers: WorkersOpt = None,
+            scheduler: SchedulerOpt = None,
         ) -> None:
             import importlib
 
             from . import common
 
-            exp = importlib.import_module(f"mldem.experiments.{name}")
             folder = common.output_dir(name, out)
+            if realizations is not None or workers is not None or scheduler is not None:
+                from .realizations_cli import realizations_command
+
+                realizations_command(
+                    name, resolver.value, folder, quick, model, progress, realizations,
+                    workers, scheduler,
+                )  # fmt: skip
+                return
+            exp = importlib.import_module(f"mldem.experiments.{name}")
             _report(exp.run(resolver.value, folder, quick, progress, model=model), folder)
 
         command.__doc__ = doc

@@ -380,7 +380,7 @@ def _cell(v: Any) -> Any:
     if isinstance(v, list | tuple | dict):
         return json.dumps(v, default=to_json)
     if isinstance(v, float):
-        return repr(v)
+        return repr(float(v))  # not "np.float64(...)"
     return v
 
 

@@ -204,6 +204,7 @@ def run(
         t, nt = tasks(stages, choice, n, quick, m, out)
         all_tasks += t
         notes += nt
+    all_tasks.sort(key=lambda t: t.params["resolver"] != "NetDEM")  # the longer ones first
     result = run_tasks(all_tasks, out, workers, scheduler, progress, label="realizations")
     summary = {
         "realizations": n,

@@ -147,6 +147,9 @@ def register(app: typer.Typer) -> None:
         report_only: Annotated[
             bool, typer.Option(help="only rewrite the report from the summaries under OUT")
         ] = False,
+        realizations: RealizationsOpt = None,
+        workers: WorkersOpt = None,
+        scheduler: SchedulerOpt = None,
     ) -> None:
         """Run every experiment of Section 5; write report.md and report.html under OUT."""
         from ..errors import InputError
@@ -158,7 +161,10 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"--only: unknown experiments {bad}; choose from {list(EXPERIMENTS)}")
         if out is None:  # quick runs must not overwrite the full runs' summaries
             out = Path("results/paper/quick" if quick else "results/paper")
-        md, page = paper.run(out, quick, resolver.value, progress, subset, report_only)
+        md, page = paper.run(
+            out, quick, resolver.value, progress, subset, report_only, realizations, workers,
+            scheduler,
+        )  # fmt: skip
         typer.echo(f"wrote {md} and {page}")
 
     app.add_typer(group, name="experiment")

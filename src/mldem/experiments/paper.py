@@ -14,6 +14,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from ..errors import InputError
 from . import common, compression, irregular, packing, pendulum, repose, rockfall
 from .report import EXPERIMENTS, collect
 from .report_render import git_commit, write_report
@@ -57,13 +58,30 @@ def run(
     progress: bool = False,
     only=None,
     report_only: bool = False,
+    realizations: int | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> tuple[Path, Path]:
     """Run the experiments (unless ``report_only``) and write the report from the summaries
-    under ``out``; returns (report.md, report.html)."""
+    under ``out``; returns (report.md, report.html). ``realizations``: also N placements
+    per resolver of the dense experiments (:mod:`.realizations`, on ``workers`` local
+    processes or the cluster at ``scheduler``), reported as mean +- std."""
+    from ..cluster import check_options
+    from . import realizations as real
+
+    check_options(workers, scheduler)
+    if realizations is not None:
+        real.seeds_of(real.STAGES["packing"], realizations)  # checks N before any run
+    elif workers is not None or scheduler is not None:
+        raise InputError("--workers / --scheduler: only with --realizations N")
     out = common.output_dir("paper", out)
     start = time.perf_counter()
     commit = None if report_only else git_commit()  # the code that ran, not the code at the end
     ran = {} if report_only else run_all(out, quick, resolver, progress, only)
+    if realizations is not None and not report_only:
+        dense = [e for e in (only or EXPERIMENTS) if e in real.STAGES]
+        if dense:
+            real.run(dense, out, resolver, realizations, quick, None, workers, scheduler, progress)
     total = 0.0 if report_only else time.perf_counter() - start
     results = collect(out, quick)
     for name, r in ran.items():

@@ -179,6 +179,17 @@ def comparison_rows(results: dict) -> list[list[str]]:
             "Fig. 26",
         ]
     )
+    real = results.get(REALIZATIONS, {}).get("repose")
+    if real:
+        rows.append(
+            [
+                f"angle of repose (deg), {real['_realizations']} realizations",
+                f"GeoDEM {PAPER['repose_geo_deg']}, NetDEM {PAPER['repose_net_deg']} (one run)",
+                _mean_std(real.get("GeoDEM"), "angle_of_repose_deg", None),
+                _mean_std(real.get("NetDEM"), "angle_of_repose_deg", None),
+                "mean +- std (n) over placement seeds",
+            ]
+        )
     scan = rp.get("tangent_scan", {})
     rows.append(
         [
@@ -316,4 +327,83 @@ def collect(out: Path, quick: bool) -> dict[str, Any]:
             s["_folders"].append(extra.parent.name)
             s["_extra"][extra.parent.name] = e
         results[name] = s
+    real = collect_realizations(out, quick)
+    if real:
+        results[REALIZATIONS] = real
     return results
+
+
+# -- realizations (--realizations N) ----------------------------------------------------------
+
+#: key of the realizations summary in the collected results
+REALIZATIONS = "_realizations"
+#: rows of the realizations table: (experiment, metric, label, convert)
+REALIZATION_ROWS = [
+    ("packing", "packing_fraction", "packing fraction (bulk region)", None),
+    ("packing", "mean_coordination", "packing: mean coordination", None),
+    ("packing", "mean_coordination_expanded_1pct", "packing: mean coordination, 1 % expanded",
+     None),
+    ("compression", "peak_axial_stress_Pa", "compression: peak axial stress (kPa)", 1e-3),
+    ("compression", "final_lateral_stress_Pa", "compression: final lateral stress (kPa)", 1e-3),
+    ("compression", "lateral_over_axial_last_quarter", "compression: lateral / axial", None),
+    ("repose", "angle_of_repose_deg", "angle of repose (deg)", None),
+    ("repose", "angle_uncertainty_deg", "angle of repose: fit uncertainty (deg)", None),
+    ("irregular", "packing_fraction", "irregular packing fraction", None),
+    ("irregular", "mean_coordination", "irregular packing: mean coordination", None),
+    ("irregular", "compression.peak_axial_stress_Pa",
+     "irregular compression: peak axial stress (kPa)", 1e-3),
+]  # fmt: skip
+REALIZATIONS_HEAD = ["quantity", "GeoDEM mean +- std (n)", "NetDEM mean +- std (n)", "spread"]
+
+
+def collect_realizations(out: Path, quick: bool) -> dict[str, Any]:
+    """The ``by_experiment`` realization statistics under ``out``: those of
+    ``<out>/realizations/summary.json`` (mldem paper --realizations), then of
+    ``<out>/<experiment>/realizations/summary.json`` (mldem experiment X --realizations),
+    which win for their experiment; other modes (quick / full) left out. {} if none."""
+    found: dict[str, Any] = {}
+    paths = [out / "realizations" / "summary.json"]
+    paths += [out / name / "realizations" / "summary.json" for name in EXPERIMENTS]
+    for path in paths:
+        if not path.is_file():
+            continue
+        s = json.loads(path.read_text())
+        if bool(s.get("quick")) != quick:
+            continue
+        for name, by_label in s.get("by_experiment", {}).items():
+            found[name] = {**by_label, "_realizations": s.get("realizations"),
+                           "_folder": str(path.parent.relative_to(out))}  # fmt: skip
+    return found
+
+
+def _mean_std(entry: dict | None, metric: str, scale: float | None) -> str:
+    stat = (entry or {}).get(metric) or {}
+    if not stat.get("n"):
+        return "-"
+    k = scale or 1.0
+    return f"{stat['mean'] * k:.4g} +- {stat['std'] * k:.2g} ({stat['n']})"
+
+
+def _spread(entry: dict | None, metric: str, scale: float | None) -> str:
+    stat = (entry or {}).get(metric) or {}
+    if not stat.get("n"):
+        return ""
+    k = scale or 1.0
+    return f"{stat['min'] * k:.4g} .. {stat['max'] * k:.4g}"
+
+
+def realization_rows(real: dict[str, Any]) -> list[list[str]]:
+    """[quantity, GeoDEM mean +- std (n), NetDEM ..., min .. max of each] for the
+    experiments with realizations."""
+    rows = []
+    for name, metric, label, scale in REALIZATION_ROWS:
+        by = real.get(name)
+        if not by:
+            continue
+        g, n = by.get("GeoDEM"), by.get("NetDEM")
+        spread = "; ".join(
+            f"{lab} {_spread(e, metric, scale)}" for lab, e in (("GeoDEM", g), ("NetDEM", n))
+            if _spread(e, metric, scale)
+        )  # fmt: skip
+        rows.append([label, _mean_std(g, metric, scale), _mean_std(n, metric, scale), spread])
+    return rows

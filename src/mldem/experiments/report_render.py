@@ -73,6 +73,12 @@ def report_blocks(
     b.append(("h", 2, "Table 2: computing time (s)"))
     b.append(("table", report.TABLE2_HEAD, report.table2(results)))
     b.append(("p", template()["table2_note"]))
+    real = results.get(report.REALIZATIONS)
+    if real:
+        n = sorted({str(v.get("_realizations")) for v in real.values()})
+        b.append(("h", 2, f"Across realizations ({', '.join(n)} placement seeds per resolver)"))
+        b.append(("table", report.REALIZATIONS_HEAD, report.realization_rows(real)))
+        b.append(("p", template()["realizations_note"]))
     for name in EXPERIMENTS:
         s = results.get(name, {})
         b.append(("h", 2, f"{name}"))

@@ -270,6 +270,29 @@ def test_sweep_plot(local_run, tmp_path):
     assert r.exit_code == 2 and "not a column" in r.output
 
 
+def test_dataset_on_cluster_is_bit_identical(scheduler_processes, tmp_path, monkeypatch):
+    """mldem dataset --scheduler labels in chunks on the `dask worker` processes; the
+    arrays equal make_dataset's serial ones bit for bit (NaN where apart included)."""
+    import numpy as np
+
+    from mldem import Ellipse
+    from mldem.ml import sampling
+
+    address, _ = scheduler_processes
+    monkeypatch.setattr(sampling, "CLUSTER_CHUNK", 700)  # several chunks per set
+    out = tmp_path / "ds"
+    r = invoke("dataset", "--shape", "ellipse:0.5", "--pp", 3000, "--pw", 1000, "--seed", 4,
+               "--scheduler", address, "--out", out)  # fmt: skip
+    assert r.exit_code == 0, r.output
+    got = sampling.Dataset.load(out)
+    ref = sampling.make_dataset(Ellipse(0.5), sampling.SamplingConfig(3000, 1000, 2.0, 4))
+    for name in ("pp_raw", "pp_status", "pp_targets", "pw_raw", "pw_status", "pw_targets"):
+        a, b = getattr(got, name), getattr(ref, name)
+        assert a.shape == b.shape and a.dtype == b.dtype
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), name
+    assert 0 < got.pp_status.sum() < len(got.pp_status)  # both kinds of sample present
+
+
 def test_killed_worker_task_is_retried(deck, scheduler_processes, tmp_path):
     """SIGKILL a `dask worker` while it runs a task: the scheduler gives the task to the
     other worker and every run finishes."""

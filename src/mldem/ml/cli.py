@@ -82,14 +82,27 @@ def register(app: typer.Typer) -> None:
         ] = 100_000,
         r_max: Annotated[float, typer.Option(help="largest cue/object size ratio")] = 2.0,
         seed: Annotated[int, typer.Option(help="random seed")] = 0,
+        workers: Annotated[
+            int | None,
+            typer.Option(help="label in chunks on a LocalCluster of N worker processes"),
+        ] = None,
+        scheduler: Annotated[
+            str | None, typer.Option(help="label in chunks on the Dask cluster at this address")
+        ] = None,
     ) -> None:
-        """Draw and label training/testing samples (paper Section 3.3)."""
+        """Draw and label training/testing samples (paper Section 3.3); with --workers or
+        --scheduler the labelling runs in chunks on Dask (the same dataset bit for bit)."""
+        from ..cluster import check_options, open_client
         from .sampling import SamplingConfig, make_dataset
 
         t0 = time.perf_counter()
+        check_options(workers, scheduler)
         sh = parse_shape(shape)
+        config = SamplingConfig(pp, pw, r_max, seed)
+        config.validate()
         out_folder(out)
-        ds = make_dataset(sh, SamplingConfig(pp, pw, r_max, seed), progress=True)
+        with open_client(workers, scheduler) as client:
+            ds = make_dataset(sh, config, progress=True, client=client)
         ds.save(out)
         typer.echo(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
 

@@ -233,8 +233,50 @@ class SamplingConfig:
             )
 
 
-def make_dataset(shape: Shape, config: SamplingConfig, progress: bool = False) -> Dataset:
-    """Draw and label a dataset for one shape (object and cue share it)."""
+#: rows of one labelling task on a cluster
+CLUSTER_CHUNK = 25_000
+
+
+def _label_chunk(item: tuple[Shape, str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(status, targets) of one chunk of raw samples (a Dask task; one numba thread)."""
+    import numba
+
+    shape, kind, raw = item
+    numba.set_num_threads(1)
+    resolver = GeometricResolver(shape)
+    return (label_pp if kind == "pp" else label_pw)(resolver, raw)
+
+
+def label_on_cluster(
+    client, shape: Shape, kind: str, raw: np.ndarray, chunk: int | None = None,
+    progress: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """``label_pp`` / ``label_pw`` (``kind`` "pp" / "pw") of ``raw`` in chunks of ``chunk``
+    rows (default :data:`CLUSTER_CHUNK`) as tasks on ``client``'s cluster; each row's
+    label depends on that row alone, so the result is the serial one bit for bit."""
+    from ..cluster import map_tasks
+    from ..progress import TaskProgress
+
+    chunk = chunk or CLUSTER_CHUNK
+    items = [(shape, kind, raw[i : i + chunk]) for i in range(0, len(raw), chunk)]
+    label = f"labelling {'particle-particle' if kind == 'pp' else 'particle-wall'} chunks"
+    with TaskProgress(len(items), label, progress) as bar:
+        parts = map_tasks(_label_chunk, items, client, on_tick=bar.update)
+    for p in parts:
+        if isinstance(p, BaseException):
+            raise InputError(f"dataset: a labelling task failed: {type(p).__name__}: {p}")
+    width = 5 if kind == "pp" else 3
+    if not parts:
+        return np.zeros(0, dtype=bool), np.zeros((0, width))
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def make_dataset(
+    shape: Shape, config: SamplingConfig, progress: bool = False, client=None
+) -> Dataset:
+    """Draw and label a dataset for one shape (object and cue share it). ``client``: a
+    ``distributed.Client`` to label in chunks on its cluster (the same dataset, bit for
+    bit: the samples are drawn here, from the one seeded generator)."""
     import time
 
     config.validate()
@@ -243,8 +285,12 @@ def make_dataset(shape: Shape, config: SamplingConfig, progress: bool = False) -
     t0 = time.perf_counter()
     pp_raw = sample_pp(shape, shape, config.n_pp, config.r_max, rng)
     pw_raw = sample_pw(shape, config.n_pw, rng)
-    pp_status, pp_targets = label_pp(resolver, pp_raw, progress)
-    pw_status, pw_targets = label_pw(resolver, pw_raw, progress)
+    if client is None:
+        pp_status, pp_targets = label_pp(resolver, pp_raw, progress)
+        pw_status, pw_targets = label_pw(resolver, pw_raw, progress)
+    else:
+        pp_status, pp_targets = label_on_cluster(client, shape, "pp", pp_raw, progress=progress)
+        pw_status, pw_targets = label_on_cluster(client, shape, "pw", pw_raw, progress=progress)
     meta = {"label_seconds": time.perf_counter() - t0, "config": asdict(config)}
     return Dataset(
         shape, config.r_max, config.seed, pp_raw, pp_status, pp_targets, pw_raw, pw_status,

@@ -327,3 +327,58 @@ def test_killed_worker_task_is_retried(deck, scheduler_processes, tmp_path):
     assert [x["status"] for x in table] == ["ok", "ok"], table
     for x in table:
         assert (out / x["run_id"] / "record.h5").is_file()
+
+
+# -- realizations -------------------------------------------------------------------------------
+
+
+def test_realization_statistics_and_options(tmp_path):
+    import numpy as np
+
+    from mldem.experiments import realizations
+
+    rows_ = [
+        {"resolver": "GeoDEM", "seed": s, "status": "ok", "repose.angle_of_repose_deg": a,
+         "packing.packing_fraction": p}
+        for s, a, p in [(3, 20.0, 0.81), (4, 24.5, 0.80), (5, 19.1, 0.83)]
+    ] + [{"resolver": "GeoDEM", "seed": 6, "status": "failed", "error": "x"}]  # fmt: skip
+    s = realizations.summarize(rows_)
+    angle = s["repose"]["GeoDEM"]["angle_of_repose_deg"]
+    assert angle["n"] == 3 and angle["mean"] == pytest.approx(np.mean([20.0, 24.5, 19.1]))
+    assert angle["std"] == pytest.approx(np.std([20.0, 24.5, 19.1], ddof=1))
+    assert s["packing"]["GeoDEM"]["packing_fraction"]["max"] == 0.83
+    assert s["repose"]["GeoDEM"]["failed"] == 1 and s["repose"]["GeoDEM"]["seeds"] == [3, 4, 5]
+    assert realizations.seeds_of(realizations.STAGES["repose"], 4) == [3, 4, 5, 6]
+    with pytest.raises(InputError, match="no random placement"):
+        realizations.run(["pendulum"], tmp_path, "geo", 2, True)
+    with pytest.raises(InputError, match="--realizations must be >= 1"):
+        realizations.seeds_of(realizations.STAGES["repose"], 0)
+    r = invoke("experiment", "repose", "--workers", 2, "--out", tmp_path / "x")
+    assert r.exit_code == 2 and "only with --realizations" in r.output, r.output
+    r = invoke("paper", "--quick", "--workers", 2, "--out", tmp_path / "p")
+    assert r.exit_code == 2 and "only with --realizations" in r.output, r.output
+
+
+@pytest.mark.slow
+def test_packing_realizations_on_a_local_cluster(tmp_path):
+    """Two quick GeoDEM packings (seeds 3, 4) on two workers; the seed-3 one is the quick
+    packing experiment's own run, number for number."""
+    import numpy as np
+
+    from mldem.experiments import packing
+
+    out = tmp_path / "packing"
+    r = invoke("experiment", "packing", "--quick", "--resolver", "geo", "--realizations", 2,
+               "--workers", 2, "--out", out)  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "packing GeoDEM packing_fraction:" in r.output
+    table = list(csv.DictReader((out / "realizations" / "results.csv").open()))
+    assert [(t["seed"], t["status"]) for t in table] == [("3", "ok"), ("4", "ok")]
+    phi = [float(t["packing.packing_fraction"]) for t in table]
+    assert phi[0] != phi[1]
+    summary = json.loads((out / "realizations" / "summary.json").read_text())
+    stat = summary["by_experiment"]["packing"]["GeoDEM"]["packing_fraction"]
+    assert stat["mean"] == pytest.approx(np.mean(phi)) and stat["n"] == 2
+    single = packing.run("geo", tmp_path / "single", quick=True)["runs"]["GeoDEM"]
+    assert single["packing_fraction"] == pytest.approx(phi[0], rel=0, abs=0)
+    assert float(table[0]["packing.mean_coordination"]) == single["mean_coordination"]

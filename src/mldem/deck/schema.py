@@ -199,16 +199,21 @@ class PolygonSpec(DeckModel):
 
 
 def deck_relative(path: str, info: ValidationInfo) -> Path:
-    """``path`` as given if absolute, else relative to the deck file's folder (the
-    ``base`` of ``parse_deck``; the working folder for a deck given as a dict)."""
+    """``path`` as given if absolute; else relative to the deck file's folder (the
+    ``base`` of ``parse_deck``), or to the working folder when it is not there (or
+    for a deck given as a dict)."""
     p = Path(path)
     base = (info.context or {}).get("base")
-    return p if p.is_absolute() or base is None else Path(base) / p
+    if p.is_absolute() or base is None:
+        return p
+    q = Path(base) / p
+    return p if not q.exists() and p.exists() else q
 
 
 class FileShapeSpec(DeckModel):
     """``type = "file"``: one shape from a shape file (``mldem.load_shape``: our JSON,
-    CSV / NumPy outlines, SVG), ``path`` relative to the deck file."""
+    CSV / NumPy outlines, SVG), ``path`` relative to the deck file (else to the working
+    folder)."""
 
     type: Literal["file"]
     path: str = Field(min_length=1)
@@ -228,14 +233,15 @@ class FileShapeSpec(DeckModel):
 
 
 class LibraryShapeSpec(DeckModel):
-    """``type = "library"``: the shape files matching ``glob`` in ``dir`` (relative to
-    the deck file; sorted by name), all of them (``pick = "all"``) or ``pick = N`` drawn
-    without replacement with ``seed``. A particle block of a library shape gives its
-    particles the library's shapes in turn, shuffled (each shape count // n or one
-    more times); its particles are then ordered by shape. Generators place them as if
-    all were the library's shape of largest bounding radius (exact for ``random`` and
-    ``grid``, which only use bounding circles; ``cvt`` checks initial overlaps on that
-    shape only)."""
+    """``type = "library"``: the shape files matching ``glob`` in ``dir`` (relative
+    to the deck file, else to the working folder; sorted by name), all of them
+    (``pick = "all"``) or ``pick = N`` drawn without replacement with ``seed``.
+
+    A particle block of a library shape gives its particles the library's shapes in
+    turn, shuffled (each shape count // n or one more times); its particles are then
+    ordered by shape. Generators place them as if all were the library's shape of
+    largest bounding radius (exact for ``random`` and ``grid``, which only use
+    bounding circles; ``cvt`` checks initial overlaps on that shape only)."""
 
     type: Literal["library"]
     dir: str = Field(min_length=1)

@@ -1,5 +1,5 @@
 """The experiment commands: ``mldem experiment
-pendulum|rockfall|packing|compression|repose|irregular [--resolver geo|net|both] [--out DIR]
+pendulum|rockfall|packing|compression|repose|irregular|gravel [--resolver geo|net|both] [--out DIR]
 [--quick]`` and ``mldem paper`` (every experiment, then the report)."""
 
 from __future__ import annotations
@@ -127,6 +127,7 @@ def register(app: typer.Typer) -> None:
     dense("compression", "Experiment 4 (Figs. 22-24): oedometric compression of the packing.")
     dense("repose", "Experiment 5 (Figs. 25-27): angle of repose; tangent-sliding scan.")
     dense("irregular", "Experiment 6 (Figs. 28-30): 500 grains, packing + compression.", "grain-1")
+    dense("gravel", "Real grains: packing + repose of gravel grains from a photograph (GeoDEM).")
 
     @app.command(name="paper")
     def paper_command(

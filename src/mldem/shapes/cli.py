@@ -36,7 +36,13 @@ def register(app: typer.Typer) -> None:
 
     @group.command("from-image")
     def from_image(
-        image: Annotated[Path, typer.Argument(help="grey or colour image (PNG, TIFF, JPEG, ...)")],
+        image: Annotated[
+            str,
+            typer.Argument(
+                help="grey or colour image (PNG, TIFF, JPEG, ...), or skimage:NAME for a "
+                "scikit-image sample (skimage:gravel)"
+            ),
+        ],
         out: Annotated[Path, typer.Option("--out", "-o", help="output folder (created)")],
         threshold: Annotated[
             str,

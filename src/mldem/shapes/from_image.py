@@ -169,10 +169,18 @@ class GrainSet:
 # -- reading ----------------------------------------------------------------------------------
 
 
+#: prefix naming one of scikit-image's sample images instead of a file (``skimage:gravel``)
+SAMPLE_PREFIX = "skimage:"
+
+
 def read_image(path: str | Path) -> np.ndarray:
-    """An image file as an array (skimage.io); InputError naming the file if unreadable."""
+    """An image file as an array (skimage.io), or ``skimage:<name>``: the sample image
+    ``skimage.data.<name>()`` (e.g. ``skimage:gravel``); InputError naming the file
+    if unreadable."""
     from skimage import io
 
+    if isinstance(path, str) and path.startswith(SAMPLE_PREFIX):
+        return sample_image(path[len(SAMPLE_PREFIX) :])
     path = Path(path)
     if not path.is_file():
         raise InputError(f"image {str(path)!r} does not exist (or is not a file)")
@@ -184,6 +192,22 @@ def read_image(path: str | Path) -> np.ndarray:
         why = " ".join(str(exc).split()) or type(exc).__name__
         raise InputError(f"image {str(path)!r} cannot be read as an image: {why}") from None
     return np.asarray(img)
+
+
+def sample_image(name: str) -> np.ndarray:
+    """scikit-image's sample image ``name`` (``skimage.data``); InputError if unknown or
+    not available offline."""
+    from skimage import data
+
+    skip = ("data_dir", "download_all", "lbp_frontal_face_cascade_filename")
+    names = sorted(n for n in data.__all__ if n not in skip)
+    if name not in names:
+        raise InputError(f"image {SAMPLE_PREFIX}{name}: not a scikit-image sample; one of {names}")
+    try:
+        return np.asarray(getattr(data, name)())
+    except Exception as exc:  # a sample that must be downloaded, on a machine offline
+        why = " ".join(str(exc).split()) or type(exc).__name__
+        raise InputError(f"image {SAMPLE_PREFIX}{name} is not available: {why}") from None
 
 
 def to_grey(image) -> np.ndarray:
@@ -481,7 +505,7 @@ def grains_from_image(image, opts: ImageOptions | None = None, source: str = "")
     opts.check()
     if isinstance(image, (str, Path)):
         source = source or str(image)
-        image = read_image(image)
+        image = read_image(image if isinstance(image, str) else image)
     grey = to_grey(image)
     labels, level, dropped_border = segment(grey, opts)
     grains: list[Grain] = []

@@ -230,9 +230,10 @@ def test_scheduler_processes_give_identical_results(deck, local_run, scheduler_p
 
 def test_rerun_skips_finished_runs_and_reruns_a_missing_one(deck, local_run):
     before = {p.name: p.stat().st_mtime_ns for p in local_run.glob("*/result.json")}
-    r = invoke("sweep", deck, *SETS, "--out", local_run, "--no-progress")
+    r = invoke("sweep", deck, *SETS, "--out", local_run, "--no-progress", "--plot", "steps")
     assert r.exit_code == 0, r.output
     assert "0 ran, 4 skipped" in r.output
+    assert (local_run / "sweep_steps.png").stat().st_size > 0
     assert {p.name: p.stat().st_mtime_ns for p in local_run.glob("*/result.json")} == before
     expected = rows(local_run)
     victim = expected[2]["run_id"]

@@ -73,12 +73,14 @@ def frame(record, index: int = -1) -> Frame:
 
 
 def world_outlines(shapes, shape_id, sizes, positions, angles, n: int = 128) -> np.ndarray:
-    """Boundary polygons (N, n, 2) m of the particles, anticlockwise, in world coordinates."""
+    """Boundary polygons (N, m, 2) m of the particles, anticlockwise, in world coordinates;
+    m = n, or more when a polygon has more than n vertices (every vertex is kept)."""
     sizes = np.asarray(sizes, dtype=float)
     positions = np.asarray(positions, dtype=float)
     angles = np.asarray(angles, dtype=float)
     shape_id = np.asarray(shape_id, dtype=np.int64)
-    templates = np.stack([s.boundary(n) for s in shapes])  # (S, n, 2)
+    m = max(len(s.boundary(n)) for s in shapes)  # a polygon gives max(n, its vertices)
+    templates = np.stack([s.boundary(m) for s in shapes])  # (S, m, 2)
     body = templates[shape_id] * sizes[:, None, None]
     c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
     x = c * body[..., 0] - s * body[..., 1] + positions[:, None, 0]

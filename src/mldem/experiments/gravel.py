@@ -8,7 +8,7 @@ with :data:`IMAGE_OPTIONS` (``mldem shapes from-image skimage:gravel --threshold
 local --pixel-size 1e-3``), written to ``<out>/shapes/`` (reused when it already
 holds a from-image run with these options). The run is ``examples/gravel.toml``:
 a library of 30 of those shapes (Fourier grains and polygons), 150 particles
-falling into a 0.3 m box and settling (packing) until the right wall is removed
+falling into a 0.25 m box and settling (packing) until the right wall is removed
 at :data:`REMOVE_AT` s; the bed then slumps into a heap (repose). Every pair type
 (Fourier-Fourier, Fourier-polygon, polygon-polygon, particle-wall) is exact
 geometry (GeoDEM); NetDEM for many shapes is not implemented, so ``--resolver
@@ -17,7 +17,7 @@ net`` is an error and ``both`` runs GeoDEM with a note.
 Measured: at the wall's removal, the bulk packing fraction, mean coordination and
 bed height; at the end, the angle of repose (:func:`mldem.analysis.repose`, as in
 experiment 5) and the runout; contacts by pair type over the run. ``--quick``:
-:data:`QUICK` (50 grains of 20 shapes in a 0.15 m box, wall removed at 0.8 s, 1.6 s).
+:data:`QUICK` (40 grains of 20 shapes in a 0.12 m box, wall removed at 1 s, 2 s).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ IMAGE_OPTIONS: dict[str, Any] = {"threshold": "local", "pixel_size": 1e-3}
 REMOVE_AT = 1.5
 #: --quick: grains, shapes, box width / height (m), removal time and duration (s)
 QUICK: dict[str, float] = {
-    "count": 50, "pick": 20, "width": 0.15, "height": 0.45, "remove_at": 0.8, "duration": 1.6,
+    "count": 40, "pick": 20, "width": 0.12, "height": 0.8, "remove_at": 1.0, "duration": 2.0,
 }  # fmt: skip
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from . import common, compression, irregular, packing, pendulum, repose, rockfall
+from . import common, compression, gravel, irregular, packing, pendulum, repose, rockfall
 from .report import EXPERIMENTS, collect
 from .report_render import git_commit, write_report
 
@@ -34,6 +34,7 @@ def run_all(
         ),
         "repose": lambda f: repose.run(resolver, f, quick, progress, packing_out=out / "packing"),
         "irregular": lambda f: irregular.run(resolver, f, quick, progress),
+        "gravel": lambda f: gravel.run(resolver, f, quick, progress),
     }
     results: dict[str, Any] = {}
     for name in only or EXPERIMENTS:

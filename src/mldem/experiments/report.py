@@ -42,7 +42,7 @@ PAPER_PHYSICAL_S = {
 }
 #: time step of every experiment (s), to turn steps into simulated seconds
 DT = 1e-4
-EXPERIMENTS = ("pendulum", "rockfall", "packing", "compression", "repose", "irregular")
+EXPERIMENTS = ("pendulum", "rockfall", "packing", "compression", "repose", "irregular", "gravel")
 
 
 # -- extracting numbers -----------------------------------------------------------------------
@@ -190,6 +190,12 @@ def comparison_rows(results: dict) -> list[list[str]]:
                 "mean +- std (n) over placement seeds",
             ]
         )
+    gv = runs_of(results.get("gravel", {}))
+    if gv:
+        rows.append(
+            _row("gravel (real grains): angle of repose (deg)", "not in the paper", gv,
+                 "angle_of_repose_deg", "mldem experiment gravel (GeoDEM only)")
+        )  # fmt: skip
     scan = rp.get("tangent_scan", {})
     rows.append(
         [

@@ -30,7 +30,7 @@ def test_gravel_quick(tmp_path):
     rec = read_hdf5(tmp_path / "record_geo.h5")
     for v in rec.energy.values():
         assert np.all(np.isfinite(v))
-    # the from-image library was written and reused on a second call
+    # the from-image library was written (made here, not reused)
     assert (tmp_path / "shapes" / "grains.csv").is_file()
     assert json.loads((tmp_path / "summary.json").read_text())["shapes_reused"] is False
     for fig in s["figures"]:

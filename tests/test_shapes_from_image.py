@@ -276,3 +276,17 @@ def test_gravel_count_and_size_distribution_are_stable():
     # hold grains of 10-30 px (by eye on the photograph)
     assert 8 < now["diameter_px_percentiles"]["50"] < 30
     assert sum(g.morphology["area_px"] for g in gs.grains) < 512 * 512
+
+
+def test_polygons_capped_at_max_vertices():
+    img = np.zeros((80, 80))
+    verts = _regular(720, (40.0, 40.0), 25.0)
+    _paint(img, verts, 1.0)
+    opts = ImageOptions(sigma=0.0, opening=0, shape_kind="polygon", max_vertices=12)
+    (g,) = grains_from_image(img, opts).grains
+    assert 3 <= len(g.descriptor["vertices"]) <= 12
+    assert "at most 12 vertices" in g.note
+    # still the disk: a 12-gon inscribed in r = 25 is within r (1 - cos(pi / 12)) = 0.85 px
+    placed = shapely.Polygon(g.placed_outline(2048))
+    truth = _truth_geometry(verts)
+    assert shapely.hausdorff_distance(placed.exterior, truth.exterior, densify=0.01) < 2.0

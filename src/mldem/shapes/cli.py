@@ -71,6 +71,9 @@ def register(app: typer.Typer) -> None:
             float, typer.Option(help="largest radial error of a Fourier grain, px")
         ] = 0.75,
         polygon_tol: Annotated[float, typer.Option(help="polygon simplification, px")] = 0.3,
+        max_vertices: Annotated[
+            int, typer.Option(help="coarser simplification where a polygon has more vertices")
+        ] = 80,
         shape_kind: Annotated[
             str, typer.Option(help="auto (Fourier where it fits, else polygon), fourier, polygon")
         ] = "auto",
@@ -90,6 +93,7 @@ def register(app: typer.Typer) -> None:
             threshold=_threshold(threshold), dark_grains=dark_grains, sigma=sigma,
             split_depth=split_depth, block_size=block_size, opening=opening,
             min_area=min_area, fourier_tol=fourier_tol, polygon_tol=polygon_tol,
+            max_vertices=max_vertices,
             pixel_size=pixel_size, shape_kind=shape_kind,
         )  # fmt: skip
         opts.check()

@@ -18,7 +18,9 @@ Pipeline (:func:`grains_from_image`):
    truncated to the fewest harmonics of :data:`HARMONICS` whose largest radial
    error is <= ``fourier_tol`` px) when the outline is star-shaped about its
    centroid and such a fit exists; otherwise a :class:`Polygon` simplified to
-   ``polygon_tol`` px (shapely, topology preserved). A grain that can be neither
+   ``polygon_tol`` px (shapely, topology preserved), coarser (x 1.25 steps) where
+   that leaves more than ``max_vertices`` (the exact contact kernels' cost grows
+   with the vertex count). A grain that can be neither
    is skipped with a reason.
 
 Morphology (per grain, :func:`morphology`; lengths in px):
@@ -73,6 +75,7 @@ class ImageOptions:
     min_area: int = 30
     fourier_tol: float = 0.75
     polygon_tol: float = 0.3
+    max_vertices: int = 80
     pixel_size: float | None = None  # m per px
     shape_kind: str = "auto"  # "auto" | "fourier" | "polygon"
 
@@ -107,6 +110,8 @@ class ImageOptions:
             )
         if self.pixel_size is not None and not (0 < self.pixel_size < math.inf):
             raise InputError(f"--pixel-size must be > 0 (m per pixel), got {self.pixel_size!r}")
+        if self.max_vertices < 3:
+            raise InputError(f"--max-vertices must be >= 3, got {self.max_vertices!r}")
         if self.shape_kind not in ("auto", "fourier", "polygon"):
             raise InputError(
                 f"--shape-kind: expected auto, fourier or polygon, got {self.shape_kind!r}"
@@ -482,7 +487,14 @@ def represent(outline: np.ndarray, opts: ImageOptions):
             note = "not star-shaped about its centroid"
         if opts.shape_kind == "fourier":
             raise InputError(f"no Fourier shape: {note} (--shape-kind fourier)")
-    v = simplify_polygon(outline, opts.polygon_tol)
+    tol = opts.polygon_tol
+    v = simplify_polygon(outline, tol)
+    while len(v) > opts.max_vertices:  # coarser until the polygon is small enough
+        tol *= 1.25
+        v = simplify_polygon(outline, tol)
+    if tol > opts.polygon_tol:
+        note = f"{note}; " if note else ""
+        note += f"simplified to {tol:.3g} px for at most {opts.max_vertices} vertices"
     if len(v) < 3:
         raise InputError("simplified outline has fewer than 3 vertices")
     shape = Polygon(v)

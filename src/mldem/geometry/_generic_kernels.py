@@ -33,7 +33,7 @@ from numba import prange
 
 from ._features import _containment, _region_features
 from ._packing import pack_shape
-from ._regions import _CROSS_W, _LABEL, _group_regions
+from ._regions import _CROSS_W, _LABEL, _PAR1, _PAR2, _group_regions
 from ._shape_layout import (
     _KIND,
     _RB,
@@ -46,6 +46,7 @@ from ._shape_layout import (
 )
 from ._support import _support_bound
 from ._threads import chunk_bounds, use_threads
+from ._tree_kernels import tree_crossings, tree_scratch
 from ._walk import _polygon_crossings, _walk_boundary
 from ._wall_kernels import wall
 
@@ -58,26 +59,63 @@ class PairScratch(NamedTuple):
     """Scratch buffers of one thread's pairs (``_pair_scratch``).
 
     roots (2 _MAX_CROSS,): walk roots; cross (2 _MAX_CROSS, _CROSS_W): crossings of
-    both walks (``_regions`` columns); known (_MAX_CROSS, 2): walk 1's crossings in
-    particle 2's unit frame.
+    the pair (``_regions`` columns); known (_MAX_CROSS, 2): walk 1's crossings in
+    particle 2's unit frame (walk path); tcross (2 _MAX_CROSS, 4), stack, pending: the
+    outline trees' descent (``_tree_kernels``).
     """
 
     roots: np.ndarray
     cross: np.ndarray
     known: np.ndarray
+    tcross: np.ndarray
+    stack: np.ndarray
+    pending: np.ndarray
 
 
 @numba.njit(cache=True, inline="always")
 def _pair_scratch():
     """A new PairScratch."""
+    stack, pending = tree_scratch()
     return PairScratch(
-        np.empty(2 * _MAX_CROSS), np.empty((2 * _MAX_CROSS, _CROSS_W)), np.empty((_MAX_CROSS, 2))
+        np.empty(2 * _MAX_CROSS),
+        np.empty((2 * _MAX_CROSS, _CROSS_W)),
+        np.empty((_MAX_CROSS, 2)),
+        np.empty((2 * _MAX_CROSS, 4)),
+        stack,
+        pending,
     )
 
 
 @numba.njit(cache=True)
 def _pair_crossings(s1, s2, f1, f2, scratch):
-    """Boundary crossings of a pair into scratch.cross[:, :2] (world-local); their count.
+    """Boundary crossings of a pair into scratch.cross (world-local point, boundary
+    parameters); their count. From the outline trees, or the walks where the trees' descent
+    overflows its stack.
+
+    f1 = (0, 0, cos, sin, size) of particle 1, f2 = (x2, y2, cos, sin, size) of particle
+    2 (world-local, origin O1).
+    """
+    c1, n1, size1 = f1[2], f1[3], f1[4]
+    x2, y2, c2, n2, size2 = f2[0], f2[1], f2[2], f2[3], f2[4]
+    xf12 = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)
+    tc = scratch.tcross
+    nc = tree_crossings(
+        s1, s2, xf12, size1 / size2, tc, scratch.roots, scratch.stack, scratch.pending
+    )
+    if nc < 0:
+        return _walk_crossings(s1, s2, f1, f2, scratch)
+    cross = scratch.cross
+    for k in range(nc):
+        cross[k, 0], cross[k, 1] = _from_unit(tc[k, 0], tc[k, 1], x2, y2, c2, n2, size2)
+        cross[k, _PAR1], cross[k, _PAR2] = tc[k, 2], tc[k, 3]
+    return nc
+
+
+@numba.njit(cache=True)
+def _walk_crossings(s1, s2, f1, f2, scratch):
+    """Boundary crossings of a pair by walking the boundaries (the path before the outline
+    trees; the reference of tests/test_geometry_trees.py): into scratch.cross[:, :2]
+    (world-local, parameters NaN); their count.
 
     f1 = (0, 0, cos, sin, size) of particle 1, f2 = (x2, y2, cos, sin, size) of particle
     2 (world-local, origin O1).
@@ -112,6 +150,8 @@ def _pair_crossings(s1, s2, f1, f2, scratch):
         for k in range(nb):
             sub[k, 0], sub[k, 1] = _from_unit(sub[k, 0], sub[k, 1], x2, y2, c2, n2, size2)
         ncross += nb
+    for k in range(ncross):
+        cross[k, _PAR1] = cross[k, _PAR2] = np.nan
     return ncross
 
 

@@ -22,6 +22,7 @@ from scipy.spatial import ConvexHull
 
 from ..errors import InputError
 from ..shapes import Ellipse, FourierShape, Polygon, Shape
+from ._outline_tree import build_tree, leaf_count
 from ._shape_layout import (
     _A,
     _B,
@@ -56,6 +57,7 @@ from ._shape_layout import (
     _pseudo_angle,
 )
 from ._support import _fill_support_column
+from ._tree_kernels import _NLEAF, _OFF_TREE
 
 
 def _fourier_table(shape: FourierShape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -121,7 +123,16 @@ def _header(kind: int, shape: Shape) -> np.ndarray:
 
 
 def pack_shape(shape: Shape) -> np.ndarray:
-    """Numba-friendly data of a template: one float64 array (header, then tables)."""
+    """Numba-friendly data of a template: one float64 array (header, tables, outline tree)."""
+    sp = _pack_tables(shape)
+    tree = build_tree(sp)
+    sp[_NLEAF] = leaf_count(sp)
+    sp[_OFF_TREE] = len(sp)
+    return np.concatenate([sp, tree.ravel()])
+
+
+def _pack_tables(shape: Shape) -> np.ndarray:
+    """Header and tables of a template (the tree slots zero)."""
     if not isinstance(shape, Shape):
         raise InputError(
             f"shape must be an Ellipse, FourierShape or Polygon (generic kernel), got {shape!r}"

@@ -126,12 +126,16 @@ def _group_regions(s1, s2, f1, f2, cross, ncross):
     boundary 2 inside particle 1, each joining two crossings consecutive along its
     boundary; joining those (arc midpoint tested by the gauge) gives the regions as
     connected components. cross[k, _LABEL] = the smallest crossing index of k's region.
+    The parameters cross[k, _PAR1], cross[k, _PAR2] are used where given (not NaN) and
+    computed from the point otherwise.
     """
     for k in range(ncross):
-        x1, y1 = _to_unit(cross[k, 0], cross[k, 1], f1[0], f1[1], f1[2], f1[3], f1[4])
-        cross[k, _PAR1] = _boundary_param(s1, x1, y1)
-        x2, y2 = _to_unit(cross[k, 0], cross[k, 1], f2[0], f2[1], f2[2], f2[3], f2[4])
-        cross[k, _PAR2] = _boundary_param(s2, x2, y2)
+        if np.isnan(cross[k, _PAR1]):
+            x1, y1 = _to_unit(cross[k, 0], cross[k, 1], f1[0], f1[1], f1[2], f1[3], f1[4])
+            cross[k, _PAR1] = _boundary_param(s1, x1, y1)
+        if np.isnan(cross[k, _PAR2]):
+            x2, y2 = _to_unit(cross[k, 0], cross[k, 1], f2[0], f2[1], f2[2], f2[3], f2[4])
+            cross[k, _PAR2] = _boundary_param(s2, x2, y2)
         cross[k, _LABEL] = k
     _join_arcs(s1, s2, f1, f2, cross, ncross, _PAR1)
     _join_arcs(s2, s1, f2, f1, cross, ncross, _PAR2)

@@ -82,6 +82,36 @@ def _radius(sp, u):
 
 
 @numba.njit(cache=True, inline="always")
+def _fourier_point_tangent(sp, u):
+    """Boundary point and its derivative d/du of a Fourier shape at pseudo-angle u (unit
+    frame): (px, py, tx, ty), from the Hermite cubic R(u) and the piecewise linear direction."""
+    ntab = int(sp[_NTAB])
+    x = u * (ntab * 0.25)
+    fl = np.floor(x)
+    t = x - fl
+    o = _HDR + _TW * (int(fl) & (ntab - 1))
+    c1, c2, c3 = sp[o + 1], sp[o + 2], sp[o + 3]
+    r = sp[o] + t * (c1 + t * (c2 + t * c3))
+    dr = (c1 + t * (2.0 * c2 + 3.0 * t * c3)) * (ntab * 0.25)
+    flu = np.floor(u)
+    f = u - flu
+    q = int(flu) & 3
+    if q == 0:
+        cx, cy, dcx, dcy = 1.0 - f, f, -1.0, 1.0
+    elif q == 1:
+        cx, cy, dcx, dcy = -f, 1.0 - f, -1.0, -1.0
+    elif q == 2:
+        cx, cy, dcx, dcy = f - 1.0, -f, 1.0, -1.0
+    else:
+        cx, cy, dcx, dcy = f, f - 1.0, 1.0, 1.0
+    inv = 1.0 / np.sqrt(cx * cx + cy * cy)
+    ex, ey = cx * inv, cy * inv
+    proj = ex * dcx + ey * dcy
+    dex, dey = (dcx - ex * proj) * inv, (dcy - ey * proj) * inv
+    return r * ex, r * ey, dr * ex + r * dex, dr * ey + r * dey
+
+
+@numba.njit(cache=True, inline="always")
 def _row(sp, i):
     """Offset of table row i."""
     return _HDR + _TW * i

@@ -27,6 +27,7 @@ from ._shape_layout import (
     ELLIPSE,
     FOURIER,
     POLYGON,
+    _fourier_point_tangent,
     _point,
     _pseudo_angle,
     _row,
@@ -78,9 +79,58 @@ def _support(sp, dx, dy):
         o = _row(sp, jb)
         return best, sp[o + _VX], sp[o + _VY]
     best, jb = _hull_vertex(sp, dx, dy)
-    # golden-section maximization of p(u).d on the two table intervals around node jb
+    # the maximum of p(u).d on the two table intervals around node jb: the zero of the
+    # tangent's component along d, by false position (Illinois); golden section where the
+    # tangent does not change sign across the bracket
     step = 4.0 / n
     a, b = (jb - 1) * step, (jb + 1) * step
+    _, _, tx, ty = _fourier_point_tangent(sp, a)
+    ga = tx * dx + ty * dy
+    _, _, tx, ty = _fourier_point_tangent(sp, b)
+    gb = tx * dx + ty * dy
+    if ga > 0.0 > gb:
+        u = _tangent_zero(sp, dx, dy, a, b, ga, gb)
+    else:
+        u = _golden_max(sp, dx, dy, a, b)
+    px, py = _point(sp, 0, u)
+    hv = px * dx + py * dy
+    if hv < best:  # the node itself is better (can only happen by rounding)
+        o = _row(sp, jb)
+        return best, sp[o + _PX], sp[o + _PY]
+    return hv, px, py
+
+
+@numba.njit(cache=True)
+def _tangent_zero(sp, dx, dy, a, b, ga, gb):
+    """Zero of t(u).d in [a, b] (ga = t(a).d > 0 > gb) by Illinois false position (Fourier)."""
+    side = 0
+    c = a
+    for _ in range(60):
+        c = (a * gb - b * ga) / (gb - ga)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        _, _, tx, ty = _fourier_point_tangent(sp, c)
+        gc = tx * dx + ty * dy
+        if gc == 0.0:
+            return c
+        if gc < 0.0:
+            b, gb = c, gc
+            if side == -1:
+                ga *= 0.5
+            side = -1
+        else:
+            a, ga = c, gc
+            if side == 1:
+                gb *= 0.5
+            side = 1
+        if b - a < 1e-13:
+            break
+    return c
+
+
+@numba.njit(cache=True)
+def _golden_max(sp, dx, dy, a, b):
+    """Golden-section maximization of p(u).d on [a, b] to 1e-12 (Fourier)."""
     r = 0.3819660112501051
     c, d = a + r * (b - a), b - r * (b - a)
     px, py = _point(sp, 0, c)
@@ -98,13 +148,7 @@ def _support(sp, dx, dy):
             d = b - r * (b - a)
             px, py = _point(sp, 0, d)
             fd = px * dx + py * dy
-    u = 0.5 * (a + b)
-    px, py = _point(sp, 0, u)
-    hv = px * dx + py * dy
-    if hv < best:  # the node itself is better (can only happen by rounding)
-        o = _row(sp, jb)
-        return best, sp[o + _PX], sp[o + _PY]
-    return hv, px, py
+    return 0.5 * (a + b)
 
 
 @numba.njit(cache=True)

@@ -1,0 +1,96 @@
+"""Outline trees: a hierarchy of capsules over a packed shape's boundary (built once per template).
+
+The boundary is cut into leaves: Fourier grains into the intervals of their
+Hermite table (pseudo-angle u), ellipses into ``_N_ELLIPSE_LEAVES`` intervals
+of the angle parameter, polygons into their edges. A node covers a range of
+consecutive leaves; its capsule is the chord from the range's first point to
+its last point, thickened by ``eps`` = the largest distance of the arc from that
+chord (measured on ``_SAMPLES`` points per leaf, plus a margin bounding the
+curve between samples), so the arc lies inside it. A leaf also stores ``turn``,
+the largest angle between the arc's tangent and its chord: two leaves whose
+chords cross at an angle larger than the sum of their turns are both graphs
+over either chord, so they cross at most once (``_tree_kernels``).
+
+Nodes are stored heap-wise (root 0, children 2k + 1 and 2k + 2 halving the leaf
+range) as rows of ``_NW`` values, appended to the packed shape; the header
+slots ``_NLEAF`` and ``_OFF_TREE`` locate them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._shape_layout import _KIND, _NTAB, ELLIPSE, FOURIER, POLYGON
+from ._tree_kernels import _NW, _sample_leaves
+
+_N_ELLIPSE_LEAVES = 1024
+_SAMPLES = 32  # sample intervals per leaf for eps and turn
+
+
+def leaf_count(sp: np.ndarray) -> int:
+    """Number of leaves of the packed shape sp."""
+    kind = int(sp[_KIND])
+    if kind == ELLIPSE:
+        return _N_ELLIPSE_LEAVES
+    if kind in (FOURIER, POLYGON):
+        return int(sp[_NTAB])
+    raise ValueError(f"unknown shape kind {kind}")
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances of points p (..., 2) from the segment a b (2,)."""
+    e = b - a
+    ee = float(e @ e)
+    w = p - a
+    t = np.clip((w @ e) / ee, 0.0, 1.0) if ee > 0.0 else np.zeros(p.shape[:-1])
+    return np.linalg.norm(w - t[..., None] * e, axis=-1)
+
+
+def build_tree(sp: np.ndarray) -> np.ndarray:
+    """(n_nodes, _NW) rows [x0, y0, x1, y1, eps, turn, lo, hi, cx, cy, rad] of the tree of sp
+    (unit frame).
+
+    eps: the arc of leaves lo..hi-1 lies within eps of the chord (x0, y0)-(x1, y1), so within
+    the circle (cx, cy, rad) about the chord's midpoint;
+    turn (leaves only, else 0): largest angle (rad) between the arc's tangent and the
+    chord. The margin added to eps bounds the arc between samples: the chord of a
+    sample interval of length l departs from the arc by at most l^2 kappa / 8.
+    """
+    n = leaf_count(sp)
+    pts, tan = _sample_leaves(sp, n, _SAMPLES)  # (n, S + 1, 2) each
+    seg = np.linalg.norm(np.diff(pts, axis=1), axis=2)  # (n, S)
+    # curvature estimate from the turning of the sampled tangent
+    ang = np.arctan2(tan[..., 1], tan[..., 0])
+    dturn = np.abs(np.angle(np.exp(1j * np.diff(ang, axis=1))))
+    kappa = dturn / np.maximum(seg, 1e-300)
+    margin = 2.0 * (seg**2 * kappa).max(axis=1) / 8.0 + 1e-13  # (n,) per leaf
+    size = 1
+    while size < n:
+        size *= 2
+    rows = np.zeros((2 * size, _NW))
+    used = np.zeros(2 * size, bool)
+    stack = [(0, 0, n)]
+    while stack:
+        k, lo, hi = stack.pop()
+        a, b = pts[lo, 0], pts[hi - 1, -1]
+        arc = pts[lo:hi].reshape(-1, 2)
+        eps = _segment_distance(arc, a, b).max() * (1.0 + 1e-9) + margin[lo:hi].max()
+        turn = 0.0
+        if hi - lo == 1:
+            chord = b - a
+            length = np.hypot(*chord)
+            if length > 0.0:
+                c = (tan[lo] @ chord) / (np.linalg.norm(tan[lo], axis=1) * length)
+                turn = float(np.arccos(np.clip(c, -1.0, 1.0)).max() + dturn[lo].max()) + 1e-9
+            else:
+                turn = np.pi
+        centre = 0.5 * (a + b)
+        rad = 0.5 * np.hypot(*(b - a)) * (1.0 + 1e-12) + eps
+        rows[k] = (a[0], a[1], b[0], b[1], eps, turn, lo, hi, centre[0], centre[1], rad)
+        used[k] = True
+        if hi - lo > 1:
+            mid = (lo + hi) // 2
+            stack.append((2 * k + 1, lo, mid))
+            stack.append((2 * k + 2, mid, hi))
+    last = int(np.flatnonzero(used).max()) + 1
+    return rows[:last]

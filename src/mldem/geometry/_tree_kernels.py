@@ -1,0 +1,355 @@
+"""Boundary crossings of two outlines from their outline trees (``_outline_tree``), numba.
+
+The two trees are descended together in particle 2's unit frame; a pair of
+nodes is opened only when their capsules (chord thickened by eps) overlap, so
+the work grows with the length of boundary near the other particle, not with
+the number of leaves. At a pair of leaves:
+
+- two polygon edges: the exact segment intersection (half-open at the second
+  vertex of each edge, as ``_walk._polygon_crossings``);
+- otherwise, where the chords cross at an angle larger than the sum of the
+  leaves' turns (each arc is then a graph over either chord, so they cross at
+  most once), Newton's method on p1(u) = p2(v) from the chords' intersection,
+  accepted when it converges inside both leaves' parameter ranges (a crossing
+  on a leaf boundary, found twice, is kept once);
+- otherwise (nearly parallel arcs: tangency, a shallow lens, or a close miss)
+  the leaf of boundary 1 is walked against particle 2's gauge with the
+  exact kernel's walk (sign changes, dip searches), as before the trees.
+
+Lengths in unit frames; parameters as ``_regions._boundary_param`` (Fourier
+pseudo-angle, ellipse angle, polygon edge index + fraction).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ._shape_layout import (
+    _A,
+    _B,
+    _EX,
+    _EY,
+    _KIND,
+    _LEN,
+    _LIP,
+    _SPEED,
+    _VX,
+    _VY,
+    ELLIPSE,
+    FOURIER,
+    POLYGON,
+    _fourier_point_tangent,
+    _point,
+    _row,
+)
+from ._walk import WalkGauge, WalkStep, _walk
+
+# header slots of the tree (free slots of the _HDR header)
+_NLEAF, _OFF_TREE = 13, 14
+# tree node row: chord ends, thickness, tangent turn (leaves), leaf range [lo, hi), and the
+# bounding circle of the capsule (chord midpoint, half chord + thickness)
+_NW = 11
+_X0, _Y0, _X1, _Y1, _EPS, _TURN, _LO, _HI, _CX, _CY, _RAD = range(_NW)
+_STACK = 512  # node pairs pending in a descent
+_NEWTON_TOL = 1e-11  # Newton stops after a step shorter than this fraction of a leaf
+_FALLBACK_SUBSTEPS = 8.0  # walk steps per leaf where a leaf pair is not transversal
+
+
+@numba.njit(cache=True, inline="always")
+def _point_tangent(sp, piece, u):
+    """Boundary point and d/du at parameter u of piece (unit frame): (px, py, tx, ty)."""
+    kind = sp[_KIND]
+    if kind == FOURIER:
+        return _fourier_point_tangent(sp, u)
+    if kind == ELLIPSE:
+        cs, sn = np.cos(u), np.sin(u)
+        return sp[_A] * cs, sp[_B] * sn, -sp[_A] * sn, sp[_B] * cs
+    o = _row(sp, piece)
+    ex, ey = sp[o + _EX], sp[o + _EY]
+    return sp[o + _VX] + u * ex, sp[o + _VY] + u * ey, ex, ey
+
+
+@numba.njit(cache=True, inline="always")
+def _leaf_range(sp, i, nleaf):
+    """(piece, u0, u1): the walk piece and parameter range of leaf i."""
+    kind = sp[_KIND]
+    if kind == FOURIER:
+        return 0, 4.0 * i / nleaf, 4.0 * (i + 1) / nleaf
+    if kind == ELLIPSE:
+        return 0, 2.0 * np.pi * i / nleaf, 2.0 * np.pi * (i + 1) / nleaf
+    return i, 0.0, sp[_row(sp, i) + _LEN]
+
+
+@numba.njit(cache=True, inline="always")
+def _boundary_par(sp, i, piece, u):
+    """The ``_regions._boundary_param`` value of parameter u on leaf i's piece."""
+    kind = sp[_KIND]
+    if kind == FOURIER:
+        return u - 4.0 * np.floor(u * 0.25)
+    if kind == ELLIPSE:
+        return u - 2.0 * np.pi * np.floor(u / (2.0 * np.pi))
+    return i + u / sp[_row(sp, i) + _LEN]
+
+
+@numba.njit(cache=True)
+def _sample_leaves(sp, nleaf, m):
+    """Points and tangents at m + 1 evenly spaced parameters of every leaf: (nleaf, m + 1, 2)
+    each (tree construction)."""
+    pts = np.empty((nleaf, m + 1, 2))
+    tan = np.empty((nleaf, m + 1, 2))
+    for i in range(nleaf):
+        piece, u0, u1 = _leaf_range(sp, i, nleaf)
+        for k in range(m + 1):
+            u = u0 + (u1 - u0) * k / m
+            px, py, tx, ty = _point_tangent(sp, piece, u)
+            if k == m:  # the next leaf's first point, bit for bit
+                if sp[_KIND] == POLYGON:
+                    o = _row(sp, i + 1 if i + 1 < nleaf else 0)
+                    px, py = sp[o + _VX], sp[o + _VY]
+                else:
+                    px, py = _point(sp, piece, u1)
+            pts[i, k, 0], pts[i, k, 1] = px, py
+            tan[i, k, 0], tan[i, k, 1] = tx, ty
+    return pts, tan
+
+
+@numba.njit(cache=True, inline="always")
+def _seg_point_d2(px, py, ax, ay, bx, by):
+    """Squared distance of point p from the segment a b."""
+    ex, ey = bx - ax, by - ay
+    wx, wy = px - ax, py - ay
+    ee = ex * ex + ey * ey
+    t = (wx * ex + wy * ey) / ee if ee > 0.0 else 0.0
+    t = min(max(t, 0.0), 1.0)
+    dx, dy = wx - t * ex, wy - t * ey
+    return dx * dx + dy * dy
+
+
+@numba.njit(cache=True, inline="always")
+def _segments_within(ax, ay, bx, by, cx, cy, dx, dy, r):
+    """True when the segments a b and c d come within distance r of each other."""
+    ux, uy = bx - ax, by - ay
+    vx, vy = dx - cx, dy - cy
+    den = ux * vy - uy * vx
+    if den != 0.0:  # proper intersection: distance 0
+        wx, wy = cx - ax, cy - ay
+        s = (wx * vy - wy * vx) / den
+        t = (wx * uy - wy * ux) / den
+        if 0.0 <= s <= 1.0 and 0.0 <= t <= 1.0:
+            return True
+    r2 = r * r
+    if _seg_point_d2(ax, ay, cx, cy, dx, dy) <= r2 or _seg_point_d2(bx, by, cx, cy, dx, dy) <= r2:
+        return True
+    return (
+        _seg_point_d2(cx, cy, ax, ay, bx, by) <= r2 or _seg_point_d2(dx, dy, ax, ay, bx, by) <= r2
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _node_off(sp, k):
+    """Offset of tree node k in sp."""
+    return int(sp[_OFF_TREE]) + _NW * k
+
+
+@numba.njit(cache=True)
+def _newton_crossing(s1, s2, xf, p1, u, p2, v, tol_u, tol_v):
+    """Newton's method on T + S p1(u) = p2(v) (particle 2's unit frame) from (u, v).
+
+    Stops after a step shorter than (tol_u, tol_v) (the error is then of the order of the
+    step squared). Returns (ok, u, v, qx, qy): ok False when the Jacobian is singular or it
+    does not converge in 12 steps.
+    """
+    for _ in range(12):
+        ax, ay, atx, aty = _point_tangent(s1, p1, u)
+        qx = xf[0] + xf[2] * ax - xf[3] * ay
+        qy = xf[1] + xf[3] * ax + xf[2] * ay
+        tx = xf[2] * atx - xf[3] * aty
+        ty = xf[3] * atx + xf[2] * aty
+        bx, by, btx, bty = _point_tangent(s2, p2, v)
+        fx, fy = qx - bx, qy - by
+        # [t, -bt] (du, dv) = -f
+        det = -tx * bty + ty * btx
+        if det == 0.0:
+            return False, u, v, qx, qy
+        du = (fx * bty - fy * btx) / det
+        dv = (fx * ty - tx * fy) / det
+        u += du
+        v += dv
+        if abs(du) <= tol_u and abs(dv) <= tol_v:
+            ax, ay = _point(s1, p1, u)
+            qx = xf[0] + xf[2] * ax - xf[3] * ay
+            qy = xf[1] + xf[3] * ax + xf[2] * ay
+            return True, u, v, qx, qy
+    return False, u, v, 0.0, 0.0
+
+
+@numba.njit(cache=True)
+def _add_crossing(cross, ncross, qx, qy, par1, par2, tol):
+    """Append a crossing (particle 2's unit frame) unless one lies within tol; new count."""
+    for k in range(ncross):
+        if abs(cross[k, 0] - qx) <= tol and abs(cross[k, 1] - qy) <= tol:
+            return ncross
+    if ncross < cross.shape[0]:
+        cross[ncross, 0], cross[ncross, 1] = qx, qy
+        cross[ncross, 2], cross[ncross, 3] = par1, par2
+        ncross += 1
+    return ncross
+
+
+@numba.njit(cache=True, inline="always")
+def _pend(pending, npend, i):
+    """Add leaf i to the pending walks unless there; the new count, -1 when full."""
+    for k in range(npend):
+        if pending[k] == i:
+            return npend
+    if npend >= pending.shape[0]:
+        return -1
+    pending[npend] = i
+    return npend + 1
+
+
+@numba.njit(cache=True)
+def tree_crossings(s1, s2, xf, scale, cross, roots, stack, pending):
+    """Crossings of boundaries 1 and 2 into cross (m, 4+): [qx, qy, par1, par2], q in particle
+    2's unit frame; returns their count, or -1 when the descent overflowed its stack.
+
+    xf = (Tx, Ty, S cos, S sin) maps particle 1's unit frame into particle 2's (q = T + S p,
+    |S| = scale); roots (r,), stack (_STACK, 2) int64, pending (p,) int64: scratch.
+    """
+    n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
+    poly1, poly2 = s1[_KIND] == POLYGON, s2[_KIND] == POLYGON
+    tol = 1e-13  # the same crossing found from two leaf pairs (or by a walk) agrees to ~1e-15
+    ncross = 0
+    npend = 0
+    stack[0, 0], stack[0, 1] = 0, 0
+    top = 1
+    while top > 0:
+        top -= 1
+        a, b = stack[top, 0], stack[top, 1]
+        oa, ob = _node_off(s1, a), _node_off(s2, b)
+        # bounding circles of the capsules first, then the capsules
+        cx = xf[0] + xf[2] * s1[oa + _CX] - xf[3] * s1[oa + _CY] - s2[ob + _CX]
+        cy = xf[1] + xf[3] * s1[oa + _CX] + xf[2] * s1[oa + _CY] - s2[ob + _CY]
+        ha, hb = scale * s1[oa + _RAD], s2[ob + _RAD]
+        if cx * cx + cy * cy > (ha + hb) ** 2:
+            continue
+        ax0 = xf[0] + xf[2] * s1[oa + _X0] - xf[3] * s1[oa + _Y0]
+        ay0 = xf[1] + xf[3] * s1[oa + _X0] + xf[2] * s1[oa + _Y0]
+        ax1 = xf[0] + xf[2] * s1[oa + _X1] - xf[3] * s1[oa + _Y1]
+        ay1 = xf[1] + xf[3] * s1[oa + _X1] + xf[2] * s1[oa + _Y1]
+        ea = scale * s1[oa + _EPS]
+        bx0, by0, bx1, by1, eb = (
+            s2[ob + _X0],
+            s2[ob + _Y0],
+            s2[ob + _X1],
+            s2[ob + _Y1],
+            s2[ob + _EPS],
+        )
+        if not _segments_within(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1, ea + eb):
+            continue
+        la = s1[oa + _HI] - s1[oa + _LO] == 1.0
+        lb = s2[ob + _HI] - s2[ob + _LO] == 1.0
+        if not (la and lb):
+            if top + 2 > stack.shape[0]:
+                return -1
+            if lb or (not la and ha >= hb):
+                stack[top, 0], stack[top, 1] = 2 * a + 1, b
+                stack[top + 1, 0], stack[top + 1, 1] = 2 * a + 2, b
+            else:
+                stack[top, 0], stack[top, 1] = a, 2 * b + 1
+                stack[top + 1, 0], stack[top + 1, 1] = a, 2 * b + 2
+            top += 2
+            continue
+        i, j = int(s1[oa + _LO]), int(s2[ob + _LO])
+        ux, uy = ax1 - ax0, ay1 - ay0
+        vx, vy = bx1 - bx0, by1 - by0
+        den = ux * vy - uy * vx
+        if poly1 and poly2:
+            if den == 0.0:
+                continue
+            wx, wy = bx0 - ax0, by0 - ay0
+            t = (wx * vy - wy * vx) / den
+            w = (wx * uy - wy * ux) / den
+            if 0.0 <= t < 1.0 and 0.0 <= w < 1.0 and ncross < cross.shape[0]:
+                cross[ncross, 0], cross[ncross, 1] = ax0 + t * ux, ay0 + t * uy
+                cross[ncross, 2], cross[ncross, 3] = i + t, j + w
+                ncross += 1
+            continue
+        nu = np.sqrt(ux * ux + uy * uy)
+        nv = np.sqrt(vx * vx + vy * vy)
+        sin_angle = abs(den) / (nu * nv) if nu > 0.0 and nv > 0.0 else 0.0
+        if sin_angle < 1.0 and np.arcsin(sin_angle) <= s1[oa + _TURN] + s2[ob + _TURN] + 1e-6:
+            # not transversal: walk leaf i of boundary 1 (once)
+            npend = _pend(pending, npend, i)
+            if npend < 0:
+                return -1
+            continue
+        # a crossing X of the arcs lies within ea of chord a and eb of chord b, so within
+        # (ea + eb) / sin(angle) of the chords' intersection: outside that, none here
+        wx, wy = bx0 - ax0, by0 - ay0
+        t = (wx * vy - wy * vx) / den
+        w = (wx * uy - wy * ux) / den
+        reach = (ea + eb) / sin_angle
+        ta, tb = (reach + ea) / nu, (reach + eb) / nv
+        if t < -ta or t > 1.0 + ta or w < -tb or w > 1.0 + tb:
+            continue
+        p1, u0, u1 = _leaf_range(s1, i, n1)
+        p2, v0, v1 = _leaf_range(s2, j, n2)
+        t = min(max(t, 0.0), 1.0)
+        w = min(max(w, 0.0), 1.0)
+        ok, u, v, qx, qy = _newton_crossing(
+            s1,
+            s2,
+            xf,
+            p1,
+            u0 + t * (u1 - u0),
+            p2,
+            v0 + w * (v1 - v0),
+            _NEWTON_TOL * (u1 - u0),
+            _NEWTON_TOL * (v1 - v0),
+        )
+        # a smooth arc continues past its leaf (a crossing on a leaf boundary may converge a
+        # hair outside both leaves), a polygon edge does not (its line beyond the vertex is
+        # not the boundary)
+        du = 0.0 if poly1 else 1e-9 * (u1 - u0)
+        dv = 0.0 if poly2 else 1e-9 * (v1 - v0)
+        if ok and u0 - du <= u <= u1 + du and v0 - dv <= v <= v1 + dv:
+            par1 = _boundary_par(s1, i, p1, u)
+            par2 = _boundary_par(s2, j, p2, v)
+            ncross = _add_crossing(cross, ncross, qx, qy, par1, par2, tol)
+        else:  # Newton left the leaves (a second crossing nearby): walk leaf i
+            npend = _pend(pending, npend, i)
+            if npend < 0:
+                return -1
+    for k in range(npend):
+        ncross = _walk_leaf(s1, s2, xf, scale, pending[k], n1, cross, ncross, roots, tol)
+    return ncross
+
+
+@numba.njit(cache=True)
+def _walk_leaf(s1, s2, xf, scale, i, n1, cross, ncross, roots, tol):
+    """Crossings of leaf i of boundary 1 with boundary 2 by the exact walk (substeps of the
+    leaf, one substep beyond each end of a smooth piece); appended to cross, new count."""
+    piece, u0, u1 = _leaf_range(s1, i, n1)
+    h = (u1 - u0) / _FALLBACK_SUBSTEPS
+    lo, hi = u0, u1
+    if s1[_KIND] != POLYGON:
+        lo, hi = u0 - h, u1 + h
+    gauge_lip = s2[_LIP] * scale
+    steps = WalkStep(h, gauge_lip * s1[_SPEED], 0.0)
+    nr = _walk(WalkGauge(0, s1, s2, xf, piece), lo, hi, steps, roots, cross, 0, 0)
+    for k in range(nr):
+        u = roots[k]
+        ax, ay = _point(s1, piece, u)
+        qx = xf[0] + xf[2] * ax - xf[3] * ay
+        qy = xf[1] + xf[3] * ax + xf[2] * ay
+        par1 = _boundary_par(s1, i, piece, u)
+        ncross = _add_crossing(cross, ncross, qx, qy, par1, np.nan, tol)
+    return ncross
+
+
+@numba.njit(cache=True)
+def tree_scratch():
+    """Scratch of :func:`tree_crossings`: (stack (_STACK, 2), pending (64,)) int64."""
+    return np.empty((_STACK, 2), np.int64), np.empty(64, np.int64)

@@ -161,6 +161,19 @@ def test_bad_seeds_and_options(deck, tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_unreachable_scheduler_is_one_line_and_writes_nothing(deck, tmp_path, monkeypatch):
+    from mldem import cluster
+
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1)
+    out = tmp_path / "o"
+    r = invoke("sweep", deck, "--seeds", "1", "--scheduler", "tcp://127.0.0.1:1", "--out", out,
+               "--no-progress")  # fmt: skip
+    assert r.exit_code == 2, r.output
+    lines = [x for x in r.output.splitlines() if x.strip()]
+    assert len(lines) == 1 and "--scheduler 'tcp://127.0.0.1:1': cannot connect" in lines[0]
+    assert not out.exists()
+
+
 def test_variants_product_ids_and_toml(deck):
     raw = sweep.load_raw(deck)
     sets = sweep.parse_sets(["contact.friction=0.1,0.4", "shapes.ell.aspect=0.5,0.7,1"])

@@ -431,7 +431,22 @@ def run_tasks(
     rows: list[dict | None] = [finished_row(out / t.run_id) for t in tasks]
     skipped = sum(r is not None for r in rows)
     todo = [i for i, r in enumerate(rows) if r is None]
-    files = write_results(out, rows, params)
+    if not todo:
+        files = write_results(out, rows, params)
+        failed = sum(1 for r in rows if r.get("status") != "ok")
+        return SweepResult(rows, skipped, failed, files)
+    with open_client(workers, scheduler) as client:  # a bad address: nothing written yet
+        output_folder(out, "--out")
+        files = write_results(out, rows, params)
+        _run_todo(tasks, todo, rows, params, out, client, progress, label, skipped)
+    shutil.rmtree(out / WORK_DIR, ignore_errors=True)
+    failed = sum(1 for r in rows if r is not None and r.get("status") != "ok")
+    return SweepResult([r for r in rows if r is not None], skipped, failed, files)
+
+
+def _run_todo(tasks, todo, rows, params, out, client, progress, label, skipped) -> None:
+    """Run ``tasks[i]`` for i in ``todo`` on ``client`` (None: here), filling ``rows`` and
+    rewriting results.csv as each finishes."""
 
     def on_done(j: int, result) -> None:
         i = todo[j]
@@ -442,19 +457,12 @@ def run_tasks(
         rows[i] = result
         write_results(out, rows, params)
 
-    if not todo:
-        failed = sum(1 for r in rows if r.get("status") != "ok")
-        return SweepResult(rows, skipped, failed, files)
-    with open_client(workers, scheduler) as client:
-        with TaskProgress(len(tasks), label, progress) as bar:
-            map_tasks(
-                execute, [tasks[i] for i in todo], client,
-                keys=[f"{label}-{tasks[i].run_id}" for i in todo], on_done=on_done,
-                on_tick=lambda d, r, f: bar.update(skipped + d, r, f),
-            )  # fmt: skip
-    shutil.rmtree(out / WORK_DIR, ignore_errors=True)
-    failed = sum(1 for r in rows if r is not None and r.get("status") != "ok")
-    return SweepResult([r for r in rows if r is not None], skipped, failed, files)
+    with TaskProgress(len(tasks), label, progress) as bar:
+        map_tasks(
+            execute, [tasks[i] for i in todo], client,
+            keys=[f"{label}-{tasks[i].run_id}" for i in todo], on_done=on_done,
+            on_tick=lambda d, r, f: bar.update(skipped + d, r, f),
+        )  # fmt: skip
 
 
 # -- deck runs ---------------------------------------------------------------------------------
@@ -579,6 +587,6 @@ def sweep(
         raise InputError("sweep: give at least one --set KEY=V1,V2 or --seeds")
     raw = load_raw(deck_path)
     vs = variants(raw, parsed, seed_list, deck_path.parent)
-    out = output_folder(out, "--out")
+    out = output_folder(out, "--out", create=False)  # created once the cluster is there
     tasks = deck_tasks(deck_path, vs, out)
     return run_tasks(tasks, out, workers, scheduler, progress)

@@ -80,7 +80,7 @@ def map_tasks(
     keys: Sequence[str] | None = None,
     on_done: Callable[[int, Any], None] | None = None,
     on_tick: Callable[[int, int, int], None] | None = None,
-    poll_s: float = 0.5,
+    poll_s: float = 1.0,
 ) -> list:
     """``[fn(item) for item in items]``, on the cluster of ``client`` (else here, in order).
 

@@ -461,7 +461,7 @@ def _run_todo(tasks, todo, rows, params, out, client, progress, label, skipped) 
         map_tasks(
             execute, [tasks[i] for i in todo], client,
             keys=[f"{label}-{tasks[i].run_id}" for i in todo], on_done=on_done,
-            on_tick=lambda d, r, f: bar.update(skipped + d, r, f),
+            on_tick=(lambda d, r, f: bar.update(skipped + d, r, f)) if progress else None,
         )  # fmt: skip
 
 

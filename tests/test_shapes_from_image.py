@@ -276,6 +276,17 @@ def test_gravel_count_and_size_distribution_are_stable():
     # hold grains of 10-30 px (by eye on the photograph)
     assert 8 < now["diameter_px_percentiles"]["50"] < 30
     assert sum(g.morphology["area_px"] for g in gs.grains) < 512 * 512
+    # the library shipped beside examples/gravel.toml is 30 of these grains (same ids)
+    from mldem.experiments.common import EXAMPLES_DIR
+
+    shipped = sorted((EXAMPLES_DIR / "gravel_shapes").glob("*.json"))
+    assert len(shipped) == 30
+    by_id = {g.id: g for g in gs.grains}
+    for path in shipped:
+        rec = json.loads(path.read_text())
+        g = by_id[rec["id"]]
+        assert g.kind == rec["family"], path.name
+        assert g.size == pytest.approx(rec["size_px"], rel=0.03), path.name
 
 
 def test_polygons_capped_at_max_vertices():

@@ -16,7 +16,8 @@ net`` is an error and ``both`` runs GeoDEM with a note.
 
 Measured: at the wall's removal, the bulk packing fraction, mean coordination and
 bed height; at the end, the angle of repose (:func:`mldem.analysis.repose`, as in
-experiment 5) and the runout; contacts by pair type over the run. ``--quick``:
+experiment 5), the angle of the slumped flank (:func:`flank_fit`) and the runout;
+contacts by pair type over the run. ``--quick``:
 :data:`QUICK` (40 grains of 20 shapes in a 0.12 m box, wall removed at 1 s, 2 s).
 """
 
@@ -142,14 +143,33 @@ def bed_measures(record, index: int, width: float) -> dict[str, Any]:
     }
 
 
+def flank_fit(profile):
+    """Line fit to the slumped flank: the profile bins right of the last one at >= 85 %
+    of the heap's height (where the bed did not slump, its flat top, is left out)."""
+    h = profile.height
+    top = np.flatnonzero(np.isfinite(h) & (h >= 0.85 * np.nanmax(h)))[-1]
+    fit = repose_analysis.fit_angle_of_repose(
+        profile, x_range=(float(profile.x[top]), np.inf), rng=np.random.default_rng(0)
+    )
+    return fit, float(profile.x[top])
+
+
 def heap_measures(record) -> dict[str, Any]:
-    """Angle of repose of the last frame (as experiment 5) and runout."""
+    """The heap of the last frame: the angle of repose as experiment 5 measures it
+    (15-85 % height band of the whole profile) and the angle of the slumped flank
+    (:func:`flank_fit`; the bed slumps only near the removed wall, so its flat top
+    enters the band and the whole-profile angle is low), heap height, runout."""
     fit, profile = repose_analysis.angle_of_repose_at(record, -1, rng=np.random.default_rng(0))
+    flank, x0 = flank_fit(profile)
     pos = record.position[-1]
     return {
         "angle_of_repose_deg": fit.angle_deg,
         "angle_uncertainty_deg": max(fit.stderr_deg, fit.bootstrap_stderr_deg),
         "profile_bins_used": int(np.sum(fit.used)),
+        "flank_angle_deg": flank.angle_deg,
+        "flank_angle_uncertainty_deg": max(flank.stderr_deg, flank.bootstrap_stderr_deg),
+        "flank_from_x_m": x0,
+        "flank_bins_used": int(np.sum(flank.used)),
         "heap_height_m": float(np.nanmax(profile.height)),
         "runout_m": float(np.max(pos[:, 0])),
         "final_mean_speed_m_per_s": float(motion.motion_history(record)["mean_speed"][-1]),
@@ -181,17 +201,27 @@ def fig_sizes(shapes_dir: Path, record, folder: Path, pixel_size: float) -> Path
 
 
 def fig_heap(record, folder: Path) -> Path:
-    """Final heap with its free-surface profile and fitted slope."""
+    """Final heap with its free-surface profile, the whole-profile fit (red) and the
+    flank fit (blue)."""
     from ..analysis.plotting import new_figure, save
 
     fit, prof = repose_analysis.angle_of_repose_at(record, -1, rng=np.random.default_rng(0))
+    flank, _ = flank_fit(prof)
     fig, ax = new_figure(8.0, 3.0)
     dense.draw_frame(ax, record, -1, "")
     ax.plot(prof.x, prof.height, "k.", ms=2)
-    xs = prof.x[fit.used]
-    ax.plot(xs, fit.slope * xs + fit.intercept, "r-", lw=1.5)
+    for f, colour in ((fit, "r-"), (flank, "b-")):
+        xs = prof.x[f.used]
+        ax.plot(xs, f.slope * xs + f.intercept, colour, lw=1.5)
     unc = max(fit.stderr_deg, fit.bootstrap_stderr_deg)
-    ax.set_title(f"gravel heap: angle of repose {fit.angle_deg:.1f} +- {unc:.1f} deg", fontsize=8)
+    func = max(flank.stderr_deg, flank.bootstrap_stderr_deg)
+    ax.set_xlim(-0.02, float(np.max(record.position[-1][:, 0])) + 0.1)
+    ax.set_ylim(-0.01, 1.6 * float(np.nanmax(prof.height)))
+    ax.set_title(
+        f"gravel heap: 15-85 % band {fit.angle_deg:.1f} +- {unc:.1f} deg (red), slumped "
+        f"flank {flank.angle_deg:.1f} +- {func:.1f} deg (blue)",
+        fontsize=8,
+    )
     fig.tight_layout()
     return save(fig, folder / "gravel_repose_fit.png")
 

@@ -193,8 +193,8 @@ def comparison_rows(results: dict) -> list[list[str]]:
     gv = runs_of(results.get("gravel", {}))
     if gv:
         rows.append(
-            _row("gravel (real grains): angle of repose (deg)", "not in the paper", gv,
-                 "angle_of_repose_deg", "mldem experiment gravel (GeoDEM only)")
+            _row("gravel (real grains): slumped flank angle (deg)", "not in the paper", gv,
+                 "flank_angle_deg", "mldem experiment gravel (GeoDEM only)")
         )  # fmt: skip
     scan = rp.get("tangent_scan", {})
     rows.append(

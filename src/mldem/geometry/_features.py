@@ -14,8 +14,9 @@ import numba
 import numpy as np
 
 from ._regions import _LABEL
-from ._shape_layout import _RB, _from_unit, _gauge, _to_unit
+from ._shape_layout import _RB, _from_unit, _to_unit
 from ._support import _support
+from ._tree_queries import inside
 from ._walk import _ray_first
 
 
@@ -47,7 +48,7 @@ def _line_hit(sp, so, frame_p, frame_o, chord, pref, roots):
                 near, near_sg = r, sg
             hx, hy = mx + sg * r * size * nx, my + sg * r * size * ny
             qx, qy = _to_unit(hx, hy, frame_o[0], frame_o[1], frame_o[2], frame_o[3], frame_o[4])
-            if _gauge(so, qx, qy) < 0.0:
+            if inside(so, qx, qy):
                 best, best_sg = r, sg
                 break
             s = r + 1e-9

@@ -39,7 +39,6 @@ from ._shape_layout import (
     _RB,
     POLYGON,
     _from_unit,
-    _gauge,
     _point,
     _to_unit,
     _unit1_to_unit2,
@@ -47,6 +46,7 @@ from ._shape_layout import (
 from ._support import _support_bound
 from ._threads import chunk_bounds, use_threads
 from ._tree_kernels import tree_crossings, tree_scratch
+from ._tree_queries import inside
 from ._walk import _polygon_crossings, _walk_boundary
 from ._wall_kernels import wall
 
@@ -192,11 +192,11 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, scratch):
         px, py = _point(s1, 0, 0.0)
         wx, wy = _from_unit(px, py, 0.0, 0.0, c1, n1, size1)
         qx, qy = _to_unit(wx, wy, x2, y2, c2, n2, size2)
-        inside12 = _gauge(s2, qx, qy) < 0.0
+        inside12 = inside(s2, qx, qy)
         px, py = _point(s2, 0, 0.0)
         wx, wy = _from_unit(px, py, x2, y2, c2, n2, size2)
         qx, qy = _to_unit(wx, wy, 0.0, 0.0, c1, n1, size1)
-        inside21 = _gauge(s1, qx, qy) < 0.0
+        inside21 = inside(s1, qx, qy)
         if inside12 or inside21:
             _containment(s1, s2, f1, f2, row)
             row[2] += ox

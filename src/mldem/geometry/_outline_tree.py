@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._shape_layout import _KIND, _NTAB, ELLIPSE, FOURIER, POLYGON
-from ._tree_kernels import _NW, _sample_leaves
+from ._shape_layout import _KIND, _NTAB, _NW, ELLIPSE, FOURIER, POLYGON
+from ._tree_kernels import _sample_leaves
 
 _N_ELLIPSE_LEAVES = 1024
 _SAMPLES = 32  # sample intervals per leaf for eps and turn

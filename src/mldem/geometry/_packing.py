@@ -39,9 +39,11 @@ from ._shape_layout import (
     _N_TABLE,
     _NBLK,
     _NHULL,
+    _NLEAF,
     _NTAB,
     _OFF_BLK,
     _OFF_HULL,
+    _OFF_TREE,
     _PX,
     _PY,
     _RB,
@@ -57,7 +59,6 @@ from ._shape_layout import (
     _pseudo_angle,
 )
 from ._support import _fill_support_column
-from ._tree_kernels import _NLEAF, _OFF_TREE
 
 
 def _fourier_table(shape: FourierShape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -184,7 +185,10 @@ def _pack_tables(shape: Shape) -> np.ndarray:
         hdr[_SPEED] = 1.0
         hdr[_NTAB] = len(v)
         hdr[_STEP] = 2.0 * np.pi * shape.bounding_radius / _N_STEPS
-        return np.concatenate([hdr, tab.ravel()])
+        ang, hull_idx = _hull_tables(v[:, 0], v[:, 1])  # support points by binary search
+        hdr[_NHULL] = len(ang)
+        hdr[_OFF_HULL] = _HDR + tab.size
+        return np.concatenate([hdr, tab.ravel(), ang, hull_idx])
     raise InputError(
         f"shape must be an Ellipse, FourierShape or Polygon for the generic kernel, got {shape!r}"
     )

@@ -29,12 +29,12 @@ from ._shape_layout import (
     FOURIER,
     POLYGON,
     _from_unit,
-    _gauge,
     _point,
     _pseudo_angle,
     _row,
     _to_unit,
 )
+from ._tree_queries import inside
 
 # columns of the crossings scratch: world-local point, parameter along boundary 1 and 2,
 # region label (union-find parent), sort slot
@@ -110,7 +110,7 @@ def _join_arcs(sa, sb, fa, fb, cross, ncross, col):
         px, py = _param_point(sa, 0.5 * (pa + pb))
         wx, wy = _from_unit(px, py, fa[0], fa[1], fa[2], fa[3], fa[4])
         qx, qy = _to_unit(wx, wy, fb[0], fb[1], fb[2], fb[3], fb[4])
-        if _gauge(sb, qx, qy) < 0.0:
+        if inside(sb, qx, qy):
             ra, rb = _find(cross, a), _find(cross, b)
             if ra < rb:
                 cross[rb, _LABEL] = ra

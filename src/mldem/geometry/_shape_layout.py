@@ -34,6 +34,12 @@ _N_STEPS = 1024  # walk step h: 1/_N_STEPS of a full turn of the boundary parame
 _C0, _C1, _C2, _C3, _PX, _PY, _HS = range(7)
 # polygon row: vertex, unit edge vector, edge length
 _VX, _VY, _EX, _EY, _LEN = range(5)
+# outline tree (``_outline_tree``): header slots (free slots of the _HDR header) and the node
+# row: chord ends, thickness, tangent turn (leaves), leaf range [lo, hi), and the bounding
+# circle of the capsule (chord midpoint, half chord + thickness)
+_NLEAF, _OFF_TREE = 13, 14
+_NW = 11
+_X0, _Y0, _X1, _Y1, _EPS, _TURN, _LO, _HI, _CX, _CY, _RAD = range(_NW)
 
 
 @numba.njit(cache=True, inline="always")
@@ -109,6 +115,12 @@ def _fourier_point_tangent(sp, u):
     proj = ex * dcx + ey * dcy
     dex, dey = (dcx - ex * proj) * inv, (dcy - ey * proj) * inv
     return r * ex, r * ey, dr * ex + r * dex, dr * ey + r * dey
+
+
+@numba.njit(cache=True, inline="always")
+def _node_off(sp, k):
+    """Offset of outline tree node k in sp."""
+    return int(sp[_OFF_TREE]) + _NW * k
 
 
 @numba.njit(cache=True, inline="always")

@@ -36,7 +36,8 @@ from ._shape_layout import (
 
 @numba.njit(cache=True)
 def _hull_vertex(sp, dx, dy):
-    """Table node of the convex hull vertex supporting direction (dx, dy) (Fourier)."""
+    """(support, table row) of the convex hull vertex supporting direction (dx, dy): a
+    binary search over the hull's outward edge normals (Fourier nodes, polygon vertices)."""
     m = int(sp[_NHULL])
     off = int(sp[_OFF_HULL])
     a = _pseudo_angle(dx, dy)
@@ -50,10 +51,11 @@ def _hull_vertex(sp, dx, dy):
     k = lo if lo < m else 0
     # the candidate and its hull neighbours (guards against rounding in the angles)
     best, jb = -1e300, 0
+    cx = _PX if sp[_KIND] == FOURIER else _VX  # node point columns (Fourier) or vertices
     for dk in (-1, 0, 1):
         j = int(sp[off + m + ((k + dk) % m)])
         o = _row(sp, j)
-        v = sp[o + _PX] * dx + sp[o + _PY] * dy
+        v = sp[o + cx] * dx + sp[o + cx + 1] * dy
         if v > best:
             best, jb = v, j
     return best, jb
@@ -70,12 +72,7 @@ def _support(sp, dx, dy):
         return h, px, py
     n = int(sp[_NTAB])
     if kind == POLYGON:
-        best, jb = -1e300, 0
-        for j in range(n):
-            o = _row(sp, j)
-            v = sp[o + _VX] * dx + sp[o + _VY] * dy
-            if v > best:
-                best, jb = v, j
+        best, jb = _hull_vertex(sp, dx, dy)
         o = _row(sp, jb)
         return best, sp[o + _VX], sp[o + _VY]
     best, jb = _hull_vertex(sp, dx, dy)

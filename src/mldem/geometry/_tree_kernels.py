@@ -28,29 +28,36 @@ import numpy as np
 from ._shape_layout import (
     _A,
     _B,
+    _CX,
+    _CY,
+    _EPS,
     _EX,
     _EY,
+    _HI,
     _KIND,
     _LEN,
     _LIP,
+    _LO,
+    _NLEAF,
+    _RAD,
     _SPEED,
+    _TURN,
     _VX,
     _VY,
+    _X0,
+    _X1,
+    _Y0,
+    _Y1,
     ELLIPSE,
     FOURIER,
     POLYGON,
     _fourier_point_tangent,
+    _node_off,
     _point,
     _row,
 )
 from ._walk import WalkGauge, WalkStep, _walk
 
-# header slots of the tree (free slots of the _HDR header)
-_NLEAF, _OFF_TREE = 13, 14
-# tree node row: chord ends, thickness, tangent turn (leaves), leaf range [lo, hi), and the
-# bounding circle of the capsule (chord midpoint, half chord + thickness)
-_NW = 11
-_X0, _Y0, _X1, _Y1, _EPS, _TURN, _LO, _HI, _CX, _CY, _RAD = range(_NW)
 _STACK = 512  # node pairs pending in a descent
 _NEWTON_TOL = 1e-11  # Newton stops after a step shorter than this fraction of a leaf
 _FALLBACK_SUBSTEPS = 8.0  # walk steps per leaf where a leaf pair is not transversal
@@ -144,12 +151,6 @@ def _segments_within(ax, ay, bx, by, cx, cy, dx, dy, r):
     return (
         _seg_point_d2(cx, cy, ax, ay, bx, by) <= r2 or _seg_point_d2(dx, dy, ax, ay, bx, by) <= r2
     )
-
-
-@numba.njit(cache=True, inline="always")
-def _node_off(sp, k):
-    """Offset of tree node k in sp."""
-    return int(sp[_OFF_TREE]) + _NW * k
 
 
 @numba.njit(cache=True)

@@ -46,6 +46,7 @@ from ._shape_layout import (
     _pseudo_angle,
     _row,
 )
+from ._tree_queries import polygon_ray_first
 
 _ROOT_TOL = 1e-14  # parameter tolerance of the root refinement (unit frame)
 _DIP_TOL = 1e-11  # bracket width at which a dip search gives up (unit frame parameter)
@@ -288,21 +289,7 @@ def _ray_first(sp, ox, oy, dx, dy, s0, s1, roots):
             return hi
         return np.nan
     if kind == POLYGON:
-        n = int(sp[_NTAB])
-        best = np.nan
-        for i in range(n):
-            o = _row(sp, i)
-            x0, y0 = sp[o + _VX], sp[o + _VY]
-            ex, ey = sp[o + _EX] * sp[o + _LEN], sp[o + _EY] * sp[o + _LEN]
-            den = dx * ey - dy * ex
-            if den == 0.0:
-                continue
-            wx, wy = x0 - ox, y0 - oy
-            s = (wx * ey - wy * ex) / den
-            t = (wx * dy - wy * dx) / den
-            if 0.0 <= t <= 1.0 and s0 < s <= s1 and not (s >= best):
-                best = s
-        return best
+        return polygon_ray_first(sp, ox, oy, dx, dy, s0, s1)
     xf = np.empty(4)
     xf[0], xf[1], xf[2], xf[3] = ox, oy, dx, dy
     steps = WalkStep(sp[_RB] * 2.0 * np.pi / _N_STEPS, sp[_LIP], 0.0)

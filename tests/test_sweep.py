@@ -396,3 +396,21 @@ def test_packing_realizations_on_a_local_cluster(tmp_path):
     single = packing.run("geo", tmp_path / "single", quick=True)["runs"]["GeoDEM"]
     assert single["packing_fraction"] == pytest.approx(phi[0], rel=0, abs=0)
     assert float(table[0]["packing.mean_coordination"]) == single["mean_coordination"]
+
+
+@pytest.mark.slow
+def test_repose_deck_sweep_measures_the_angle(tmp_path):
+    """The committed repose deck (its packing state found beside the deck) for 1 s: the
+    heap has spread, so each row has a finite angle of repose."""
+    import math
+
+    deck = Path(__file__).parent.parent / "examples" / "repose.toml"
+    out = tmp_path / "rep"
+    r = invoke("sweep", deck, "--set", "run.duration=1.0", "--set", "contact.friction=0.1,0.4",
+               "--out", out, "--no-progress")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    table = rows(out)
+    assert [t["status"] for t in table] == ["ok", "ok"], table
+    angles = [float(t["angle_of_repose_deg"]) for t in table]
+    assert all(math.isfinite(a) and 0 < a < 90 for a in angles), table
+    assert all(t["particles"] == "500" for t in table)

@@ -536,8 +536,12 @@ def record_metrics(rec, repose: bool = False) -> dict:
             else packing_analysis.packing_fraction_at(rec, -1, region)
         ),
     }
-    if repose:
-        r_m = repose_exp.measure(rec)
+    if repose:  # a heap that has not spread yet has no slope to fit: NaN and the reason
+        try:
+            r_m = repose_exp.measure(rec)
+        except InputError as exc:
+            r_m = {"angle_of_repose_deg": float("nan"), "angle_uncertainty_deg": float("nan")}
+            m["metric_notes"] = f"angle of repose: {exc}"
         m["angle_of_repose_deg"] = r_m["angle_of_repose_deg"]
         m["angle_uncertainty_deg"] = r_m["angle_uncertainty_deg"]
     return m

@@ -87,7 +87,7 @@ def _pair_scratch():
 
 
 @numba.njit(cache=True)
-def _pair_crossings(s1, s2, f1, f2, scratch):
+def _pair_crossings(s1, s2, f1, f2, scratch, walk_only=False):
     """Boundary crossings of a pair into scratch.cross (world-local point, boundary
     parameters); their count. From the outline trees, or the walks where the trees' descent
     overflows its stack.
@@ -95,6 +95,8 @@ def _pair_crossings(s1, s2, f1, f2, scratch):
     f1 = (0, 0, cos, sin, size) of particle 1, f2 = (x2, y2, cos, sin, size) of particle
     2 (world-local, origin O1).
     """
+    if walk_only:
+        return _walk_crossings(s1, s2, f1, f2, scratch)
     c1, n1, size1 = f1[2], f1[3], f1[4]
     x2, y2, c2, n2, size2 = f2[0], f2[1], f2[2], f2[3], f2[4]
     xf12 = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)
@@ -130,6 +132,7 @@ def _walk_crossings(s1, s2, f1, f2, scratch):
         nc = _polygon_crossings(s1, s2, xf12, known)
         for k in range(nc):
             cross[k, 0], cross[k, 1] = _from_unit(known[k, 0], known[k, 1], x2, y2, c2, n2, size2)
+            cross[k, _PAR1] = cross[k, _PAR2] = np.nan
         return nc
     nc = _walk_boundary(s1, s2, xf12, s12, known, 0, roots, known)
     for k in range(nc):
@@ -156,8 +159,9 @@ def _walk_crossings(s1, s2, f1, f2, scratch):
 
 
 @numba.njit(cache=True)
-def _pair_one(s1, s2, size1, pose1, size2, pose2, row, scratch):
-    """Features of one pair into row (6,), world coordinates; PairScratch given.
+def _pair_one(s1, s2, size1, pose1, size2, pose2, row, scratch, walk_only=False):
+    """Features of one pair into row (6,), world coordinates; PairScratch given; the
+    crossings from the walks instead of the outline trees with walk_only.
 
     More than two crossings are grouped into overlap regions and the region with the
     largest overlap is reported.
@@ -184,7 +188,7 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, scratch):
         row[2] += ox
         row[3] += oy
         return
-    ncross = _pair_crossings(s1, s2, f1, f2, scratch)
+    ncross = _pair_crossings(s1, s2, f1, f2, scratch, walk_only)
     if ncross < 2:
         if ncross == 1:
             return  # tangency within the refinement tolerance: treated as no contact
@@ -249,3 +253,19 @@ def pair(data1, data2, size1, pose1, size2, pose2, out) -> None:
         _pair_parallel(data1, data2, size1, pose1, size2, pose2, out, chunk_bounds(n))
     else:
         _pair_rows(data1, data2, size1, pose1, size2, pose2, out, 0, n)
+
+
+@numba.njit(cache=True)
+def _pair_rows_walked(s1, s2, size1, pose1, size2, pose2, out):
+    """A pair batch with the crossings from the walks (one thread)."""
+    scratch = _pair_scratch()
+    for i in range(len(size1)):
+        _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch, True)
+
+
+def pair_walked(data1, data2, size1, pose1, size2, pose2, out) -> None:
+    """:func:`pair` with the boundary crossings found by walking both boundaries (the
+    kernels before the outline trees, kept as the reference of the tree path in
+    tests/test_geometry_trees.py; about 5-20x slower)."""
+    if len(size1):
+        _pair_rows_walked(data1, data2, size1, pose1, size2, pose2, out)

@@ -47,8 +47,8 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray
 
 
 def build_tree(sp: np.ndarray) -> np.ndarray:
-    """(n_nodes, _NW) rows [x0, y0, x1, y1, eps, turn, lo, hi, cx, cy, rad] of the tree of sp
-    (unit frame).
+    """(n_nodes, _NW) rows [cx, cy, rad, lo, hi, eps, x0, y0, x1, y1, turn, 0...] of the tree
+    of sp (unit frame).
 
     eps: the arc of leaves lo..hi-1 lies within eps of the chord (x0, y0)-(x1, y1), so within
     the circle (cx, cy, rad) about the chord's midpoint;
@@ -86,7 +86,7 @@ def build_tree(sp: np.ndarray) -> np.ndarray:
                 turn = np.pi
         centre = 0.5 * (a + b)
         rad = 0.5 * np.hypot(*(b - a)) * (1.0 + 1e-12) + eps
-        rows[k] = (a[0], a[1], b[0], b[1], eps, turn, lo, hi, centre[0], centre[1], rad)
+        rows[k, :11] = (centre[0], centre[1], rad, lo, hi, eps, a[0], a[1], b[0], b[1], turn)
         used[k] = True
         if hi - lo > 1:
             mid = (lo + hi) // 2

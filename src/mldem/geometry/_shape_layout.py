@@ -35,11 +35,12 @@ _C0, _C1, _C2, _C3, _PX, _PY, _HS = range(7)
 # polygon row: vertex, unit edge vector, edge length
 _VX, _VY, _EX, _EY, _LEN = range(5)
 # outline tree (``_outline_tree``): header slots (free slots of the _HDR header) and the node
-# row: chord ends, thickness, tangent turn (leaves), leaf range [lo, hi), and the bounding
-# circle of the capsule (chord midpoint, half chord + thickness)
+# row (16 values, two cache lines): the bounding circle of the capsule (chord midpoint, half
+# chord + thickness) and the leaf range [lo, hi) first (what the descent reads at every node),
+# then the thickness, the chord's ends and the tangent turn (leaves)
 _NLEAF, _OFF_TREE = 13, 14
-_NW = 11
-_X0, _Y0, _X1, _Y1, _EPS, _TURN, _LO, _HI, _CX, _CY, _RAD = range(_NW)
+_NW = 16
+_CX, _CY, _RAD, _LO, _HI, _EPS, _X0, _Y0, _X1, _Y1, _TURN = range(11)
 
 
 @numba.njit(cache=True, inline="always")

@@ -58,6 +58,7 @@ from ._shape_layout import (
 )
 from ._walk import WalkGauge, WalkStep, _walk
 
+_SAME_CROSSING = 1e-13  # one crossing found from two leaf pairs (or a walk) agrees to ~1e-15
 _STACK = 512  # node pairs pending in a descent
 _NEWTON_TOL = 1e-11  # Newton stops after a step shorter than this fraction of a leaf
 _FALLBACK_SUBSTEPS = 8.0  # walk steps per leaf where a leaf pair is not transversal
@@ -211,16 +212,81 @@ def _pend(pending, npend, i):
 
 
 @numba.njit(cache=True)
-def tree_crossings(s1, s2, xf, scale, cross, roots, stack, pending):
-    """Crossings of boundaries 1 and 2 into cross (m, 4+): [qx, qy, par1, par2], q in particle
-    2's unit frame; returns their count, or -1 when the descent overflowed its stack.
-
-    xf = (Tx, Ty, S cos, S sin) maps particle 1's unit frame into particle 2's (q = T + S p,
-    |S| = scale); roots (r,), stack (_STACK, 2) int64, pending (p,) int64: scratch.
-    """
-    n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
+def _leaf_pair(s1, s2, xf, scale, oa, ob, n1, n2, cross, ncross, pending, npend):
+    """Crossings of leaf node oa of boundary 1 (offset in s1) and leaf node ob of boundary 2:
+    appended to cross, or leaf 1 added to the pending walks. Returns (ncross, npend); npend
+    -1 when the pending list is full."""
     poly1, poly2 = s1[_KIND] == POLYGON, s2[_KIND] == POLYGON
-    tol = 1e-13  # the same crossing found from two leaf pairs (or by a walk) agrees to ~1e-15
+    ax0 = xf[0] + xf[2] * s1[oa + _X0] - xf[3] * s1[oa + _Y0]
+    ay0 = xf[1] + xf[3] * s1[oa + _X0] + xf[2] * s1[oa + _Y0]
+    ax1 = xf[0] + xf[2] * s1[oa + _X1] - xf[3] * s1[oa + _Y1]
+    ay1 = xf[1] + xf[3] * s1[oa + _X1] + xf[2] * s1[oa + _Y1]
+    ea = scale * s1[oa + _EPS]
+    bx0, by0, bx1, by1, eb = s2[ob + _X0], s2[ob + _Y0], s2[ob + _X1], s2[ob + _Y1], s2[ob + _EPS]
+    if not _segments_within(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1, ea + eb):
+        return ncross, npend
+    i, j = int(s1[oa + _LO]), int(s2[ob + _LO])
+    ux, uy = ax1 - ax0, ay1 - ay0
+    vx, vy = bx1 - bx0, by1 - by0
+    den = ux * vy - uy * vx
+    if poly1 and poly2:
+        if den == 0.0:
+            return ncross, npend
+        wx, wy = bx0 - ax0, by0 - ay0
+        t = (wx * vy - wy * vx) / den
+        w = (wx * uy - wy * ux) / den
+        if 0.0 <= t < 1.0 and 0.0 <= w < 1.0 and ncross < cross.shape[0]:
+            cross[ncross, 0], cross[ncross, 1] = ax0 + t * ux, ay0 + t * uy
+            cross[ncross, 2], cross[ncross, 3] = i + t, j + w
+            ncross += 1
+        return ncross, npend
+    nu = np.sqrt(ux * ux + uy * uy)
+    nv = np.sqrt(vx * vx + vy * vy)
+    sin_angle = abs(den) / (nu * nv) if nu > 0.0 and nv > 0.0 else 0.0
+    if sin_angle < 1.0 and np.arcsin(sin_angle) <= s1[oa + _TURN] + s2[ob + _TURN] + 1e-6:
+        # not transversal: walk leaf i of boundary 1 (once)
+        return ncross, _pend(pending, npend, i)
+    # a crossing X of the arcs lies within ea of chord a and eb of chord b, so within
+    # (ea + eb) / sin(angle) of the chords' intersection: outside that, none here
+    wx, wy = bx0 - ax0, by0 - ay0
+    t = (wx * vy - wy * vx) / den
+    w = (wx * uy - wy * ux) / den
+    reach = (ea + eb) / sin_angle
+    ta, tb = (reach + ea) / nu, (reach + eb) / nv
+    if t < -ta or t > 1.0 + ta or w < -tb or w > 1.0 + tb:
+        return ncross, npend
+    p1, u0, u1 = _leaf_range(s1, i, n1)
+    p2, v0, v1 = _leaf_range(s2, j, n2)
+    t = min(max(t, 0.0), 1.0)
+    w = min(max(w, 0.0), 1.0)
+    ok, u, v, qx, qy = _newton_crossing(
+        s1,
+        s2,
+        xf,
+        p1,
+        u0 + t * (u1 - u0),
+        p2,
+        v0 + w * (v1 - v0),
+        _NEWTON_TOL * (u1 - u0),
+        _NEWTON_TOL * (v1 - v0),
+    )
+    # a smooth arc continues past its leaf (a crossing on a leaf boundary may converge a
+    # hair outside both leaves), a polygon edge does not (its line beyond the vertex is
+    # not the boundary)
+    du = 0.0 if poly1 else 1e-9 * (u1 - u0)
+    dv = 0.0 if poly2 else 1e-9 * (v1 - v0)
+    if ok and u0 - du <= u <= u1 + du and v0 - dv <= v <= v1 + dv:
+        par1 = _boundary_par(s1, i, p1, u)
+        par2 = _boundary_par(s2, j, p2, v)
+        return _add_crossing(cross, ncross, qx, qy, par1, par2, _SAME_CROSSING), npend
+    # Newton left the leaves (a second crossing nearby): walk leaf i
+    return ncross, _pend(pending, npend, i)
+
+
+@numba.njit(cache=True)
+def _pair_descent(s1, s2, xf, scale, cross, stack, pending):
+    """Both trees descended together (any pair of shapes); (ncross, npend), -1 on overflow."""
+    n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
     ncross = 0
     npend = 0
     stack[0, 0], stack[0, 1] = 0, 0
@@ -229,102 +295,62 @@ def tree_crossings(s1, s2, xf, scale, cross, roots, stack, pending):
         top -= 1
         a, b = stack[top, 0], stack[top, 1]
         oa, ob = _node_off(s1, a), _node_off(s2, b)
-        # bounding circles of the capsules first, then the capsules
+        # bounding circles of the capsules
         cx = xf[0] + xf[2] * s1[oa + _CX] - xf[3] * s1[oa + _CY] - s2[ob + _CX]
         cy = xf[1] + xf[3] * s1[oa + _CX] + xf[2] * s1[oa + _CY] - s2[ob + _CY]
         ha, hb = scale * s1[oa + _RAD], s2[ob + _RAD]
         if cx * cx + cy * cy > (ha + hb) ** 2:
             continue
-        ax0 = xf[0] + xf[2] * s1[oa + _X0] - xf[3] * s1[oa + _Y0]
-        ay0 = xf[1] + xf[3] * s1[oa + _X0] + xf[2] * s1[oa + _Y0]
-        ax1 = xf[0] + xf[2] * s1[oa + _X1] - xf[3] * s1[oa + _Y1]
-        ay1 = xf[1] + xf[3] * s1[oa + _X1] + xf[2] * s1[oa + _Y1]
-        ea = scale * s1[oa + _EPS]
-        bx0, by0, bx1, by1, eb = (
-            s2[ob + _X0],
-            s2[ob + _Y0],
-            s2[ob + _X1],
-            s2[ob + _Y1],
-            s2[ob + _EPS],
-        )
-        if not _segments_within(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1, ea + eb):
-            continue
         la = s1[oa + _HI] - s1[oa + _LO] == 1.0
         lb = s2[ob + _HI] - s2[ob + _LO] == 1.0
-        if not (la and lb):
-            if top + 2 > stack.shape[0]:
-                return -1
-            if lb or (not la and ha >= hb):
-                stack[top, 0], stack[top, 1] = 2 * a + 1, b
-                stack[top + 1, 0], stack[top + 1, 1] = 2 * a + 2, b
-            else:
-                stack[top, 0], stack[top, 1] = a, 2 * b + 1
-                stack[top + 1, 0], stack[top + 1, 1] = a, 2 * b + 2
-            top += 2
-            continue
-        i, j = int(s1[oa + _LO]), int(s2[ob + _LO])
-        ux, uy = ax1 - ax0, ay1 - ay0
-        vx, vy = bx1 - bx0, by1 - by0
-        den = ux * vy - uy * vx
-        if poly1 and poly2:
-            if den == 0.0:
-                continue
-            wx, wy = bx0 - ax0, by0 - ay0
-            t = (wx * vy - wy * vx) / den
-            w = (wx * uy - wy * ux) / den
-            if 0.0 <= t < 1.0 and 0.0 <= w < 1.0 and ncross < cross.shape[0]:
-                cross[ncross, 0], cross[ncross, 1] = ax0 + t * ux, ay0 + t * uy
-                cross[ncross, 2], cross[ncross, 3] = i + t, j + w
-                ncross += 1
-            continue
-        nu = np.sqrt(ux * ux + uy * uy)
-        nv = np.sqrt(vx * vx + vy * vy)
-        sin_angle = abs(den) / (nu * nv) if nu > 0.0 and nv > 0.0 else 0.0
-        if sin_angle < 1.0 and np.arcsin(sin_angle) <= s1[oa + _TURN] + s2[ob + _TURN] + 1e-6:
-            # not transversal: walk leaf i of boundary 1 (once)
-            npend = _pend(pending, npend, i)
+        if la and lb:
+            ncross, npend = _leaf_pair(
+                s1, s2, xf, scale, oa, ob, n1, n2, cross, ncross, pending, npend
+            )
             if npend < 0:
-                return -1
+                return ncross, -1
             continue
-        # a crossing X of the arcs lies within ea of chord a and eb of chord b, so within
-        # (ea + eb) / sin(angle) of the chords' intersection: outside that, none here
-        wx, wy = bx0 - ax0, by0 - ay0
-        t = (wx * vy - wy * vx) / den
-        w = (wx * uy - wy * ux) / den
-        reach = (ea + eb) / sin_angle
-        ta, tb = (reach + ea) / nu, (reach + eb) / nv
-        if t < -ta or t > 1.0 + ta or w < -tb or w > 1.0 + tb:
+        if not _capsules_meet(s1, s2, xf, scale, oa, ob):
             continue
-        p1, u0, u1 = _leaf_range(s1, i, n1)
-        p2, v0, v1 = _leaf_range(s2, j, n2)
-        t = min(max(t, 0.0), 1.0)
-        w = min(max(w, 0.0), 1.0)
-        ok, u, v, qx, qy = _newton_crossing(
-            s1,
-            s2,
-            xf,
-            p1,
-            u0 + t * (u1 - u0),
-            p2,
-            v0 + w * (v1 - v0),
-            _NEWTON_TOL * (u1 - u0),
-            _NEWTON_TOL * (v1 - v0),
-        )
-        # a smooth arc continues past its leaf (a crossing on a leaf boundary may converge a
-        # hair outside both leaves), a polygon edge does not (its line beyond the vertex is
-        # not the boundary)
-        du = 0.0 if poly1 else 1e-9 * (u1 - u0)
-        dv = 0.0 if poly2 else 1e-9 * (v1 - v0)
-        if ok and u0 - du <= u <= u1 + du and v0 - dv <= v <= v1 + dv:
-            par1 = _boundary_par(s1, i, p1, u)
-            par2 = _boundary_par(s2, j, p2, v)
-            ncross = _add_crossing(cross, ncross, qx, qy, par1, par2, tol)
-        else:  # Newton left the leaves (a second crossing nearby): walk leaf i
-            npend = _pend(pending, npend, i)
-            if npend < 0:
-                return -1
+        if top + 2 > stack.shape[0]:
+            return ncross, -1
+        if lb or (not la and ha >= hb):
+            stack[top, 0], stack[top, 1] = 2 * a + 1, b
+            stack[top + 1, 0], stack[top + 1, 1] = 2 * a + 2, b
+        else:
+            stack[top, 0], stack[top, 1] = a, 2 * b + 1
+            stack[top + 1, 0], stack[top + 1, 1] = a, 2 * b + 2
+        top += 2
+    return ncross, npend
+
+
+@numba.njit(cache=True, inline="always")
+def _capsules_meet(s1, s2, xf, scale, oa, ob):
+    """True when the capsules of node oa (boundary 1, mapped by xf) and ob meet."""
+    ax0 = xf[0] + xf[2] * s1[oa + _X0] - xf[3] * s1[oa + _Y0]
+    ay0 = xf[1] + xf[3] * s1[oa + _X0] + xf[2] * s1[oa + _Y0]
+    ax1 = xf[0] + xf[2] * s1[oa + _X1] - xf[3] * s1[oa + _Y1]
+    ay1 = xf[1] + xf[3] * s1[oa + _X1] + xf[2] * s1[oa + _Y1]
+    r = scale * s1[oa + _EPS] + s2[ob + _EPS]
+    return _segments_within(
+        ax0, ay0, ax1, ay1, s2[ob + _X0], s2[ob + _Y0], s2[ob + _X1], s2[ob + _Y1], r
+    )
+
+
+@numba.njit(cache=True)
+def tree_crossings(s1, s2, xf, scale, cross, roots, stack, pending):
+    """Crossings of boundaries 1 and 2 into cross (m, 4+): [qx, qy, par1, par2], q in particle
+    2's unit frame; returns their count, or -1 when the descent overflowed its stack.
+
+    xf = (Tx, Ty, S cos, S sin) maps particle 1's unit frame into particle 2's (q = T + S p,
+    |S| = scale); roots (r,), stack (_STACK, 2) int64, pending (p,) int64: scratch.
+    """
+    ncross, npend = _pair_descent(s1, s2, xf, scale, cross, stack, pending)
+    if npend < 0:
+        return -1
+    n1 = int(s1[_NLEAF])
     for k in range(npend):
-        ncross = _walk_leaf(s1, s2, xf, scale, pending[k], n1, cross, ncross, roots, tol)
+        ncross = _walk_leaf(s1, s2, xf, scale, pending[k], n1, cross, ncross, roots, _SAME_CROSSING)
     return ncross
 
 

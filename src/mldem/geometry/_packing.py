@@ -32,6 +32,7 @@ from ._shape_layout import (
     _EX,
     _EY,
     _HDR,
+    _HULL_BINS,
     _KIND,
     _LEN,
     _LIP,
@@ -105,14 +106,17 @@ def _speed_blocks(coef: np.ndarray) -> np.ndarray:
 
 def _hull_tables(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Convex hull of the nodes: (pseudo-angles of the outward edge normals, ascending;
-    node index of each edge's first vertex)."""
+    node index of each edge's first vertex, then the first edge of each of the
+    _HULL_BINS + 1 bins of the normal's pseudo-angle)."""
     pts = np.column_stack([px, py])
     idx = ConvexHull(pts).vertices  # anticlockwise
     nxt = np.roll(idx, -1)
     ex, ey = px[nxt] - px[idx], py[nxt] - py[idx]
     ang = np.array([_pseudo_angle(y, -x) for x, y in zip(ex, ey, strict=True)])  # normal (ey, -ex)
     k = int(np.argmin(ang))
-    return np.roll(ang, -k), np.roll(idx, -k).astype(float)
+    ang, idx = np.roll(ang, -k), np.roll(idx, -k).astype(float)
+    first = np.searchsorted(ang, 4.0 * np.arange(_HULL_BINS + 1) / _HULL_BINS, side="left")
+    return ang, np.concatenate([idx, first.astype(float)])
 
 
 def _header(kind: int, shape: Shape) -> np.ndarray:

@@ -28,6 +28,7 @@ _HDR = 16  # header length; the table of rows of width _TW starts here
 _TW = 8  # table row width
 _N_TABLE = 4096  # Fourier table nodes over the pseudo-angle u in [0, 4); a power of two
 _BLOCK = 32  # table intervals per block of the local speed bound
+_HULL_BINS = 1024  # bins of the hull's normal pseudo-angles (support points in O(1))
 _N_STEPS = 1024  # walk step h: 1/_N_STEPS of a full turn of the boundary parameter
 # Fourier row: cubic coefficients of R on the interval (t in [0, 1]), node point, support
 # of the curve in the node direction (rounded up), unused

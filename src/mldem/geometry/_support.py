@@ -1,6 +1,6 @@
 """Support functions of packed shapes (unit frame): h(d) = max over the boundary of p . d.
 
-Exact for ellipses and polygons; Fourier grains by a binary search on the
+Exact for ellipses and polygons; Fourier grains by a binned lookup on the
 convex hull of the table nodes and a golden-section refinement on the
 interpolated curve. ``_support_bound`` is a cheap upper bound (reject tests),
 ``_fill_support_column`` fills the per-node support column it reads.
@@ -16,6 +16,7 @@ from ._shape_layout import (
     _B,
     _C0,
     _HS,
+    _HULL_BINS,
     _KIND,
     _NHULL,
     _NTAB,
@@ -27,7 +28,6 @@ from ._shape_layout import (
     ELLIPSE,
     FOURIER,
     POLYGON,
-    _fourier_point_tangent,
     _point,
     _pseudo_angle,
     _row,
@@ -37,18 +37,16 @@ from ._shape_layout import (
 @numba.njit(cache=True)
 def _hull_vertex(sp, dx, dy):
     """(support, table row) of the convex hull vertex supporting direction (dx, dy): a
-    binary search over the hull's outward edge normals (Fourier nodes, polygon vertices)."""
+    lookup in bins of the pseudo-angles of the hull's outward edge normals, then a short scan
+    (Fourier nodes, polygon vertices)."""
     m = int(sp[_NHULL])
     off = int(sp[_OFF_HULL])
     a = _pseudo_angle(dx, dy)
-    lo, hi = 0, m  # first edge whose outward normal angle is >= a
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if sp[off + mid] < a:
-            lo = mid + 1
-        else:
-            hi = mid
-    k = lo if lo < m else 0
+    # first edge whose outward normal angle is >= a: from the first edge of a's bin on
+    k = int(sp[off + 2 * m + min(int(a * (_HULL_BINS * 0.25)), _HULL_BINS - 1)])
+    while k < m and sp[off + k] < a:
+        k += 1
+    k = k if k < m else 0
     # the candidate and its hull neighbours (guards against rounding in the angles)
     best, jb = -1e300, 0
     cx = _PX if sp[_KIND] == FOURIER else _VX  # node point columns (Fourier) or vertices
@@ -77,18 +75,12 @@ def _support(sp, dx, dy):
         return best, sp[o + _VX], sp[o + _VY]
     best, jb = _hull_vertex(sp, dx, dy)
     # the maximum of p(u).d on the two table intervals around node jb: the zero of the
-    # tangent's component along d, by false position (Illinois); golden section where the
-    # tangent does not change sign across the bracket
+    # tangent's component along d, by Newton's method from the node; golden section where
+    # the tangent does not change sign across the bracket
     step = 4.0 / n
-    a, b = (jb - 1) * step, (jb + 1) * step
-    _, _, tx, ty = _fourier_point_tangent(sp, a)
-    ga = tx * dx + ty * dy
-    _, _, tx, ty = _fourier_point_tangent(sp, b)
-    gb = tx * dx + ty * dy
-    if ga > 0.0 > gb:
-        u = _tangent_zero(sp, dx, dy, a, b, ga, gb)
-    else:
-        u = _golden_max(sp, dx, dy, a, b)
+    u = _tangent_zero(sp, dx, dy, (jb - 1) * step, (jb + 1) * step, jb * step)
+    if np.isnan(u):
+        u = _golden_max(sp, dx, dy, (jb - 1) * step, (jb + 1) * step)
     px, py = _point(sp, 0, u)
     hv = px * dx + py * dy
     if hv < best:  # the node itself is better (can only happen by rounding)
@@ -97,32 +89,71 @@ def _support(sp, dx, dy):
     return hv, px, py
 
 
+@numba.njit(cache=True, inline="always")
+def _tangent_along(sp, u, dx, dy):
+    """(t.d, dt/du.d) at pseudo-angle u of a Fourier shape: the tangent's component along d
+    and its derivative (the Hermite cubic's R, R', R'' and the direction's derivatives)."""
+    ntab = int(sp[_NTAB])
+    sc = ntab * 0.25
+    x = u * sc
+    fl = np.floor(x)
+    t = x - fl
+    o = _row(sp, int(fl) & (ntab - 1))
+    c1, c2, c3 = sp[o + 1], sp[o + 2], sp[o + 3]
+    r = sp[o] + t * (c1 + t * (c2 + t * c3))
+    dr = (c1 + t * (2.0 * c2 + 3.0 * t * c3)) * sc
+    ddr = (2.0 * c2 + 6.0 * c3 * t) * sc * sc
+    flu = np.floor(u)
+    f = u - flu
+    q = int(flu) & 3
+    if q == 0:
+        cx, cy, gx, gy = 1.0 - f, f, -1.0, 1.0
+    elif q == 1:
+        cx, cy, gx, gy = -f, 1.0 - f, -1.0, -1.0
+    elif q == 2:
+        cx, cy, gx, gy = f - 1.0, -f, 1.0, -1.0
+    else:
+        cx, cy, gx, gy = f, f - 1.0, 1.0, 1.0
+    k = np.sqrt(cx * cx + cy * cy)
+    ex, ey = cx / k, cy / k
+    kp = ex * gx + ey * gy  # d|c|/du
+    e1x, e1y = (gx - ex * kp) / k, (gy - ey * kp) / k
+    kpp = (gx * gx + gy * gy - kp * kp) / k
+    e2x, e2y = (-2.0 * e1x * kp - ex * kpp) / k, (-2.0 * e1y * kp - ey * kpp) / k
+    tx, ty = dr * ex + r * e1x, dr * ey + r * e1y
+    ax = ddr * ex + 2.0 * dr * e1x + r * e2x
+    ay = ddr * ey + 2.0 * dr * e1y + r * e2y
+    return tx * dx + ty * dy, ax * dx + ay * dy
+
+
 @numba.njit(cache=True)
-def _tangent_zero(sp, dx, dy, a, b, ga, gb):
-    """Zero of t(u).d in [a, b] (ga = t(a).d > 0 > gb) by Illinois false position (Fourier)."""
-    side = 0
-    c = a
+def _tangent_zero(sp, dx, dy, a, b, u):
+    """Zero of t(u).d (the maximum of p(u).d) in [a, b] by Newton's method from u, kept in
+    the bracket [a, b] (bisection where a step leaves it; the bracket shrinks by the sign of
+    t.d, which is > 0 below the maximum). NaN when t.d does not change sign on [a, b]."""
+    lo_seen, hi_seen = False, False
     for _ in range(60):
-        c = (a * gb - b * ga) / (gb - ga)
-        if not (a < c < b):
-            c = 0.5 * (a + b)
-        _, _, tx, ty = _fourier_point_tangent(sp, c)
-        gc = tx * dx + ty * dy
-        if gc == 0.0:
-            return c
-        if gc < 0.0:
-            b, gb = c, gc
-            if side == -1:
-                ga *= 0.5
-            side = -1
+        g, dg = _tangent_along(sp, u, dx, dy)
+        if g == 0.0:
+            return u
+        if g > 0.0:
+            a, lo_seen = u, True
         else:
-            a, ga = c, gc
-            if side == 1:
-                gb *= 0.5
-            side = 1
-        if b - a < 1e-13:
+            b, hi_seen = u, True
+        if dg < 0.0:
+            step = -g / dg
+            if abs(step) <= 1e-14 * (1.0 + abs(u)):
+                return u + step
+            nxt = u + step
+            if a < nxt < b:
+                u = nxt
+                continue
+        if b - a <= 1e-15:
             break
-    return c
+        u = 0.5 * (a + b)
+    if not (lo_seen and hi_seen):
+        return np.nan  # t.d kept one sign: the maximum is at an end (not bracketed)
+    return u
 
 
 @numba.njit(cache=True)

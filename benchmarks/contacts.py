@@ -29,6 +29,36 @@ from mldem.geometry.records import FEATURE_WIDTH
 from mldem.geometry.sampling_region import sample_pair_cases, sample_wall_cases
 
 RESULTS = Path(__file__).resolve().parent / "results" / "contacts.json"
+# settled beds (500 particles after the packing experiment; committed decks' packing states)
+BEDS = Path(__file__).resolve().parents[1] / "src" / "mldem" / "examples" / "data"
+BED_STATES = {
+    "ellipse-bed": "packing_state_geo.npz",
+    "fourier-bed": "irregular_packing_state_geo.npz",
+}
+
+
+def bed_cases(name: str, bounding_radius: float, n: int):
+    """(size1, pose1, size2, pose2): the pairs of a settled bed whose bounding circles
+    overlap (every candidate the engine would resolve), repeated to n pairs."""
+    state = np.load(BEDS / BED_STATES[name])
+    size, pos, angle = state["sizes"], state["positions"], state["angles"]
+    i, j = np.triu_indices(len(size), 1)
+    keep = np.hypot(*(pos[i] - pos[j]).T) < bounding_radius * (size[i] + size[j])
+    i, j = i[keep], j[keep]
+    reps = max(1, -(-n // len(i)))
+    i, j = np.tile(i, reps)[:n], np.tile(j, reps)[:n]
+
+    def pose(k):
+        return np.ascontiguousarray(np.column_stack([pos[k], angle[k]]))
+
+    return (np.ascontiguousarray(size[i]), pose(i), np.ascontiguousarray(size[j]), pose(j))
+
+
+def wavy_outline(n_vertices: int) -> Polygon:
+    """A star-shaped wavy outline of n vertices (an outline digitized from an image)."""
+    th = np.linspace(0.0, 2.0 * np.pi, n_vertices, endpoint=False)
+    r = 1.0 + 0.15 * np.cos(3 * th) + 0.05 * np.sin(7 * th + 1.0)
+    return Polygon(np.column_stack([r * np.cos(th), r * np.sin(th)]))
 
 
 def _best_time(fn, repeats: int) -> tuple[float, float]:
@@ -135,6 +165,7 @@ def benchmark_types(n_ellipse: int, n_generic: int):
     types = [
         ("ellipse-wall", "wall", (ell,), n_ellipse),
         ("ellipse-ellipse", "pair", (ell, ell), n_ellipse),
+        ("ellipse-bed", "bed", (ell, ell), n_ellipse // 5),
     ]
     if importlib.util.find_spec("mldem.geometry._generic_kernels") is not None:
         grain = FourierShape.template("grain-1")
@@ -144,8 +175,31 @@ def benchmark_types(n_ellipse: int, n_generic: int):
             ("fourier-fourier", "pair", (grain, grain), n_generic),
             ("polygon-polygon", "pair", (poly, poly), n_generic),
             ("ellipse-polygon", "pair", (ell, poly), n_generic),
+            ("fourier-bed", "bed", (grain, grain), n_generic),
         ]
+        for nv in (16, 256, 4096):
+            outline = wavy_outline(nv)
+            types.append(
+                (f"polygon-{nv}", "pair", (outline, outline), n_generic // (1 + nv // 256))
+            )
     return types
+
+
+def _ratios(rows: list[dict]) -> dict:
+    """The exact-grains issue's targets as ratios of rates measured in this run (one thread)."""
+    rate = {r["pair_type"]: r["pairs_per_cpu_s"] for r in rows if r["threads"] == 1}
+
+    def ratio(a, b):
+        return rate[a] / rate[b] if a in rate and b in rate else None
+
+    return dict(
+        note="one thread, pairs per CPU-second, measured in this run",
+        fourier_bed_over_ellipse_bed=ratio("fourier-bed", "ellipse-bed"),
+        fourier_fourier_over_ellipse_ellipse=ratio("fourier-fourier", "ellipse-ellipse"),
+        fourier_fourier_pairs_per_s=rate.get("fourier-fourier"),
+        fourier_wall_pairs_per_s=rate.get("fourier-wall"),
+        polygon_4096_over_polygon_16=ratio("polygon-4096", "polygon-16"),
+    )
 
 
 def main() -> None:
@@ -185,7 +239,9 @@ def main() -> None:
         if args.only and name not in args.only:
             continue
         t = time.perf_counter()
-        if kind == "pair":
+        if kind == "bed":
+            cases, kind = bed_cases(name, shapes[0].bounding_radius, n), "pair"
+        elif kind == "pair":
             cases = pair_cases(shapes[0], shapes[-1], n, seed)
         else:
             cases = wall_cases(shapes[0], n, seed)
@@ -213,6 +269,7 @@ def main() -> None:
         for row in netdem:
             print(row, flush=True)
     result = dict(
+        ratios={},
         machine=dict(
             platform=platform.platform(),
             processor=platform.processor() or platform.machine(),
@@ -232,6 +289,9 @@ def main() -> None:
         old = json.loads(args.out.read_text())
         kept = [r for r in old.get("results", []) if r.get("pair_type") not in args.only]
         result["results"] = kept + rows
+        if not args.models:  # NetDEM rows not rerun: keep the recorded ones
+            result["netdem"] = old.get("netdem", [])
+    result["ratios"] = _ratios(result["results"])
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     print(f"wrote {args.out}")

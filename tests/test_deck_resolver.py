@@ -88,10 +88,10 @@ def test_the_deck_resolver_is_the_one_the_api_gives_when_passed_by_hand():
 
 
 def test_model_option_overrides_a_geo_deck(tmp_path):
-    result, out = run_cli(tmp_path, DECK.format(resolver=""), "--model", "ellipse-0.5+refine")
+    result, out = run_cli(tmp_path, DECK.format(resolver=""), "--model", "ellipse-0.5-paper+refine")
     assert result.exit_code == 0, result.output
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["resolver"]["model"] == "ellipse-0.5" and summary["resolver"]["refine"]
+    assert summary["resolver"]["model"] == "ellipse-0.5-paper" and summary["resolver"]["refine"]
 
 
 def test_geo_is_the_default():

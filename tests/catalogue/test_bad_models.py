@@ -1,7 +1,7 @@
 """Issue 14 catalogue: broken NetDEM models are one-line InputErrors naming the file, the
 field and the value; NaN or infinite net outputs go to exact geometry, counted.
 
-Broken models are copies of the shipped ellipse-0.5 (located through
+Broken models are copies of the shipped ellipse-0.5-paper (located through
 ``resolve_model_path``) with an edited manifest.json or weights.npz."""
 
 from __future__ import annotations
@@ -23,14 +23,14 @@ from mldem.ml import export
 from mldem.ml.inference import NetworkModel, NetworkResolver, resolve_model_path
 
 runner = CliRunner()
-SHIPPED = ("ellipse-0.5", "ellipse-0.5-gap", "grain-1", "grain-1-gap")
+SHIPPED = ("ellipse-0.5-paper", "ellipse-0.5-gap", "grain-1", "grain-1-gap")
 
 
 def broken(tmp_path, manifest=None, weights=None, name="broken"):
     """A copy of ellipse-0.5: ``manifest(dict)`` edits the manifest in place (or returns
     the file's new text), ``weights(dict)`` the arrays (or returns the file's bytes)."""
     out = tmp_path / name
-    shutil.copytree(resolve_model_path("ellipse-0.5"), out)
+    shutil.copytree(resolve_model_path("ellipse-0.5-paper"), out)
     if manifest is not None:
         data = json.loads((out / "manifest.json").read_text())
         text = manifest(data)
@@ -166,7 +166,7 @@ WEIGHTS = [
 
 @pytest.mark.parametrize("edit, fragment", [c[1:] for c in WEIGHTS], ids=[c[0] for c in WEIGHTS])
 def test_bad_weights_are_one_line_naming_the_array(tmp_path, edit, fragment):
-    raw = (resolve_model_path("ellipse-0.5") / "weights.npz").read_bytes()
+    raw = (resolve_model_path("ellipse-0.5-paper") / "weights.npz").read_bytes()
     model = broken(tmp_path, weights=lambda w: edit(w, raw))
     with pytest.raises(InputError) as info:
         export.load_model(model)
@@ -182,9 +182,9 @@ def test_shipped_models_still_load(name):
 
 
 def _nan_scaler_resolver(kind: str, net: str, strict: bool = False) -> NetworkResolver:
-    """ellipse-0.5 with one regressor's output scaler set to NaN after loading (the
+    """ellipse-0.5-paper with one regressor's output scaler set to NaN after loading (the
     manifest check refuses such a file; a model object can still hold one)."""
-    loaded = export.load_model(resolve_model_path("ellipse-0.5"))
+    loaded = export.load_model(resolve_model_path("ellipse-0.5-paper"))
     target = next(n for n in loaded.nets[kind] if n.name == net)
     target.output_scaler.lo = np.full_like(target.output_scaler.lo, np.nan)
     return NetworkResolver(NetworkModel(loaded), strict=strict)
@@ -193,7 +193,7 @@ def _nan_scaler_resolver(kind: str, net: str, strict: bool = False) -> NetworkRe
 @pytest.mark.parametrize("n", [300, 9000])  # one block, and several blocks
 @pytest.mark.parametrize("net", ["point_x", "overlap", "normal_y"])
 def test_nan_pair_outputs_are_resolved_exactly_and_counted(n, net):
-    good = NetworkResolver.load("ellipse-0.5")
+    good = NetworkResolver.load("ellipse-0.5-paper")
     shape = good.model.shape
     s1, p1, s2, p2 = sample_pair_cases(shape, shape, n, np.random.default_rng(3))
     ref, out, exact = (np.empty((n, FEATURE_WIDTH)) for _ in range(3))
@@ -210,7 +210,7 @@ def test_nan_pair_outputs_are_resolved_exactly_and_counted(n, net):
 
 
 def test_nan_wall_outputs_are_resolved_exactly_and_counted():
-    good = NetworkResolver.load("ellipse-0.5")
+    good = NetworkResolver.load("ellipse-0.5-paper")
     shape, n = good.model.shape, 2000
     size, pose, alpha, d_o = sample_wall_cases(shape, n, np.random.default_rng(4))
     wall = np.ascontiguousarray(np.column_stack([alpha, d_o]))

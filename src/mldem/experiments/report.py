@@ -103,7 +103,7 @@ def model_metrics(name: str) -> dict | None:
 def comparison_rows(results: dict) -> list[list[str]]:
     """Rows [quantity, paper, ours GeoDEM, ours NetDEM, comment]."""
     rows: list[list[str]] = []
-    m = model_metrics("ellipse-0.5")
+    m = model_metrics("ellipse-0.5-paper")  # the paper-design nets (Table 1)
     if m:
         rows.append(
             [
@@ -111,7 +111,7 @@ def comparison_rows(results: dict) -> list[list[str]]:
                 f"{PAPER['pp_status_test_percent']}",
                 "exact",
                 fmt(m["pp"]["test"]["status_accuracy_percent"], 5),
-                "mldem evaluate metrics of the shipped model",
+                "mldem evaluate metrics of the shipped paper-design model",
             ]
         )
         rows.append(

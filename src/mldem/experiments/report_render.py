@@ -19,7 +19,7 @@ from .common import AREA_NETDEM_NOTE
 from .report import EXPERIMENTS, angle, bed_top, runs_of
 
 #: the shipped model whose test metrics the report quotes
-MODEL = "ellipse-0.5"
+MODEL = "ellipse-0.5-paper"  # whose nets the accuracy paragraph quotes
 
 
 # -- blocks -----------------------------------------------------------------------------------

@@ -166,6 +166,14 @@ def register(app: typer.Typer) -> None:
                 "table, exact up to interpolation, no pw nets (models/README.md)"
             ),
         ] = "nets",
+        pp_method: Annotated[
+            str,
+            typer.Option(
+                help="nets (the paper's) or support-table: pairs of a smooth convex template "
+                "(an ellipse) from its support function, exact status, no nets and no data; "
+                "needs --pw-method support-table (models/README.md)"
+            ),
+        ] = "nets",
         only: Annotated[
             str,
             typer.Option(help="retrain only these nets (e.g. pp/status,pw/status), keep the rest"),
@@ -185,6 +193,9 @@ def register(app: typer.Typer) -> None:
         t0 = time.perf_counter()
         sh = parse_shape(shape)
         out_folder(out)
+        if pp_method != "nets":
+            _support_model(sh, out, pp_method, pw_method, t0)
+            return
         res_dir = out_folder(results or Path("results/models") / out.name, "--results", True)
         if data is not None:
             ds = Dataset.load(data)
@@ -238,6 +249,23 @@ def register(app: typer.Typer) -> None:
             f"data {t_data:.1f} s, training {t_train:.1f} s, "
             f"total wall time {time.perf_counter() - t0:.1f} s"
         )
+
+    def _support_model(sh: Shape, out: Path, pp_method: str, pw_method: str, t0: float) -> None:
+        """``mldem train --pp-method support-table``: a model without nets."""
+        import sys
+
+        from .export import save_support_model
+
+        if pp_method != "support-table" or pw_method != "support-table":
+            raise InputError(
+                f"--pp-method must be nets or support-table, got {pp_method!r}; "
+                "support-table needs --pw-method support-table"
+            )
+        command = "mldem " + " ".join(sys.argv[1:])
+        training = {"method": "support_table", "command": command}
+        training["seconds"] = time.perf_counter() - t0
+        save_support_model(out, sh, out.name, training)
+        typer.echo(f"wrote {out} (support tables, no nets) in {time.perf_counter() - t0:.1f} s")
 
     @app.command()
     def evaluate(

@@ -8,7 +8,9 @@ it predicts, output scaler), the trained input ranges, training summary,
 metrics (filled by ``mldem evaluate``) and the mldem version. ``weights.npz``
 holds ``<kind>/<net>/W<i>`` (out, in) and ``<kind>/<net>/b<i>`` (out,) float64.
 A pw section with ``"method": "support_table"`` has no scaler and no nets, only
-its ``table_size``: its contacts come from ``wall_table``. A pp section of the
+its ``table_size``: its contacts come from ``wall_table``. A pp section with
+``"method": "support_table"`` likewise, with its ``table_size`` and ``band``: its
+contacts come from ``support_pairs`` (and ``ranges.pp`` may be absent). A pp section of the
 centre-line inputs with ``"hull_rule": true`` also applies ``hull_rule``.
 """
 
@@ -25,7 +27,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..shapes import Shape, shape_from_descriptor
-from . import features, wall_table
+from . import features, support_pairs, wall_table
 from .hull_rule import HullRule
 from .manifest import MAX_TABLE, MIN_TABLE, Manifest, check_manifest
 
@@ -52,11 +54,13 @@ def save_model(
     pp_inputs: tuple[str, ...] = features.PP_INPUTS,
     pw_method: str = "nets",
     use_hull_rule: bool = False,
+    pp_method: str = "nets",
 ) -> Path:
     """Write a model directory. ``nets`` maps "<kind>/<net>" to dicts with spec, layers,
     columns, output_scaler, and "<kind>/input_scaler" to a scaler dict; ``pp_inputs`` is
     features.PP_INPUTS or PP_INPUTS_CENTRE_LINE; ``pw_method`` "support_table" writes a
-    pw section without nets, ``use_hull_rule`` the pp "hull_rule" flag (module docstring)."""
+    pw section without nets, ``use_hull_rule`` the pp "hull_rule" flag, ``pp_method``
+    "support_table" a pp section without nets (module docstring)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, np.ndarray] = {}
@@ -82,6 +86,11 @@ def save_model(
         if kind == "pw" and pw_method == "support_table":
             manifest[kind] = {**entry, "method": pw_method, "table_size": wall_table.TABLE_SIZE}
             continue
+        if kind == "pp" and pp_method == "support_table":
+            entry["inputs"] = []
+            size, band = support_pairs.TABLE_SIZE, support_pairs.BAND
+            manifest[kind] = {**entry, "method": pp_method, "table_size": size, "band": band}
+            continue
         entry["input_scaler"] = nets[f"{kind}/input_scaler"]
         if kind == "pp" and use_hull_rule:
             entry["hull_rule"] = True
@@ -106,6 +115,18 @@ def save_model(
     np.savez(out / "weights.npz", **arrays)
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2))
     return out
+
+
+def save_support_model(out: str | Path, shape: Shape, name: str, training: dict) -> Path:
+    """Write a model without nets: pp and pw from the template's support function
+    (``support_pairs``, ``wall_table``); its metrics are the pair table's
+    interpolation error (``support_pairs.table_error``)."""
+    table = support_pairs.pair_table(shape)
+    metrics = {"pp_table": support_pairs.table_error(shape, table)}
+    return save_model(
+        out, shape, features.symmetry_order(shape), {}, {}, training, name, metrics,
+        pw_method="support_table", pp_method="support_table",
+    )  # fmt: skip
 
 
 @dataclass
@@ -146,12 +167,24 @@ class LoadedModel:
         return None
 
     @functools.cached_property
+    def pair_table(self) -> np.ndarray | None:
+        """support_pairs.pair_table of the shape when the pp method is "support_table"."""
+        if pp_method(self.manifest) != "support_table":
+            return None
+        return support_pairs.pair_table(self.shape, int(self.manifest["pp"]["table_size"]))
+
+    @functools.cached_property
     def hull_rule(self) -> HullRule | None:
         """The pp hull rule when the manifest asks for it, else None."""
         if not self.manifest["pp"].get("hull_rule"):
             return None
         k = int(self.manifest["symmetry_order"])
         return HullRule.for_shape(self.shape, k, self.support_table, self.centre_line_tables)
+
+
+def pp_method(manifest: dict) -> str:
+    """How a model resolves pp contacts: "nets" or "support_table" (support_pairs)."""
+    return manifest["pp"].get("method", "nets")
 
 
 def pw_method(manifest: dict) -> str:
@@ -186,6 +219,8 @@ def load_model(path: str | Path) -> LoadedModel:
     for kind in KINDS:
         if kind == "pw" and isinstance(manifest.get("pw"), dict) and "method" in manifest["pw"]:
             _check_pw_method(path, manifest["pw"])
+        if kind == "pp" and isinstance(manifest.get("pp"), dict) and "method" in manifest["pp"]:
+            _check_pp_method(path, manifest["pp"])
     prefix = f"model at {str(path)!r} is corrupt or incompatible: manifest.json "
     schema = check_manifest(manifest, prefix)
     try:
@@ -198,8 +233,8 @@ def load_model(path: str | Path) -> LoadedModel:
     scalers, nets = {}, {}
     for kind in KINDS:
         entry, spec = manifest[kind], getattr(schema, kind)
-        if kind == "pw" and spec.method == "support_table":
-            nets["pw"] = []
+        if spec.method == "support_table":
+            nets[kind] = []
             continue
         scalers[kind] = features.MinMaxScaler.from_dict(entry["input_scaler"])
         known = (
@@ -226,7 +261,25 @@ def load_model(path: str | Path) -> LoadedModel:
         depths = {n.name: len(n.layers) for n in nets[kind] if n.name != "status"}
         if len(set(depths.values())) != 1:
             _fail(path, f"{kind} regressors must all have one depth, have {depths} layers")
+    if pp_method(manifest) == "support_table":
+        try:
+            support_pairs.check_template(shape)
+        except InputError as exc:
+            _fail(path, str(exc))
     return LoadedModel(path, manifest, shape, scalers, nets)
+
+
+def _check_pp_method(path: Path, entry: dict) -> None:
+    if entry["method"] not in support_pairs.PP_METHODS:
+        _fail(path, f"pp method {entry['method']!r} is none of {support_pairs.PP_METHODS}")
+    size = entry.get("table_size")
+    ok = type(size) is int and MIN_TABLE <= size <= MAX_TABLE and not size & (size - 1)
+    if entry["method"] == "support_table" and not ok:
+        _fail(
+            path,
+            f"pp support table_size must be a power of two in [{MIN_TABLE}, {MAX_TABLE}], "
+            f"got {size!r}",
+        )
 
 
 def _check_pw_method(path: Path, entry: dict) -> None:

@@ -16,7 +16,10 @@ rule, and the classifier runs only on the others.
 A predicted overlap below zero on a touching pair is clipped to 0, and the
 predicted normal is normalized to unit length. A model whose pw method is
 "support_table" resolves walls from its support table (``wall_table``): no
-nets, no trained range, no fallback. ``refine`` and ``exact_band``
+nets, no trained range, no fallback; one whose pp method is "support_table"
+resolves pairs from the support function (``support_pairs``): no nets, no
+trained range, pairs deeper than the manifest's band go to exact geometry
+(counted as fallbacks). ``refine`` and ``exact_band``
 (``NetworkResolver``) replace the nets' features, and for -gap models the
 classifier's "apart", by exact geometry (``geometry.kernels.refine_rows``).
 
@@ -41,7 +44,15 @@ from ..geometry import ContactBatch, GeometricResolver
 from ..geometry.records import FEATURE_WIDTH
 from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Shape
-from . import _block_kernels, _mlp_kernels, _net_kernels, export, features, wall_table
+from . import (
+    _block_kernels,
+    _mlp_kernels,
+    _net_kernels,
+    _support_pair_kernels,
+    export,
+    features,
+    wall_table,
+)
 
 _RANGE_TOL = 1e-9  # relative slack on the trained ranges
 # model-name suffixes that load a NetworkResolver with refine=True / exact_band=True
@@ -131,6 +142,8 @@ class NetworkModel:
         }
         pw_by_table = export.pw_method(self.manifest) == "support_table"
         self.pw_table = loaded.support_table if pw_by_table else None  # None: pw nets
+        self.pp_table = loaded.pair_table  # None: pp nets (else support_pairs.pair_table)
+        self.pp_band = float(self.manifest["pp"].get("band") or 0.0)
         self.hull_rule = loaded.hull_rule  # None: no hull rule
         self.chord_rule = self.manifest["pp"].get("normal_sign") == "chord"
         self.centre_line_tables = loaded.centre_line_tables  # None: paper inputs
@@ -188,6 +201,8 @@ class NetworkModel:
         """
         if kind == "pw" and self.pw_table is not None:
             return wall_table.pw_contacts(self.pw_table, inputs)
+        if kind == "pp" and self.pp_table is not None:
+            return self._pp_support(inputs)
         nets = self.nets[kind]
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
         feats = np.full((len(x), nets.n_out), np.nan)
@@ -204,8 +219,32 @@ class NetworkModel:
             feats[idx, 3:5] = features.pp_normal_chord_rule(feats[idx, 0:2], feats[idx, 3:5])
         return status, feats
 
+    def _pp_support(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``predict`` for a support-table pp model: inputs (n, >= 4) [rel, x, y, theta, ...]
+        in the standardized frame (raw descriptors), pairs beyond the band exactly."""
+        raw = np.asarray(inputs, dtype=float)
+        n = len(raw)
+        s1, p1 = np.ones(n), np.zeros((n, 3))
+        s2 = np.ascontiguousarray(raw[:, 0])
+        p2 = np.ascontiguousarray(raw[:, 1:4])
+        rec = np.empty((n, 6))
+        left = _support_pair_kernels.pp_support_contacts(
+            self.pp_table, self.shape.bounding_radius, self.pp_band, s1, p1, s2, p2, rec
+        )
+        if len(left):
+            exact = np.empty((len(left), 6))
+            geo = GeometricResolver(self.shape)
+            geo.particle_particle_into(s1[left], p1[left], s2[left], p2[left], exact)
+            rec[left] = exact
+        status = rec[:, 0] > 0.0
+        feats = np.full((n, len(features.PP_OUTPUTS)), np.nan)
+        feats[status] = rec[status][:, [2, 3, 1, 4, 5]]
+        return status, feats
+
     def predict_pp_raw(self, raw: np.ndarray):
         """Predict from raw standardized descriptors (n, 4) [rel, x, y, theta]."""
+        if self.pp_table is not None:
+            return self._pp_support(raw)
         return self.predict(
             "pp", features.pp_model_inputs(raw, self.symmetry, self.centre_line_tables)
         )
@@ -282,6 +321,11 @@ class NetworkResolver:
                 f"exact_band needs a model with centre-line rules (the -gap models); "
                 f"{model.manifest.get('name')!r} has the paper's inputs, for which every "
                 "candidate pair is left to the classifier"
+            )
+        if (refine or exact_band) and model.pp_table is not None:
+            raise InputError(
+                f"refine and exact_band refine nets; {model.manifest.get('name')!r} resolves "
+                "pairs from its support table (exact status, no nets to refine)"
             )
         if shape is not None and shape != model.shape:
             raise InputError(
@@ -394,6 +438,9 @@ class NetworkResolver:
         For callers holding validated C-contiguous float64 arrays of equal
         length (the engine, records.py layout), as GeometricResolver's.
         """
+        if self.model.pp_table is not None:
+            self._pp_support_into(size1, pose1, size2, pose2, out)
+            return
         rows = _block_rows(len(size1))
         kernel = _block_kernels.pp_blocks if len(size1) > rows else _block_kernels.pp_one_block
         refinement = tuple(
@@ -402,6 +449,20 @@ class NetworkResolver:
         pairs = (size1, pose1, size2, pose2)
         totals, j = kernel(rows, pairs, *self.model.pp_nets, refinement, out)
         self._count(totals, "particle-particle pairs")
+        if len(j):
+            exact = np.empty((len(j), FEATURE_WIDTH))
+            self._geo.particle_particle_into(size1[j], pose1[j], size2[j], pose2[j], exact)
+            out[j] = exact
+
+    def _pp_support_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
+        """``particle_particle_into`` of a support-table pp model (``support_pairs``)."""
+        n, rows = len(size1), _block_rows(len(size1))
+        args = (self.model.pp_table, self.model.shape.bounding_radius, self.model.pp_band)
+        if n > rows:
+            j = _support_pair_kernels.pp_support_blocks(rows, *args, size1, pose1, size2, pose2, out)
+        else:
+            j = _support_pair_kernels.pp_support_contacts(*args, size1, pose1, size2, pose2, out)
+        self._count(np.array([n - len(j), 0, 0, len(j), 0]), "particle-particle pairs")
         if len(j):
             exact = np.empty((len(j), FEATURE_WIDTH))
             self._geo.particle_particle_into(size1[j], pose1[j], size2[j], pose2[j], exact)

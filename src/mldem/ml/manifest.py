@@ -87,6 +87,7 @@ class Kind(_Open):
     input_scaler: Scaler | None = None
     method: StrictStr = "nets"
     table_size: StrictInt | None = None
+    band: Annotated[float, Field(gt=0.0, le=1.0)] | None = None  # pp support_table only
     hull_rule: StrictBool = False
     normal_sign: Literal["centroid", "chord"] = "centroid"
 
@@ -133,7 +134,7 @@ class WallRanges(_Open):
 
 
 class Ranges(_Open):
-    pp: PairRanges
+    pp: PairRanges | None = None
     pw: WallRanges | None = None
 
 
@@ -156,6 +157,10 @@ class Manifest(_Open):
     def _pw_range(self):
         if self.pw.method != "support_table" and self.ranges.pw is None:
             raise ValueError("field ranges.pw is missing (the pw nets need their trained range)")
+        if self.pp.method != "support_table" and self.ranges.pp is None:
+            raise ValueError("field ranges.pp is missing (the pp nets need their trained range)")
+        if self.pp.method == "support_table" and self.pp.band is None:
+            raise ValueError("field pp.band is missing (the support table's deepest pair)")
         return self
 
 

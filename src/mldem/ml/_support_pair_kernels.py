@@ -1,0 +1,166 @@
+"""Particle-particle contacts of a convex template from its support function (numba).
+
+For convex particles 1 and 2 (sizes s1, s2, rotations a1, a2, centroids O1, O2)
+particle 2 touches particle 1 iff c = O2 - O1 lies in the Minkowski sum
+C = P1 + (-P2), whose support function is separable:
+
+    H(u(phi)) = s1 h(phi - a1) + s2 h(phi + pi - a2),
+
+h the unit template's support function, u(phi) = (cos phi, sin phi). The signed
+distance of c to the boundary of C (> 0: the gap, < 0: minus the penetration
+depth) is, for a convex C, inside and outside alike,
+
+    sd = max_phi g(phi),   g(phi) = u(phi) . c - H(u(phi)),
+
+and the maximizer u* is the common normal (from particle 1 toward particle 2).
+``pp_support_contacts`` finds it by Newton's method on g' from the line of
+centres, with h, h', h'' from a cubic Hermite table of (h, h') (``support_pairs``).
+The depth-law features (Appendix A's chord construction) follow to leading order
+in the penetration depth delta = -sd:
+
+- overlap = delta (the chord construction's |N1 N2| is delta + O(delta^2 / rho));
+- n = -u* (toward particle 1; the chord's normal differs by O(delta / rho) rad);
+- M = A1 + rho2 / (rho1 + rho2) (A2 - A1), A1 (A2) particle 1's (2's) support point
+  along u* (-u*) and rho = s (h + h'') the radii of curvature there: the chord of
+  two osculating parabolas sits at that fraction of the way from A1 to A2.
+
+rho is the radius of curvature of the boundary at its support point, so the
+method needs a smooth, strictly convex template (rho > 0 everywhere). Pairs whose
+depth exceeds ``band`` (in units of the smaller size), or where Newton fails to
+converge, are returned for the exact kernels: the errors above grow with delta.
+Why a hand-written kernel: nothing in numpy or scipy maximizes millions of
+one-dimensional functions at ~100 ns each; this is the whole cost of a pair.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ._sincos import sincos
+
+_TWO_PI = 2.0 * math.pi
+_MAX_NEWTON = 30
+_MAX_STEP = 0.5  # rad: Newton steps are clipped to this
+_PHI_TOL = 1e-8  # rad: the last Newton step; phi is then within ~1e-15 of the maximum
+_FLAGS = {"nsz", "arcp", "contract"}  # no reassociation: sincos needs its rounding
+
+
+@numba.njit(cache=True, nogil=True, fastmath=_FLAGS)
+def hermite(table, phi):
+    """(h, h', h'') at angle phi (rad) from table (m + 1, 2) [h, dh/dphi] sampled at
+    phi_i = 2 pi i / m (the last row repeats the first; m a power of two), by cubic
+    Hermite interpolation."""
+    m = table.shape[0] - 1
+    u = phi * (m / _TWO_PI)
+    k = math.floor(u)
+    t = u - k
+    i = int(k) & (m - 1)  # two's complement: the periodic index for negative k too
+    step = _TWO_PI / m
+    p0, p1 = table[i, 0], table[i + 1, 0]
+    m0, m1 = table[i, 1] * step, table[i + 1, 1] * step
+    dp = p0 - p1
+    t2 = t * t
+    h = p0 + t2 * (2.0 * t - 3.0) * dp + t * (t - 1.0) * ((t - 1.0) * m0 + t * m1)
+    d1 = 6.0 * t * (t - 1.0) * dp + (t - 1.0) * (3.0 * t - 1.0) * m0 + t * (3.0 * t - 2.0) * m1
+    d2 = (12.0 * t - 6.0) * dp + (6.0 * t - 4.0) * m0 + (6.0 * t - 2.0) * m1
+    return h, d1 / step, d2 / (step * step)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=_FLAGS)
+def _terms(table, a1, a2, phi):
+    """sin, cos of phi and (h, h', h'') of particle 1 at phi - a1 and of particle 2 at
+    phi + pi - a2 (unit template)."""
+    sn, cs = sincos(phi)
+    h1, d1, e1 = hermite(table, phi - a1)
+    h2, d2, e2 = hermite(table, phi + math.pi - a2)
+    return sn, cs, h1, d1, e1, h2, d2, e2
+
+
+@numba.njit(cache=True, nogil=True, fastmath=_FLAGS)
+def pair_row(table, reach, band, s1, p1, s2, p2, row):
+    """Fill row (6,) [touching, overlap, px, py, nx, ny] of one pair; return False when
+    the pair is for the exact kernels (deeper than band x min(s1, s2), or no convergence).
+
+    ``reach`` is the template's bounding radius (unit size): pairs whose bounding
+    circles are apart are apart without any table lookup.
+    """
+    for c in range(6):
+        row[c] = 0.0
+    cx, cy = p2[0] - p1[0], p2[1] - p1[1]
+    bound = reach * (s1 + s2)
+    if cx * cx + cy * cy >= bound * bound:
+        return True
+    a1, a2 = p1[2], p2[2]
+    phi = math.atan2(cy, cx)
+    converged = False
+    for k in range(_MAX_NEWTON + 1):
+        sn, cs, h1, d1, e1, h2, d2, e2 = _terms(table, a1, a2, phi)
+        proj = cs * cx + sn * cy
+        g = proj - s1 * h1 - s2 * h2  # g, g', g'' of the module docstring
+        if k == 0 and g > 0.0:  # the projections on the line of centres are apart
+            return True
+        dg = cs * cy - sn * cx - s1 * d1 - s2 * d2
+        ddg = -proj - s1 * e1 - s2 * e2
+        if ddg < 0.0:
+            step = -dg / ddg
+        else:  # not concave here (deep inside, far from the seed): go uphill
+            step = _MAX_STEP if dg > 0.0 else -_MAX_STEP
+        if abs(step) < _PHI_TOL:
+            converged = ddg < 0.0
+            break
+        step = min(_MAX_STEP, max(-_MAX_STEP, step))
+        phi += step
+    if not converged:
+        return False
+    # the last step, to first order (errors ~ step^2 < 1e-16)
+    g -= 0.5 * dg * step
+    if g >= 0.0:
+        return True
+    if -g > band * min(s1, s2):
+        return False
+    sn, cs = sn + cs * step, cs - sn * step
+    h1, d1, h2, d2 = h1 + d1 * step, d1 + e1 * step, h2 + d2 * step, d2 + e2 * step
+    # support points: A1 = O1 + s1 (h u + h' u_perp), A2 = O2 - s2 (h u + h' u_perp)
+    ax1 = p1[0] + s1 * (h1 * cs - d1 * sn)
+    ay1 = p1[1] + s1 * (h1 * sn + d1 * cs)
+    ax2 = p2[0] - s2 * (h2 * cs - d2 * sn)
+    ay2 = p2[1] - s2 * (h2 * sn + d2 * cs)
+    rho1, rho2 = s1 * (h1 + e1), s2 * (h2 + e2)
+    w = rho2 / (rho1 + rho2)
+    row[0] = 1.0
+    row[1] = -g
+    row[2] = ax1 + w * (ax2 - ax1)
+    row[3] = ay1 + w * (ay2 - ay1)
+    row[4] = -cs
+    row[5] = -sn
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def pp_support_contacts(table, reach, band, s1, p1, s2, p2, out):
+    """Rows out (n, 6) of n pairs (sizes (n,), poses (n, 3)); returns the indices (k,)
+    of the pairs left for the exact kernels (their rows are zero)."""
+    n = len(s1)
+    left = np.empty(n, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        if not pair_row(table, reach, band, s1[i], p1[i], s2[i], p2[i], out[i]):
+            left[k] = i
+            k += 1
+    return left[:k]
+
+
+@numba.njit(cache=True, parallel=True)
+def pp_support_blocks(rows, table, reach, band, s1, p1, s2, p2, out):
+    """``pp_support_contacts`` in blocks of ``rows`` pairs over numba's threads."""
+    n = len(s1)
+    n_blocks = -(-n // rows)
+    flags = np.zeros(n, dtype=np.bool_)
+    for b in numba.prange(n_blocks):
+        for i in range(b * rows, min(n, (b + 1) * rows)):
+            if not pair_row(table, reach, band, s1[i], p1[i], s2[i], p2[i], out[i]):
+                flags[i] = True
+    return np.flatnonzero(flags)

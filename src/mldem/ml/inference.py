@@ -457,11 +457,12 @@ class NetworkResolver:
     def _pp_support_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
         """``particle_particle_into`` of a support-table pp model (``support_pairs``)."""
         n, rows = len(size1), _block_rows(len(size1))
-        args = (self.model.pp_table, self.model.shape.bounding_radius, self.model.pp_band)
+        table = (self.model.pp_table, self.model.shape.bounding_radius, self.model.pp_band)
+        pairs = (size1, pose1, size2, pose2, out)
         if n > rows:
-            j = _support_pair_kernels.pp_support_blocks(rows, *args, size1, pose1, size2, pose2, out)
+            j = _support_pair_kernels.pp_support_blocks(rows, *table, *pairs)
         else:
-            j = _support_pair_kernels.pp_support_contacts(*args, size1, pose1, size2, pose2, out)
+            j = _support_pair_kernels.pp_support_contacts(*table, *pairs)
         self._count(np.array([n - len(j), 0, 0, len(j), 0]), "particle-particle pairs")
         if len(j):
             exact = np.empty((len(j), FEATURE_WIDTH))

@@ -58,19 +58,22 @@ def pair_table(shape: Shape, n: int = TABLE_SIZE) -> np.ndarray:
 
 
 def table_error(shape: Shape, table: np.ndarray) -> dict:
-    """Largest errors of the interpolated h and of the radius of curvature h + h'' at the
-    midpoints between samples (unit sizes), against the template's exact support."""
+    """Largest errors of the interpolated h and h' (the support point's position along
+    the tangent) at four points in each interval between samples, against the template's exact support,
+    and the smallest radius of curvature h + h'' (unit sizes)."""
     from ._support_pair_kernels import hermite
 
     m = len(table) - 1
-    phi = (np.arange(m) + 0.5) * (2.0 * np.pi / m)
+    phi = (np.arange(4 * m) + 0.5) * (0.5 * np.pi / m)
     u = np.column_stack([np.cos(phi), np.sin(phi)])
-    h_exact, _ = shape.support(u)
+    h_exact, point = shape.support(u)
+    dh_exact = point[:, 1] * u[:, 0] - point[:, 0] * u[:, 1]
     got = np.array([hermite(table, float(p)) for p in phi])
     rho = got[:, 0] + got[:, 2]
     if float(rho.min()) <= _MIN_CURVATURE_RADIUS:
         raise InputError(f"{shape!r} has a corner (radius of curvature {rho.min():.2e})")
     return {
         "h_max_error": float(np.abs(got[:, 0] - h_exact).max()),
+        "dh_max_error": float(np.abs(got[:, 1] - dh_exact).max()),
         "min_curvature_radius": float(rho.min()),
     }

@@ -174,6 +174,22 @@ def test_tangent_scan_geodem_reports_no_overlap_at_tangency():
     assert np.all((scan["distance"] > 2 * r_in) & (scan["distance"] < 2 * r_out))
 
 
+def test_tangent_scan_shows_the_paper_nets_beside_the_default_model():
+    """Fig. 27 with the default ellipse-0.5 (support function) also scans the paper's nets:
+    at exact tangency ours report no overlap (below 1e-9 of a size), the paper's do."""
+    from mldem import NetworkResolver
+
+    shape = Ellipse(0.5)
+    ours = {"net": NetworkResolver.load("ellipse-0.5")}
+    scanned = {**ours, **repose.paper_nets(ours, shape, "ellipse-0.5")}
+    assert list(scanned) == ["net", "net-paper"]
+    assert repose.paper_nets(ours, shape, "ellipse-0.5-paper") == {}
+    scan = repose.tangent_scan(scanned, shape, n=360)
+    size = repose.SCAN_SIZES[0]
+    assert np.max(scan["net"]) < 1e-9 * size
+    assert np.max(scan["net-paper"]) > 1e-4 * size
+
+
 def test_report_tables_and_inline_figures(dense, tmp_path):
     from mldem.experiments import report_render
 

@@ -74,10 +74,13 @@ def test_paper_area_runs_geodem_on_areaspring_in_its_folder_and_compares(built, 
     depth_built = list(built)
     assert {law for law, _ in depth_built} == {LinearSpring}
     assert {r.describe()["type"] for _, r in depth_built} == {"geo"}  # stand-in NetDEM: exact
-    assert len(depth_built) == 2 * len(rockfall.CASES)  # GeoDEM and the stand-in, per case
+    # per case GeoDEM, the stand-in NetDEM, and the stand-in again as the paper's nets
+    assert len(depth_built) == 3 * len(rockfall.CASES)
     depth_summary = (depth_dir / "rockfall/summary.json").read_bytes()
     depth = json.loads(depth_summary)
     assert set(depth["case1"]["runs"]) == {"GeoDEM", "NetDEM"}
+    paper_nets = json.loads((depth_dir / "rockfall_paper-nets/summary.json").read_text())
+    assert set(paper_nets["case1"]["runs"]) == {"NetDEM, paper's nets"}
     assert depth["contact_law"] == "depth"
 
     built.clear()

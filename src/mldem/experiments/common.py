@@ -47,11 +47,42 @@ DEFAULT_MODEL = "ellipse-0.5"
 #: a folder on disk in a checkout, where ``examples/`` links to it, and in an installed wheel)
 EXAMPLES_DIR = Path(str(importlib.resources.files("mldem") / "examples"))
 RESULTS_DIR = Path("results")
-LABELS = {"geo": "GeoDEM", "net": "NetDEM", "analytical": "analytical"}
+LABELS = {
+    "geo": "GeoDEM",
+    "net": "NetDEM",
+    "net-paper": "NetDEM, paper's nets",
+    "analytical": "analytical",
+}
+#: the paper-design nets of the default model, shown beside it where a figure compares them
+PAPER_MODEL = "ellipse-0.5-paper"
+#: the label of NetDEM's runs inside :func:`net_label` (None: LABELS["net"])
+_NET_LABEL: ContextVar[str | None] = ContextVar("net_label", default=None)
+
+
+def label(key: str) -> str:
+    """The label of resolver ``key`` in summaries and figures: LABELS, with NetDEM's
+    replaced inside :func:`net_label`."""
+    if key == "net" and _NET_LABEL.get() is not None:
+        return _NET_LABEL.get()
+    return LABELS[key]
+
+
+@contextlib.contextmanager
+def net_label(text: str) -> Iterator[None]:
+    """Label NetDEM's runs ``text`` inside the block (``mldem paper``'s run of the paper's
+    nets, whose summaries then merge beside ours)."""
+    token = _NET_LABEL.set(text)
+    try:
+        yield
+    finally:
+        _NET_LABEL.reset(token)
+
+
 #: line styles: NetDEM dashed over solid GeoDEM, analytical dotted black
 STYLE: dict[str, dict[str, Any]] = {
     "geo": {"color": "tab:blue", "linestyle": "-", "linewidth": 1.6},
     "net": {"color": "tab:red", "linestyle": "--", "linewidth": 1.2},
+    "net-paper": {"color": "tab:green", "linestyle": "-.", "linewidth": 1.0},
     "analytical": {"color": "k", "linestyle": ":", "linewidth": 1.4},
 }
 
@@ -333,5 +364,6 @@ def write_summary(folder: Path, data: dict[str, Any]) -> Path:
 
 
 def style(kind: str) -> dict[str, Any]:
-    """Line style for "geo", "net" or "analytical" (a fresh dict, safe to update)."""
+    """Line style for "geo", "net", "net-paper" or "analytical" (a fresh dict, safe to
+    update)."""
     return dict(STYLE[kind])

@@ -144,7 +144,7 @@ def fig_force_chains(runs: dict, folder: Path, stem: str = "fig22_force_chains")
             coll.set_alpha(0.25)
         draw_force_chains(axes[c], chains.segments, chains.force, max_width=3.0, max_force=top)
         axes[c].set_title(
-            f"({chr(65 + c)}) {common.LABELS[key]}: normal forces, width ~ force "
+            f"({chr(65 + c)}) {common.label(key)}: normal forces, width ~ force "
             f"(max {top:.3g} N/m)",
             fontsize=8,
         )
@@ -164,7 +164,7 @@ def fig_force_histograms(runs: dict, folder: Path, stem: str = "fig23_force_hist
         hi = max(float(np.max(v, initial=0)) for v in vals.values()) or 1.0
         for key in dense.columns(runs):
             edges, cnt = forces.force_histogram(vals[key], bins=30, range=(0, hi))
-            axes[k].stairs(cnt, edges, label=common.LABELS[key], color=common.STYLE[key]["color"])
+            axes[k].stairs(cnt, edges, label=common.label(key), color=common.STYLE[key]["color"])
         axes[k].set_xlabel(f"|{label} contact force| (N/m)")
         axes[k].set_ylabel("contacts")
         axes[k].set_title(f"({chr(65 + k)}) {label} force", fontsize=8)
@@ -181,9 +181,9 @@ def fig_stresses(runs: dict, lids: dict, folder: Path, stem: str = "fig24_wall_s
     for key in dense.columns(runs):
         s = stresses(runs[key].record, lids[key])
         st = common.style(key)
-        ax.plot(s["time"], s["axial"] / 1e3, label=f"{common.LABELS[key]} axial", **st)
+        ax.plot(s["time"], s["axial"] / 1e3, label=f"{common.label(key)} axial", **st)
         st["color"] = "tab:green" if key == "geo" else "tab:orange"
-        ax.plot(s["time"], s["lateral"] / 1e3, label=f"{common.LABELS[key]} lateral", **st)
+        ax.plot(s["time"], s["lateral"] / 1e3, label=f"{common.label(key)} lateral", **st)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("wall stress (kPa)")
     ax.legend(fontsize=7)
@@ -224,7 +224,7 @@ def run_compression(
         shapes = [pdeck.shapes[pdeck.blocks[0].shape].build()]
         width_scale = dense.width_scale(quick, packing_name, quick_spec)
         raw, notes = compression_raw(name, state, quick, width_scale, shapes)
-        part["notes"] += [f"{common.LABELS[key]}: {n}" for n in notes]
+        part["notes"] += [f"{common.label(key)}: {n}" for n in notes]
         deck = parse_deck(raw)
         lids[key] = lid_index(raw)
         sim, kw = common.build(deck, res_obj)
@@ -235,7 +235,7 @@ def run_compression(
         m["packing_state_reused"] = reused
         m["lid_start_m"] = float(raw["walls"][lids[key]]["p0"][1])
         m["quick_width_m"] = q["width"] if quick else None
-        part["runs"][common.LABELS[key]] = {**m, **common.run_info(res)}
+        part["runs"][common.label(key)] = {**m, **common.run_info(res)}
         part["outputs"] += dense.write_run_outputs(folder, stem, key, res.record, stem)
     fn = fig_names or {}
     part["figures"] = [

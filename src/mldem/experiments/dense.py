@@ -118,7 +118,7 @@ def write_run_outputs(folder: Path, stem: str, key: str, record, title: str) -> 
     write_hdf5(record, folder / f"record_{key}.h5", attrs={"experiment": stem, "resolver": key})
     frames = np.unique(np.linspace(0, len(record.time) - 1, VTK_INSTANTS).round().astype(int))
     write_vtk(record, folder / f"vtk_{key}", frames=frames)
-    write_gif(record, folder / f"{stem}_{key}.gif", title=f"{title} ({common.LABELS[key]})")
+    write_gif(record, folder / f"{stem}_{key}.gif", title=f"{title} ({common.label(key)})")
     return [f"record_{key}.h5", f"vtk_{key}/", f"{stem}_{key}.gif"]
 
 
@@ -167,7 +167,7 @@ def fig_snapshots(runs: dict, folder: Path, stem: str, times: list[float], title
         for c, t in enumerate(times):
             k = int(np.argmin(np.abs(rec.time - t)))
             draw_frame(
-                axes[r, c], rec, k, f"({chr(65 + r)}) {common.LABELS[key]}, t = {rec.time[k]:.2f} s"
+                axes[r, c], rec, k, f"({chr(65 + r)}) {common.label(key)}, t = {rec.time[k]:.2f} s"
             )
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
@@ -185,7 +185,7 @@ def fig_motion(runs: dict, folder: Path, stem: str, title: str) -> Path:
         rec = runs[key].record
         h = motion.motion_history(rec)
         st = common.style(key)
-        lab = common.LABELS[key]
+        lab = common.label(key)
         ax1.semilogy(
             h["time"], np.where(h["mean_speed"] > 0, h["mean_speed"], np.nan), label=lab, **st
         )

@@ -123,7 +123,7 @@ def fig_orientation(runs: dict, folder: Path, stem: str = "fig18_orientation") -
         ax = fig.add_subplot(1, len(keys), c + 1, projection="polar")
         theta = fabric.orientation_angles(rec.shapes, rec.shape_id, rec.angle[-1])
         rose_plot(ax, fabric.rose_histogram(theta, 18), color=common.STYLE[key]["color"])
-        ax.set_title(f"({chr(65 + c)}) {common.LABELS[key]}: major-axis orientation", fontsize=8)
+        ax.set_title(f"({chr(65 + c)}) {common.label(key)}: major-axis orientation", fontsize=8)
     fig.tight_layout()
     return save(fig, folder / f"{stem}.png")
 
@@ -151,7 +151,7 @@ def fig_coordination(
             ax.bar(vals, cnt, color=common.STYLE[key]["color"], edgecolor="k", lw=0.5)
             what = "as simulated" if exp == 0.0 else "particles expanded by 1 %"
             ax.set_title(
-                f"{common.LABELS[key]}, {what}: mean {coordination.mean_coordination(z):.2f}",
+                f"{common.label(key)}, {what}: mean {coordination.mean_coordination(z):.2f}",
                 fontsize=8,
             )
             ax.set_xticks(range(10))
@@ -203,7 +203,7 @@ def fig_contact_status(runs: dict, folder: Path, stem: str = "fig21_contact_stat
         )
         ax.autoscale_view()
         ax.set_title(
-            f"{common.LABELS[key]}: particle {p} (orange), touching (green), near (grey)",
+            f"{common.label(key)}: particle {p} (orange), touching (green), near (grey)",
             fontsize=7,
         )
         tail = np.flatnonzero(rec.time >= 0.8 * rec.time[-1])
@@ -256,7 +256,7 @@ def run_packing(
         m["initial_overlaps_removed"] = report.removed if report else None
         m["rotations_redrawn"] = report.redrawn if report else None
         m["particles"] = int(sim.state.n)
-        part["runs"][common.LABELS[key]] = {**m, **common.run_info(res)}
+        part["runs"][common.label(key)] = {**m, **common.run_info(res)}
         part["outputs"] += dense.write_run_outputs(folder, stem, key, res.record, stem)
         part["outputs"].append(dense.state_path(folder, key).name)
     fp = fig_prefix or {}

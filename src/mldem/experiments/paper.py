@@ -24,26 +24,60 @@ from . import common, compression, gravel, irregular, packing, pendulum, repose,
 from .report import EXPERIMENTS, collect
 from .report_render import git_commit, write_report
 
+#: experiments whose NetDEM is the default ellipse model: ``mldem paper`` also runs them
+#: with the paper's nets (``common.PAPER_MODEL``) into ``<out>/<name>_paper-nets``
+PAPER_NETS_EXPERIMENTS = ("pendulum", "rockfall", "packing", "compression", "repose")
+PAPER_NETS_SUFFIX = "_paper-nets"
+
 
 def run_all(
     out: Path, quick: bool, resolver: str = "both", progress: bool = False, only=None
 ) -> dict[str, Any]:
     """Run the experiments (``only``: a subset of EXPERIMENTS) under ``out``; summaries or
-    {"error": ...} per experiment, and the wall time of each (s)."""
+    {"error": ...} per experiment, and the wall time of each (s). With NetDEM (resolver
+    "net" or "both", depth law) the ellipse experiments run once more with the paper's
+    nets, labelled "NetDEM, paper's nets", into ``<out>/<name>_paper-nets`` (the report
+    merges them as a third column): the paper's NetDEM, flaws included, beside ours."""
+    results = _run_each(out, "", quick, resolver, common.DEFAULT_MODEL, progress, only)
+    if resolver != "geo" and common.contact_choice() == "depth":
+        todo = [e for e in (only or EXPERIMENTS) if e in PAPER_NETS_EXPERIMENTS]
+        with common.net_label(common.label("net-paper")):
+            ran = _run_each(
+                out, PAPER_NETS_SUFFIX, quick, "net", common.PAPER_MODEL, progress, todo
+            )
+        for name, r in ran.items():
+            if "error" in r:
+                results[f"{name}{PAPER_NETS_SUFFIX}"] = r
+            elif name in results:
+                results[name]["_elapsed_s"] += r["_elapsed_s"]
+    return results
+
+
+def _run_each(
+    out: Path, suffix: str, quick: bool, resolver: str, model: str, progress: bool, only
+) -> dict[str, Any]:
+    """``run_all``'s loop: each experiment into ``<out>/<name><suffix>``, NetDEM with
+    ``model``."""
+
+    def folder_of(name: str) -> Path:
+        return out / f"{name}{suffix}"
+
     calls = {
-        "pendulum": lambda f: pendulum.run(resolver, f, quick, progress),
-        "rockfall": lambda f: rockfall.run(resolver, f, quick, progress),
-        "packing": lambda f: packing.run(resolver, f, quick, progress),
+        "pendulum": lambda f: pendulum.run(resolver, f, quick, progress, model),
+        "rockfall": lambda f: rockfall.run(resolver, f, quick, progress, model),
+        "packing": lambda f: packing.run(resolver, f, quick, progress, model),
         "compression": lambda f: compression.run(
-            resolver, f, quick, progress, packing_out=out / "packing"
+            resolver, f, quick, progress, model, packing_out=folder_of("packing")
         ),
-        "repose": lambda f: repose.run(resolver, f, quick, progress, packing_out=out / "packing"),
+        "repose": lambda f: repose.run(
+            resolver, f, quick, progress, model, packing_out=folder_of("packing")
+        ),
         "irregular": lambda f: irregular.run(resolver, f, quick, progress),
         "gravel": lambda f: gravel.run(resolver, f, quick, progress),
     }
     results: dict[str, Any] = {}
     for name in only or EXPERIMENTS:
-        folder = out / name
+        folder = folder_of(name)
         folder.mkdir(parents=True, exist_ok=True)
         start = time.perf_counter()
         try:

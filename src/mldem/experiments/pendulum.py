@@ -307,10 +307,10 @@ def _figure(case, deck, setup, runs, folder: Path, t_full: np.ndarray) -> Path:
                 st["alpha"] = 0.6
                 st["linestyle"] = "-." if key == "geo" else ":"
             ax.plot(
-                res.record.time, np.degrees(theta[:, j]), label=f"{common.LABELS[key]} {nm}", **st
+                res.record.time, np.degrees(theta[:, j]), label=f"{common.label(key)} {nm}", **st
             )
             axe.plot(
-                res.record.time, np.degrees(err[:, j]), label=f"{common.LABELS[key]} {nm}", **st
+                res.record.time, np.degrees(err[:, j]), label=f"{common.label(key)} {nm}", **st
             )
     ax.set_xlabel("time (s)")
     ax.set_ylabel(r"$\theta$ (deg)")
@@ -349,7 +349,7 @@ def run_case(
         "period_small_angle_s": 2.0 * math.pi * math.sqrt(L / setup.g),
         "contact_duration_s": math.pi * math.sqrt(m / (setup.kn * (1.0 if case == "a" else 2.0))),
         "figure": fig.name,
-        "runs": {common.LABELS[k]: _measure(case, setup, r) for k, r in runs.items()},
+        "runs": {common.label(k): _measure(case, setup, r) for k, r in runs.items()},
     }
     if case == "a" and not quick and "geo" in resolvers:
         out["period_measured_free_swing_s"] = _free_period(deck, resolvers["geo"], setup)

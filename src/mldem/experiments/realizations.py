@@ -149,7 +149,7 @@ def tasks(
                        "model": model if key == "net" else None}  # fmt: skip
             if common.contact_choice() != "depth":  # depth runs keep their run ids
                 payload["contact"] = common.contact_choice()
-            params = {"resolver": common.LABELS[key], "seed": seed}
+            params = {"resolver": common.label(key), "seed": seed}
             out_tasks.append(Task(run_id(payload), params, realization, payload, str(out)))
     return out_tasks, notes
 

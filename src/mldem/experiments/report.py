@@ -100,16 +100,27 @@ def model_metrics(name: str) -> dict | None:
         return None
 
 
+#: run label of the paper's nets in ``mldem paper`` (its ``<name>_paper-nets`` folders)
+PAPER_NETS = "NetDEM, paper's nets"
+#: header of the comparison table (:func:`comparison_rows`)
+COMPARISON_HEAD = [
+    "quantity", "paper", "GeoDEM (ours)", "NetDEM (ours)", "NetDEM, paper's nets (ours)", "comment"
+]  # fmt: skip
+
+
 def comparison_rows(results: dict) -> list[list[str]]:
-    """Rows [quantity, paper, ours GeoDEM, ours NetDEM, comment]."""
+    """Rows [quantity, paper, ours GeoDEM, ours NetDEM, ours NetDEM with the paper's nets,
+    comment] (:data:`COMPARISON_HEAD`)."""
     rows: list[list[str]] = []
     m = model_metrics("ellipse-0.5-paper")  # the paper-design nets (Table 1)
     if m:
+        ours = "exact (support function)"
         rows.append(
             [
                 "pp contact status correct, test (%)",
                 f"{PAPER['pp_status_test_percent']}",
                 "exact",
+                ours,
                 fmt(m["pp"]["test"]["status_accuracy_percent"], 5),
                 "mldem evaluate metrics of the shipped paper-design model",
             ]
@@ -119,6 +130,7 @@ def comparison_rows(results: dict) -> list[list[str]]:
                 "pw contact status correct, test (%)",
                 f"{PAPER['pw_status_test_percent']}",
                 "exact",
+                ours,
                 fmt(m["pw"]["test"]["status_accuracy_percent"], 5),
                 "",
             ]
@@ -128,6 +140,7 @@ def comparison_rows(results: dict) -> list[list[str]]:
                 "pp overlap MAE (unit size)",
                 "~1e-4",
                 "0",
+                "0.35 delta^2 (models/README.md)",
                 fmt(m["pp"]["test"]["mae"]["overlap"]),
                 "standardized frame",
             ]
@@ -169,13 +182,14 @@ def comparison_rows(results: dict) -> list[list[str]]:
         ]  # fmt: skip
     rp = results.get("repose", {})
     r = runs_of(rp)
-    g, n = r.get("GeoDEM", {}), r.get("NetDEM", {})
+    g, n, p = r.get("GeoDEM", {}), r.get("NetDEM", {}), r.get(PAPER_NETS, {})
     rows.append(
         [
             "angle of repose (deg)",
             f"GeoDEM {PAPER['repose_geo_deg']}, NetDEM {PAPER['repose_net_deg']}",
             angle(g),
             angle(n),
+            angle(p),
             "Fig. 26",
         ]
     )
@@ -187,6 +201,7 @@ def comparison_rows(results: dict) -> list[list[str]]:
                 f"GeoDEM {PAPER['repose_geo_deg']}, NetDEM {PAPER['repose_net_deg']} (one run)",
                 _mean_std(real.get("GeoDEM"), "angle_of_repose_deg", None),
                 _mean_std(real.get("NetDEM"), "angle_of_repose_deg", None),
+                _mean_std(real.get(PAPER_NETS), "angle_of_repose_deg", None),
                 "mean +- std (n) over placement seeds",
             ]
         )
@@ -203,6 +218,7 @@ def comparison_rows(results: dict) -> list[list[str]]:
             "NetDEM: two spikes",
             fmt(scan.get("GeoDEM", {}).get("max_overlap_over_size")),
             fmt(scan.get("NetDEM", {}).get("max_overlap_over_size")),
+            fmt(scan.get(PAPER_NETS, {}).get("max_overlap_over_size")),
             "Fig. 27",
         ]
     )
@@ -210,7 +226,8 @@ def comparison_rows(results: dict) -> list[list[str]]:
 
 
 def _row(quantity: str, paper: str, runs: dict, key, comment: str = "", convert=None) -> list:
-    """[quantity, paper, GeoDEM, NetDEM, comment] from ``runs[label][key]``; a tuple of
+    """[quantity, paper, GeoDEM, NetDEM, NetDEM with the paper's nets, comment] from
+    ``runs[label][key]`` ("-" where a run is missing); a tuple of
     keys gives "a (b)"; ``convert`` maps each value first (e.g. Pa -> kPa)."""
 
     def cell(label: str) -> str:
@@ -221,7 +238,7 @@ def _row(quantity: str, paper: str, runs: dict, key, comment: str = "", convert=
         text = [fmt(v) for v in vals]
         return text[0] if len(text) == 1 else f"{text[0]} ({text[1]})"
 
-    return [quantity, paper, cell("GeoDEM"), cell("NetDEM"), comment]
+    return [quantity, paper, cell("GeoDEM"), cell("NetDEM"), cell(PAPER_NETS), comment]
 
 
 def bed_top(packing_runs: dict, label: str) -> str:

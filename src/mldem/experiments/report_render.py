@@ -79,7 +79,7 @@ def report_blocks(
     b.append(
         (
             "table",
-            ["quantity", "paper", "GeoDEM (ours)", "NetDEM (ours)", "comment"],
+            report.COMPARISON_HEAD,
             report.comparison_rows(results),
         )
     )

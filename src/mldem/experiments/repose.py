@@ -114,11 +114,21 @@ def tangent_scan(resolvers: dict, shape, n: int = SCAN_DIRECTIONS) -> dict[str, 
     return out
 
 
+def paper_nets(resolvers: dict, shape, model: str) -> dict[str, Any]:
+    """{"net-paper": the paper-design nets} for Fig. 27 beside a NetDEM run of another
+    model (the default ellipse-0.5 is not nets: models/README.md), when they load for
+    ``shape``; else {}."""
+    if "net" not in resolvers or model == common.PAPER_MODEL:
+        return {}
+    net, _ = common.load_network(shape, common.PAPER_MODEL)
+    return {} if net is None else {"net-paper": net}
+
+
 def scan_summary(scan: dict, resolvers: dict) -> dict[str, Any]:
     s = {"directions": len(scan["theta"]), "sizes_m": SCAN_SIZES, "cue_angle_rad": SCAN_CUE_ANGLE}
     for key in resolvers:
         ov = scan[key]
-        s[common.LABELS[key]] = {
+        s[common.label(key)] = {
             "max_overlap_m": float(np.max(ov)),
             "mean_overlap_m": float(np.mean(ov)),
             "max_overlap_over_size": float(np.max(ov) / SCAN_SIZES[0]),
@@ -147,8 +157,10 @@ def fig_tangent_scan(scan: dict, shape, resolvers: dict, folder: Path) -> Path:
     ax1.autoscale_view()
     ax1.set_title("(A) cue tangent to the object, centre path dotted", fontsize=8)
     deg = np.degrees(scan["theta"])
-    for key in dense.columns({k: None for k in resolvers}):
-        ax2.plot(deg, scan[key] / s1, label=common.LABELS[key], **common.style(key))
+    keys = dense.columns({k: None for k in resolvers})
+    keys += [k for k in ("net-paper",) if k in resolvers]
+    for key in keys:
+        ax2.plot(deg, scan[key] / s1, label=common.label(key), **common.style(key))
     ax2.set_xlabel("direction of the cue centre (deg)")
     ax2.set_ylabel("reported overlap / size")
     ax2.set_title("(B) overlap reported at exact tangency (should be 0)", fontsize=8)
@@ -174,7 +186,7 @@ def fig_profile(runs: dict, folder: Path) -> Path:
         axes[r].plot(xs, fit.slope * xs + fit.intercept, "r-", lw=1.5)
         unc = max(fit.stderr_deg, fit.bootstrap_stderr_deg)
         axes[r].set_title(
-            f"({chr(65 + r)}) {common.LABELS[key]}: angle of repose {fit.angle_deg:.1f} "
+            f"({chr(65 + r)}) {common.label(key)}: angle of repose {fit.angle_deg:.1f} "
             f"+- {unc:.1f} deg (fit to the 15-85 % height band)",
             fontsize=8,
         )
@@ -222,19 +234,20 @@ def run(
         m = measure(res.record)
         m["packing_state"] = str(state)
         m["packing_state_reused"] = reused
-        summary["runs"][common.LABELS[key]] = {**m, **common.run_info(res)}
+        summary["runs"][common.label(key)] = {**m, **common.run_info(res)}
         summary["outputs"] += dense.write_run_outputs(folder, "repose", key, res.record, "repose")
         summary["duration_s"] = deck.run.duration
     dur = summary["duration_s"]
-    scan = tangent_scan(resolvers, shape)
-    summary["tangent_scan"] = scan_summary(scan, resolvers)
+    scanned = {**resolvers, **paper_nets(resolvers, shape, model)}
+    scan = tangent_scan(scanned, shape)
+    summary["tangent_scan"] = scan_summary(scan, scanned)
     summary["figures"] = [
         dense.fig_motion(runs, folder, "fig25_mean_velocity", "angle of repose").name,
         dense.fig_snapshots(
             runs, folder, "fig26_snapshots", [0.0, dur / 10, dur / 3, dur], "angle of repose"
         ).name,
         fig_profile(runs, folder).name,
-        fig_tangent_scan(scan, shape, resolvers, folder).name,
+        fig_tangent_scan(scan, shape, scanned, folder).name,
     ]
     common.write_summary(folder, summary)
     return summary

@@ -116,7 +116,7 @@ def _draw_scene(ax, deck, runs) -> None:
     for key, res in runs.items():
         rec = res.record
         st = common.style(key)
-        ax.plot(*rec.position[:, 0].T, label=f"{common.LABELS[key]} centroid", **st)
+        ax.plot(*rec.position[:, 0].T, label=f"{common.label(key)} centroid", **st)
         frames = np.concatenate([[0], collisions(rec)["index"]]).astype(int)
         n = len(frames)
         draw_particles(
@@ -244,7 +244,7 @@ def run(
         summary["figures"].append(_case_figure(case, cdeck, runs, folder).name)
         summary[case] = {
             **CASES[case],
-            "runs": {common.LABELS[k]: _measure(r) for k, r in runs.items()},
+            "runs": {common.label(k): _measure(r) for k, r in runs.items()},
         }
     common.write_summary(folder, summary)
     return summary

@@ -12,9 +12,10 @@ from mldem.ml.inference import resolve_model_path
 from mldem.ml.sampling import SamplingConfig, make_dataset
 
 SHIPPED = ["ellipse-0.5-paper", "ellipse-0.5-gap", "grain-1", "grain-1-gap"]  # the nets models
+SCORED = ["ellipse-0.5", *SHIPPED]  # and the support-function model: no nets to refine
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", SCORED)
 def test_shipped_model_scores_its_manifest_on_fresh_pairs(name):
     """Status accuracy within 5 binomial standard errors (plus 0.02 %) of the manifest's
     test figure, overlap and point MAEs within 15 % of it (fixed seed: deterministic)."""

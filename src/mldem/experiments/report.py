@@ -113,16 +113,23 @@ def comparison_rows(results: dict) -> list[list[str]]:
     comment] (:data:`COMPARISON_HEAD`)."""
     rows: list[list[str]] = []
     m = model_metrics("ellipse-0.5-paper")  # the paper-design nets (Table 1)
+    ours = model_metrics("ellipse-0.5")  # the default: the support function (issue 16)
     if m:
-        ours = "exact (support function)"
+
+        def our(kind: str, *path: str, digits: int = 3) -> str:
+            v = ours[kind]["test"] if ours else None
+            for key in path:
+                v = v.get(key) if isinstance(v, dict) else None
+            return fmt(v, digits)
+
         rows.append(
             [
                 "pp contact status correct, test (%)",
                 f"{PAPER['pp_status_test_percent']}",
                 "exact",
-                ours,
+                our("pp", "status_accuracy_percent", digits=5),
                 fmt(m["pp"]["test"]["status_accuracy_percent"], 5),
-                "mldem evaluate metrics of the shipped paper-design model",
+                "mldem evaluate metrics of the shipped models",
             ]
         )
         rows.append(
@@ -130,7 +137,7 @@ def comparison_rows(results: dict) -> list[list[str]]:
                 "pw contact status correct, test (%)",
                 f"{PAPER['pw_status_test_percent']}",
                 "exact",
-                ours,
+                our("pw", "status_accuracy_percent", digits=5),
                 fmt(m["pw"]["test"]["status_accuracy_percent"], 5),
                 "",
             ]
@@ -140,7 +147,7 @@ def comparison_rows(results: dict) -> list[list[str]]:
                 "pp overlap MAE (unit size)",
                 "~1e-4",
                 "0",
-                "0.35 delta^2 (models/README.md)",
+                our("pp", "mae", "overlap"),
                 fmt(m["pp"]["test"]["mae"]["overlap"]),
                 "standardized frame",
             ]

@@ -297,7 +297,10 @@ def evaluate_model(
     out.mkdir(parents=True, exist_ok=True)
     dataset = dataset_for(model, data, progress)
     metrics = compute_metrics(model, dataset)
-    metrics["pp_refined"] = refined_metrics(model, dataset)
+    if model.pp_table is None:  # a support-table model has no nets to refine
+        metrics["pp_refined"] = refined_metrics(model, dataset)
+    else:
+        metrics["pp_table"] = model.manifest.get("metrics", {}).get("pp_table")
     metrics["dtype"] = "float32"
     if figures:
         fig_parity(model, dataset, out)

@@ -59,8 +59,8 @@ def pair_table(shape: Shape, n: int = TABLE_SIZE) -> np.ndarray:
 
 def table_error(shape: Shape, table: np.ndarray) -> dict:
     """Largest errors of the interpolated h and h' (the support point's position along
-    the tangent) at four points in each interval between samples, against the template's exact support,
-    and the smallest radius of curvature h + h'' (unit sizes)."""
+    the tangent) at four points in each interval between samples, against the template's
+    exact support, and the smallest radius of curvature h + h'' (unit sizes)."""
     from ._support_pair_kernels import hermite
 
     m = len(table) - 1

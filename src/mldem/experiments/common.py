@@ -259,7 +259,8 @@ class RunResult:
     fallbacks (NetDEM pairs resolved exactly because outside the trained ranges),
     refined, refine_exact (NetDEM with refine or exact_band: the pairs given exact
     features, and how many of them needed the exact kernel; None without), netdem
-    (the NetworkResolver's repr: model, shape and options; None for GeoDEM)."""
+    (the NetworkResolver's repr: model, shape and options; None for GeoDEM), evaluated
+    (NetDEM's pairs and walls not sent to exact geometry; None for GeoDEM)."""
 
     record: Any
     wall_s: float
@@ -269,6 +270,7 @@ class RunResult:
     refined: int | None = None
     refine_exact: int | None = None
     netdem: str | None = None
+    evaluated: int | None = None
 
 
 def _refines(resolver) -> bool:
@@ -298,6 +300,7 @@ def timed_run(sim, duration: float, record_every: float, progress: bool = False)
         refined=counts["refined"] if _refines(resolver) else None,
         refine_exact=counts["refine_exact"] if _refines(resolver) else None,
         netdem=repr(resolver) if net else None,
+        evaluated=counts.get("evaluated") if net else None,
     )
 
 
@@ -312,6 +315,9 @@ def run_info(result: RunResult) -> dict[str, Any]:
         info["netdem_fallbacks"] = int(result.fallbacks)
     if result.netdem is not None:
         info["netdem"] = result.netdem
+    if result.evaluated is not None and result.fallbacks is not None:
+        total = result.evaluated + result.fallbacks  # candidate pairs and walls resolved
+        info["netdem_fallback_percent"] = round(100.0 * result.fallbacks / max(total, 1), 4)
     if result.refined is not None:
         info["netdem_refined"] = int(result.refined)
         info["netdem_refine_exact"] = int(result.refine_exact)

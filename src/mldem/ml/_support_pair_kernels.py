@@ -25,9 +25,11 @@ in the penetration depth delta = -sd:
   two osculating parabolas sits at that fraction of the way from A1 to A2.
 
 rho is the radius of curvature of the boundary at its support point, so the
-method needs a smooth, strictly convex template (rho > 0 everywhere). Pairs whose
-depth exceeds ``band`` (in units of the smaller size), or where Newton fails to
-converge, are returned for the exact kernels: the errors above grow with delta.
+method needs a smooth, strictly convex template (rho > 0 everywhere; an ellipse,
+``support_pairs.check_template``). Pairs whose depth exceeds ``band`` (in units of
+the smaller size), or where Newton fails to converge, get the exact closed-form
+ellipse kernel (``geometry.kernels.ellipse_pair_features``) in the same call, and
+are counted: the errors above grow with delta.
 Why a hand-written kernel: nothing in numpy or scipy maximizes millions of
 one-dimensional functions at ~100 ns each; this is the whole cost of a pair.
 """
@@ -39,6 +41,7 @@ import math
 import numba
 import numpy as np
 
+from ..geometry.kernels import ellipse_pair_features
 from ._sincos import sincos
 
 _TWO_PI = 2.0 * math.pi
@@ -140,27 +143,40 @@ def pair_row(table, reach, band, s1, p1, s2, p2, row):
 
 
 @numba.njit(cache=True, nogil=True)
-def pp_support_contacts(table, reach, band, s1, p1, s2, p2, out):
-    """Rows out (n, 6) of n pairs (sizes (n,), poses (n, 3)); returns the indices (k,)
-    of the pairs left for the exact kernels (their rows are zero)."""
-    n = len(s1)
-    left = np.empty(n, dtype=np.int64)
+def _exact_row(semi, s1, p1, s2, p2, row):
+    """The exact ellipse kernel's row for a pair; ``semi`` (2,) the unit template's
+    semi-axes."""
+    c1, c2 = math.cos(p1[2]), math.cos(p2[2])
+    n1, n2 = math.sin(p1[2]), math.sin(p2[2])
+    exact = ellipse_pair_features(
+        semi[0] * s1, semi[1] * s1, p1[0], p1[1], c1, n1,
+        semi[0] * s2, semi[1] * s2, p2[0], p2[1], c2, n2,
+    )  # fmt: skip
+    for c in range(6):
+        row[c] = exact[c]
+
+
+@numba.njit(cache=True, nogil=True)
+def pp_support_contacts(table, reach, band, semi, s1, p1, s2, p2, out):
+    """Rows out (n, 6) of n pairs (sizes (n,), poses (n, 3)); returns how many of them
+    were given the exact kernel's row (``pair_row`` returned False)."""
     k = 0
-    for i in range(n):
+    for i in range(len(s1)):
         if not pair_row(table, reach, band, s1[i], p1[i], s2[i], p2[i], out[i]):
-            left[k] = i
+            _exact_row(semi, s1[i], p1[i], s2[i], p2[i], out[i])
             k += 1
-    return left[:k]
+    return k
 
 
 @numba.njit(cache=True, parallel=True)
-def pp_support_blocks(rows, table, reach, band, s1, p1, s2, p2, out):
+def pp_support_blocks(rows, table, reach, band, semi, s1, p1, s2, p2, out):
     """``pp_support_contacts`` in blocks of ``rows`` pairs over numba's threads."""
     n = len(s1)
     n_blocks = -(-n // rows)
-    flags = np.zeros(n, dtype=np.bool_)
+    exact = np.zeros(n_blocks, dtype=np.int64)
     for b in numba.prange(n_blocks):
         for i in range(b * rows, min(n, (b + 1) * rows)):
             if not pair_row(table, reach, band, s1[i], p1[i], s2[i], p2[i], out[i]):
-                flags[i] = True
-    return np.flatnonzero(flags)
+                _exact_row(semi, s1[i], p1[i], s2[i], p2[i], out[i])
+                exact[b] += 1
+    return exact.sum()

@@ -224,22 +224,21 @@ class NetworkModel:
         in the standardized frame (raw descriptors), pairs beyond the band exactly."""
         raw = np.asarray(inputs, dtype=float)
         n = len(raw)
-        s1, p1 = np.ones(n), np.zeros((n, 3))
-        s2 = np.ascontiguousarray(raw[:, 0])
-        p2 = np.ascontiguousarray(raw[:, 1:4])
-        rec = np.empty((n, 6))
-        left = _support_pair_kernels.pp_support_contacts(
-            self.pp_table, self.shape.bounding_radius, self.pp_band, s1, p1, s2, p2, rec
+        s2, p2 = np.ascontiguousarray(raw[:, 0]), np.ascontiguousarray(raw[:, 1:4])
+        rec = np.empty((n, FEATURE_WIDTH))
+        _support_pair_kernels.pp_support_contacts(
+            *self.pp_support_args, np.ones(n), np.zeros((n, 3)), s2, p2, rec
         )
-        if len(left):
-            exact = np.empty((len(left), 6))
-            geo = GeometricResolver(self.shape)
-            geo.particle_particle_into(s1[left], p1[left], s2[left], p2[left], exact)
-            rec[left] = exact
         status = rec[:, 0] > 0.0
         feats = np.full((n, len(features.PP_OUTPUTS)), np.nan)
         feats[status] = rec[status][:, [2, 3, 1, 4, 5]]
         return status, feats
+
+    @functools.cached_property
+    def pp_support_args(self) -> tuple:
+        """(table, reach, band, semi-axes) of the support-table kernels."""
+        semi = np.array([self.shape.a, self.shape.b], dtype=float)
+        return (self.pp_table, float(self.shape.bounding_radius), self.pp_band, semi)
 
     def predict_pp_raw(self, raw: np.ndarray):
         """Predict from raw standardized descriptors (n, 4) [rel, x, y, theta]."""
@@ -455,19 +454,15 @@ class NetworkResolver:
             out[j] = exact
 
     def _pp_support_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
-        """``particle_particle_into`` of a support-table pp model (``support_pairs``)."""
+        """``particle_particle_into`` of a support-table pp model (``support_pairs``); the
+        pairs beyond its band get the exact ellipse kernel in the same call (fallbacks)."""
         n, rows = len(size1), _block_rows(len(size1))
-        table = (self.model.pp_table, self.model.shape.bounding_radius, self.model.pp_band)
         pairs = (size1, pose1, size2, pose2, out)
         if n > rows:
-            j = _support_pair_kernels.pp_support_blocks(rows, *table, *pairs)
+            k = _support_pair_kernels.pp_support_blocks(rows, *self.model.pp_support_args, *pairs)
         else:
-            j = _support_pair_kernels.pp_support_contacts(*table, *pairs)
-        self._count(np.array([n - len(j), 0, 0, len(j), 0]), "particle-particle pairs")
-        if len(j):
-            exact = np.empty((len(j), FEATURE_WIDTH))
-            self._geo.particle_particle_into(size1[j], pose1[j], size2[j], pose2[j], exact)
-            out[j] = exact
+            k = _support_pair_kernels.pp_support_contacts(*self.model.pp_support_args, *pairs)
+        self._count(np.array([n - k, 0, 0, k, 0]), "particle-particle pairs")
 
     def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:
         """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""

@@ -9,8 +9,8 @@ ellipse-0.5 at 4096 samples), so the force is continuous at first contact;
 overlap, point and normal are the chord construction's to leading order in
 the depth delta, with errors measured in docs/contact-geometry.md ("Pairs from
 the support function"): overlap ~0.35 delta^2 / size, normal ~0.8 delta / size
-rad, point ~0.5 delta. Pairs deeper than ``band`` (object sizes) go to the exact
-kernels and are counted as fallbacks.
+rad, point ~0.5 delta. Pairs deeper than ``band`` (object sizes) get the exact
+closed-form ellipse kernel in the same numba call and are counted as fallbacks.
 
 Why: the paper's nets (and any regressor of the depth) have errors near zero
 overlap larger than the overlaps of a settled bed (models/README.md). In the

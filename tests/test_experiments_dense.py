@@ -262,3 +262,26 @@ def test_irregular_rows_and_explanation_use_both_stages():
     assert rows["irregular compression: peak axial stress (kPa)"][2:4] == ["312", "83"]
     text = " ".join(report_render.explanations(results))
     assert "83 kPa against GeoDEM's 312 kPa" in text and "1.252 m vs 1.345 m" in text
+
+
+def test_explanations_attribute_the_flaws_to_the_paper_nets_and_describe_ours():
+    """With our support-function NetDEM and the paper's nets side by side (mldem paper),
+    the prose on missed contacts quotes the paper's nets; ours gets its own paragraph."""
+    from mldem.experiments import report, report_render
+
+    def run(c, e, k, f, **extra):
+        return {"mean_coordination": c, "mean_coordination_expanded_1pct": e,
+                "final_relative_kinetic_energy": k, "packing_fraction": f, **extra}  # fmt: skip
+
+    pack = {
+        "GeoDEM": run(4.20, 4.33, 1e-4, 0.826),
+        "NetDEM": run(4.18, 4.30, 2e-4, 0.824, netdem_pp_method="support_table"),
+        report.PAPER_NETS: run(1.36, 3.68, 0.35, 0.802, netdem_pp_method="nets"),
+    }
+    text = " ".join(report_render.explanations({"packing": {"runs": pack}}))
+    assert "mean coordination is 1.36 against GeoDEM's 4.20" in text
+    assert "coordination 4.18 (GeoDEM 4.20)" in text
+    # a NetDEM run of our model alone is not blamed for the nets' flaws
+    alone = {k: pack[k] for k in ("GeoDEM", "NetDEM")}
+    text = " ".join(report_render.explanations({"packing": {"runs": alone}}))
+    assert "missing contacts" not in text and "coordination 4.18 (GeoDEM 4.20)" in text

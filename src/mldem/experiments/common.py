@@ -260,7 +260,8 @@ class RunResult:
     refined, refine_exact (NetDEM with refine or exact_band: the pairs given exact
     features, and how many of them needed the exact kernel; None without), netdem
     (the NetworkResolver's repr: model, shape and options; None for GeoDEM), evaluated
-    (NetDEM's pairs and walls not sent to exact geometry; None for GeoDEM)."""
+    (NetDEM's pairs and walls not sent to exact geometry; None for GeoDEM), pp_method
+    (NetDEM's: "nets", the paper's design, or "support_table"; None for GeoDEM)."""
 
     record: Any
     wall_s: float
@@ -271,6 +272,7 @@ class RunResult:
     refine_exact: int | None = None
     netdem: str | None = None
     evaluated: int | None = None
+    pp_method: str | None = None
 
 
 def _refines(resolver) -> bool:
@@ -301,6 +303,7 @@ def timed_run(sim, duration: float, record_every: float, progress: bool = False)
         refine_exact=counts["refine_exact"] if _refines(resolver) else None,
         netdem=repr(resolver) if net else None,
         evaluated=counts.get("evaluated") if net else None,
+        pp_method=resolver.describe().get("pp_method") if net else None,
     )
 
 
@@ -315,6 +318,8 @@ def run_info(result: RunResult) -> dict[str, Any]:
         info["netdem_fallbacks"] = int(result.fallbacks)
     if result.netdem is not None:
         info["netdem"] = result.netdem
+    if result.pp_method is not None:
+        info["netdem_pp_method"] = result.pp_method
     if result.evaluated is not None and result.fallbacks is not None:
         total = result.evaluated + result.fallbacks  # candidate pairs and walls resolved
         info["netdem_fallback_percent"] = round(100.0 * result.fallbacks / max(total, 1), 4)

@@ -179,7 +179,8 @@ def comparison_rows(results: dict) -> list[list[str]]:
     if ip or ic:
         rows += [
             _row("irregular packing: mean coordination (1 % expanded)", "figures only", ip,
-                 ("mean_coordination", "mean_coordination_expanded_1pct"), "Fig. 28"),
+                 ("mean_coordination", "mean_coordination_expanded_1pct"),
+                 "Fig. 28; NetDEM here is grain-1, still the paper's design"),
             _row("irregular packing: final kinetic / contact potential", "figures only", ip,
                  "final_relative_kinetic_energy", "Fig. 28"),
             _row("irregular packing fraction (bulk region)", "figures only", ip,

@@ -184,44 +184,78 @@ def template() -> dict[str, str]:
     return {name: " ".join(lines) for name, lines in sections.items()}
 
 
+def paper_design(runs: dict) -> dict | None:
+    """The NetDEM run of the paper's design among ``runs`` (label -> summary): the
+    "NetDEM, paper's nets" run of ``mldem paper``, else a "NetDEM" run of a nets model
+    (``netdem_pp_method`` "nets", or absent: results from before the support-function
+    default); None if neither. The prose on NetDEM's flaws is about this run."""
+    if report.PAPER_NETS in runs:
+        return runs[report.PAPER_NETS]
+    net = runs.get("NetDEM")
+    if net is not None and net.get("netdem_pp_method", "nets") == "nets":
+        return net
+    return None
+
+
+def ours(runs: dict) -> dict | None:
+    """The "NetDEM" run when it is our support-function model, else None."""
+    net = runs.get("NetDEM")
+    return net if net is not None and net.get("netdem_pp_method") == "support_table" else None
+
+
 def explanations(results: dict) -> list[str]:
     """Evidence-backed explanations of the differences, from our numbers."""
     t = template()
     out = []
     pk = runs_of(results.get("packing", {}))
-    if "NetDEM" in pk and "GeoDEM" in pk:
-        both = {"net": pk["NetDEM"], "geo": pk["GeoDEM"]}
+    paper_pk = paper_design(pk)
+    if paper_pk is not None and "GeoDEM" in pk:
+        both = {"net": paper_pk, "geo": pk["GeoDEM"]}
         out.append(t["coordination"].format(**both))
         out.append(t["energy"].format(**both))
-    elif pk:
+    elif pk and ours(pk) is None:
         out.append(t["packing_without_netdem"])
     rp = results.get("repose", {})
     r, scan = runs_of(rp), rp.get("tangent_scan", {})
+    paper_r = paper_design(r)
+    paper_scan_label = report.PAPER_NETS if report.PAPER_NETS in scan else "NetDEM"
+    nan = float("nan")
     if "GeoDEM" in r:
         txt = t["repose"].format(geo_angle=angle(r["GeoDEM"]), paper=report.PAPER)
-        if "NetDEM" in r:
-            nan = float("nan")
+        if paper_r is not None:
             txt += " " + t["repose_netdem"].format(
-                net_angle=angle(r["NetDEM"]),
+                net_angle=angle(paper_r),
                 paper=report.PAPER,
-                net_scan=scan.get("NetDEM", {}).get("max_overlap_over_size", nan),
+                net_scan=scan.get(paper_scan_label, {}).get("max_overlap_over_size", nan),
                 geo_scan=scan.get("GeoDEM", {}).get("max_overlap_over_size", nan),
             )
         out.append(txt)
-    if "NetDEM" in pk and "GeoDEM" in pk:
-        out.append(t["packing_fraction"].format(net=pk["NetDEM"], geo=pk["GeoDEM"]))
+    if paper_pk is not None and "GeoDEM" in pk:
+        out.append(t["packing_fraction"].format(net=paper_pk, geo=pk["GeoDEM"]))
+    if ours(pk) is not None and "GeoDEM" in pk:
+        out.append(
+            t["ours_netdem"].format(
+                net=ours(pk),
+                geo=pk["GeoDEM"],
+                net_angle=angle(ours(r)) if ours(r) is not None else "-",
+                geo_angle=angle(r["GeoDEM"]) if "GeoDEM" in r else "-",
+                net_scan=scan.get("NetDEM", {}).get("max_overlap_over_size", nan),
+            )
+        )
     m = report.model_metrics(MODEL)
     if m:
         out.append(t["model_accuracy"].format(model=MODEL, pp=m["pp"]["test"]))
     cp = runs_of(results.get("compression", {}))
-    if "GeoDEM" in cp and "NetDEM" in cp:
-        g, n = cp["GeoDEM"]["peak_axial_stress_Pa"], cp["NetDEM"]["peak_axial_stress_Pa"]
+    paper_cp = paper_design(cp)
+    if "GeoDEM" in cp and paper_cp is not None:
+        g, n = cp["GeoDEM"]["peak_axial_stress_Pa"], paper_cp["peak_axial_stress_Pa"]
+        label = report.PAPER_NETS if report.PAPER_NETS in cp else "NetDEM"
         out.append(
             t["compression"].format(
                 ratio=n / g,
-                net_top=bed_top(pk, "NetDEM"),
+                net_top=bed_top(pk, label),
                 geo_top=bed_top(pk, "GeoDEM"),
-                fallbacks=cp["NetDEM"].get("netdem_fallbacks", 0),
+                fallbacks=paper_cp.get("netdem_fallbacks", 0),
             )
         )
     irr = results.get("irregular", {})

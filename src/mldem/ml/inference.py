@@ -398,7 +398,7 @@ class NetworkResolver:
 
     def describe(self) -> dict:
         """{"type": "net", "model": name, "shape": descriptor, "strict", "refine",
-        "exact_band"} (JSON-able)."""
+        "exact_band", "pp_method": "nets" or "support_table"} (JSON-able)."""
         return {
             "type": "net",
             "model": self.model.manifest.get("name"),
@@ -406,6 +406,7 @@ class NetworkResolver:
             "strict": self.strict,
             "refine": self.refine,
             "exact_band": self.exact_band,
+            "pp_method": export.pp_method(self.model.manifest),
         }
 
     def reset_counts(self) -> None:

@@ -90,3 +90,30 @@ def test_train_cli_exact_rule_options(app, tmp_path):
     assert manifest["pw"]["method"] == "support_table" and manifest["pw"]["nets"] == []
     res = CliRunner().invoke(app, [*common, "--pw-method", "spline"])
     assert isinstance(res.exception, InputError) and "support_table" in str(res.exception)
+
+
+def test_train_support_table_model_in_one_command(app, tmp_path):
+    """--pp-method support-table writes a model without nets or data that loads and
+    resolves pairs like the shipped ellipse-0.5; its manifest records the command. A
+    non-convex grain and a support-table pp with nets on the walls are refused."""
+    import numpy as np
+
+    from mldem import NetworkResolver
+
+    out = tmp_path / "sup"
+    args = ["train", "--shape", "ellipse:0.5", "--out", str(out), "--pp-method",
+            "support-table", "--pw-method", "support-table"]  # fmt: skip
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["pp"]["method"] == "support_table" and manifest["pp"]["nets"] == []
+    assert "--pp-method support-table" in manifest["training"]["command"]
+    mine, shipped = NetworkResolver.load(out), NetworkResolver.load("ellipse-0.5")
+    pose1, pose2 = np.array([[0.0, 0.0, 0.3]]), np.array([[0.74, 0.1, 1.2]])
+    a = mine.particle_particle(np.ones(1), pose1, np.ones(1), pose2)
+    b = shipped.particle_particle(np.ones(1), pose1, np.ones(1), pose2)
+    assert a.touching[0] and a.overlap[0] == b.overlap[0]
+    bad = CliRunner().invoke(app, [*args[:2], "grain-1", *args[3:]])
+    assert bad.exit_code != 0 and "strictly convex" in str(bad.exception or bad.output)
+    walls = CliRunner().invoke(app, args[:-2] + ["--pw-method", "nets"])
+    assert walls.exit_code != 0 and "support-table" in str(walls.exception or walls.output)

@@ -194,7 +194,7 @@ def register(app: typer.Typer) -> None:
         sh = parse_shape(shape)
         out_folder(out)
         if pp_method != "nets":
-            _support_model(sh, out, pp_method, pw_method, t0)
+            _support_model(shape, sh, out, pp_method, pw_method, t0)
             return
         res_dir = out_folder(results or Path("results/models") / out.name, "--results", True)
         if data is not None:
@@ -250,10 +250,11 @@ def register(app: typer.Typer) -> None:
             f"total wall time {time.perf_counter() - t0:.1f} s"
         )
 
-    def _support_model(sh: Shape, out: Path, pp_method: str, pw_method: str, t0: float) -> None:
-        """``mldem train --pp-method support-table``: a model without nets."""
-        import sys
-
+    def _support_model(
+        shape: str, sh: Shape, out: Path, pp_method: str, pw_method: str, t0: float
+    ) -> None:
+        """``mldem train --pp-method support-table``: a model without nets; the manifest
+        records the command that rebuilds it."""
         from .export import save_support_model
 
         if pp_method != "support-table" or pw_method != "support-table":
@@ -261,7 +262,10 @@ def register(app: typer.Typer) -> None:
                 f"--pp-method must be nets or support-table, got {pp_method!r}; "
                 "support-table needs --pw-method support-table"
             )
-        command = "mldem " + " ".join(sys.argv[1:])
+        command = (
+            f"mldem train --shape {shape} --out {out} "
+            "--pp-method support-table --pw-method support-table"
+        )
         training = {"method": "support_table", "command": command}
         training["seconds"] = time.perf_counter() - t0
         save_support_model(out, sh, out.name, training)

@@ -134,13 +134,18 @@ def _segment(sa, pa, pb):
 
 
 @numba.njit(cache=True, inline="always")
-def _chord_terms(ax, ay, bx, by):
-    """One chord a -> b of particle 2's boundary (or of the wall line) for the force:
-    (rot_cw(b - a), m . (b - a), |b - a|, |b - a| m), m the midpoint."""
+def _add_chord(sums, ax, ay, bx, by):
+    """The force's chord sums (gx, gy, sum m.u, sum |u|, sum |u| mx, sum |u| my) plus one
+    chord a -> b of particle 2's boundary (or of the wall line): rot_cw(u), m . u, |u|,
+    |u| m, with u = b - a and m the midpoint."""
+    gx, gy, mu, total, wx, wy = sums
     ux, uy = bx - ax, by - ay
     mx, my = 0.5 * (ax + bx), 0.5 * (ay + by)
     length = np.sqrt(ux * ux + uy * uy)
-    return uy, -ux, mx * ux + my * uy, length, length * mx, length * my
+    return (
+        gx + uy, gy - ux, mu + (mx * ux + my * uy), total + length,
+        wx + length * mx, wy + length * my,
+    )  # fmt: skip
 
 
 @numba.njit(cache=True)
@@ -149,23 +154,16 @@ def _body_arcs(sa, sb, fa, fb, cross, ncross, col, arcs, is2):
     sum |u| mx, sum |u| my) (world-local; the chord terms only for particle 2, is2)."""
     narc = _inside_arcs(sa, sb, fa, fb, cross, ncross, col, arcs)
     size = fa[4]
-    area = gx = gy = mu = total = wx = wy = 0.0
+    area = 0.0
+    sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for k in range(narc):
         a, b = int(arcs[k, 0]), int(arcs[k, 1])
         ax, ay, bx, by = cross[a, 0], cross[a, 1], cross[b, 0], cross[b, 1]
         seg = size * size * _segment(sa, arcs[k, 2], arcs[k, 3])
         area += seg + 0.5 * (ax * by - ay * bx)
         if is2:
-            dgx, dgy, dmu, length, dwx, dwy = _chord_terms(ax, ay, bx, by)
-            gx, gy, mu, total, wx, wy = (
-                gx + dgx,
-                gy + dgy,
-                mu + dmu,
-                total + length,
-                wx + dwx,
-                wy + dwy,
-            )
-    return area, gx, gy, mu, total, wx, wy
+            sums = _add_chord(sums, ax, ay, bx, by)
+    return (area, *sums)
 
 
 @numba.njit(cache=True, inline="always")
@@ -303,15 +301,7 @@ def _wall_area_one(sp, size, pose, alpha, d_o, row, cross, key, order, stack):
         if not inside(sp, 0.5 * (ax + bx), 0.5 * (ay + by)):
             continue
         area += 0.5 * (ax * by - ay * bx)
-        dgx, dgy, dmu, length, dwx, dwy = _chord_terms(ax, ay, bx, by)
-        gx, gy, mu, total, wx_, wy_ = (
-            gx + dgx,
-            gy + dgy,
-            mu + dmu,
-            total + length,
-            wx_ + dwx,
-            wy_ + dwy,
-        )
+        gx, gy, mu, total, wx_, wy_ = _add_chord((gx, gy, mu, total, wx_, wy_), ax, ay, bx, by)
     glen = np.sqrt(gx * gx + gy * gy)
     if not (area > 0.0 and glen > 0.0):
         return

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._area_kernels import _chord_terms, _resultant_point, _sort_by
+from ._area_kernels import _add_chord, _resultant_point, _sort_by
 from ._ellipse_kernels import _APART, _CHUNK, _CONTAINED, _crossings_trig
 from ._shape_layout import _pseudo_angle
 
@@ -73,15 +73,7 @@ def _ellipse_arcs(n, par, cs, sn, order, a, b, cx, cy, c, s, oa, ob, ocx, ocy, o
         ax, ay, bx, by = qx[i], qy[i], qx[j], qy[j]
         area += 0.5 * a * b * diff + 0.5 * (ax * by - ay * bx)
         if is2:
-            dgx, dgy, dmu, length, dwx, dwy = _chord_terms(ax, ay, bx, by)
-            gx, gy, mu, total, wx_, wy_ = (
-                gx + dgx,
-                gy + dgy,
-                mu + dmu,
-                total + length,
-                wx_ + dwx,
-                wy_ + dwy,
-            )
+            gx, gy, mu, total, wx_, wy_ = _add_chord((gx, gy, mu, total, wx_, wy_), ax, ay, bx, by)
     return area, gx, gy, mu, total, wx_, wy_
 
 

@@ -201,8 +201,8 @@ class NetworkModel:
         """
         if kind == "pw" and self.pw_table is not None:
             return wall_table.pw_contacts(self.pw_table, inputs)
-        if kind == "pp" and self.pp_table is not None:
-            return self._pp_support(inputs)
+        if kind == "pp" and self.pp_table is not None:  # it has no pp net inputs
+            raise InputError("a support-table model takes raw pp descriptors: predict_pp_raw")
         nets = self.nets[kind]
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
         feats = np.full((len(x), nets.n_out), np.nan)
@@ -219,10 +219,10 @@ class NetworkModel:
             feats[idx, 3:5] = features.pp_normal_chord_rule(feats[idx, 0:2], feats[idx, 3:5])
         return status, feats
 
-    def _pp_support(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``predict`` for a support-table pp model: inputs (n, >= 4) [rel, x, y, theta, ...]
-        in the standardized frame (raw descriptors), pairs beyond the band exactly."""
-        raw = np.asarray(inputs, dtype=float)
+    def _pp_support(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``predict_pp_raw`` of a support-table pp model: raw (n, 4) [rel, x, y, theta]
+        in the standardized frame; pairs beyond the band by the exact kernel."""
+        raw = np.asarray(raw, dtype=float)
         n = len(raw)
         s2, p2 = np.ascontiguousarray(raw[:, 0]), np.ascontiguousarray(raw[:, 1:4])
         rec = np.empty((n, FEATURE_WIDTH))

@@ -95,10 +95,10 @@ def test_train_cli_exact_rule_options(app, tmp_path):
 def test_train_support_table_model_in_one_command(app, tmp_path):
     """--pp-method support-table writes a model without nets or data that loads and
     resolves pairs like the shipped ellipse-0.5; its manifest records the command. A
-    non-convex grain and a support-table pp with nets on the walls are refused."""
+    polygon (corners) and a support-table pp with nets on the walls are refused."""
     import numpy as np
 
-    from mldem import NetworkResolver
+    from mldem import NetworkResolver, Polygon
 
     out = tmp_path / "sup"
     args = ["train", "--shape", "ellipse:0.5", "--out", str(out), "--pp-method",
@@ -113,7 +113,9 @@ def test_train_support_table_model_in_one_command(app, tmp_path):
     a = mine.particle_particle(np.ones(1), pose1, np.ones(1), pose2)
     b = shipped.particle_particle(np.ones(1), pose1, np.ones(1), pose2)
     assert a.touching[0] and a.overlap[0] == b.overlap[0]
-    bad = CliRunner().invoke(app, [*args[:2], "grain-1", *args[3:]])
-    assert bad.exit_code != 0 and "strictly convex" in str(bad.exception or bad.output)
+    hexagon = tmp_path / "hexagon.json"
+    hexagon.write_text(json.dumps(Polygon.regular(6).descriptor()))
+    bad = CliRunner().invoke(app, [*args[:2], str(hexagon), *args[3:]])
+    assert bad.exit_code != 0 and "corners" in str(bad.exception or bad.output)
     walls = CliRunner().invoke(app, args[:-2] + ["--pw-method", "nets"])
     assert walls.exit_code != 0 and "support-table" in str(walls.exception or walls.output)

@@ -52,8 +52,7 @@ def resolver():
 
 
 def test_table_interpolates_the_support_function_to_1e_12():
-    table = support_pairs.pair_table(SHAPE)
-    err = support_pairs.table_error(SHAPE, table)
+    err = support_pairs.table_error(SHAPE, support_pairs.pair_tables(SHAPE))
     assert err["h_max_error"] < 1e-12
     # the ellipse's smallest radius of curvature b^2 / a, at unit equivalent diameter
     a, b = SHAPE.a, SHAPE.b
@@ -84,8 +83,7 @@ def test_shallow_features_follow_the_leading_order_bounds(tangent, resolver, rad
     want = GeometricResolver(SHAPE).particle_particle(s1, p1, s2, p2)
     assert got.touching.all() and want.touching.all()
     delta = want.overlap
-    table = support_pairs.pair_table(SHAPE)
-    err = support_pairs.table_error(SHAPE, table)
+    err = support_pairs.table_error(SHAPE, support_pairs.pair_tables(SHAPE))
     floor, point_floor = 3.0 * err["h_max_error"] + 1e-13, 3.0 * err["dh_max_error"]
     assert np.all(np.abs(got.overlap - delta) <= 0.5 * delta**2 + floor)
     assert np.all(np.hypot(*(got.normal - want.normal).T) <= delta + 1e-9)
@@ -134,11 +132,9 @@ def test_large_calls_run_in_blocks_with_the_same_rows(tangent, resolver):
     assert np.array_equal(whole.overlap[: len(s1)], one.overlap)
 
 
-def test_refine_is_refused_and_the_template_must_be_an_ellipse(tmp_path):
+def test_refine_is_refused_and_the_table_size_checked(tmp_path):
     with pytest.raises(InputError, match="support table"):
         NetworkResolver.load("ellipse-0.5+refine")
-    with pytest.raises(InputError, match="strictly convex"):
-        support_pairs.pair_table(_grain())
     out = tmp_path / "bad"
     shutil.copytree(resolve_model_path("ellipse-0.5"), out)
     manifest = json.loads((out / "manifest.json").read_text())
@@ -147,9 +143,3 @@ def test_refine_is_refused_and_the_template_must_be_an_ellipse(tmp_path):
     with pytest.raises(InputError, match="power of two") as exc:
         export.load_model(out)
     assert "\n" not in str(exc.value)
-
-
-def _grain():
-    from mldem import FourierShape
-
-    return FourierShape.template("grain-1")

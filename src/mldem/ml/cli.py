@@ -169,8 +169,9 @@ def register(app: typer.Typer) -> None:
         pp_method: Annotated[
             str,
             typer.Option(
-                help="nets (the paper's) or support-table: pairs of a smooth convex template "
-                "(an ellipse) from its support function, exact status, no nets and no data; "
+                help="nets (the paper's) or support-table: pairs of a smooth template (an "
+                "ellipse or a Fourier grain) from its hull's support function, exact status, "
+                "no nets and no data (pairs near a grain's pockets go to exact geometry); "
                 "needs --pw-method support-table (models/README.md)"
             ),
         ] = "nets",

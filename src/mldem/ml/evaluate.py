@@ -297,7 +297,7 @@ def evaluate_model(
     out.mkdir(parents=True, exist_ok=True)
     dataset = dataset_for(model, data, progress)
     metrics = compute_metrics(model, dataset)
-    if model.pp_table is None:  # a support-table model has no nets to refine
+    if model.pp_tables is None:  # a support-table model has no nets to refine
         metrics["pp_refined"] = refined_metrics(model, dataset)
     else:
         metrics["pp_table"] = model.manifest.get("metrics", {}).get("pp_table")

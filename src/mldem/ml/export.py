@@ -121,8 +121,8 @@ def save_support_model(out: str | Path, shape: Shape, name: str, training: dict)
     """Write a model without nets: pp and pw from the template's support function
     (``support_pairs``, ``wall_table``); its metrics are the pair table's
     interpolation error (``support_pairs.table_error``)."""
-    table = support_pairs.pair_table(shape)
-    metrics = {"pp_table": support_pairs.table_error(shape, table)}
+    tables = support_pairs.pair_tables(shape)
+    metrics = {"pp_table": support_pairs.table_error(shape, tables)}
     return save_model(
         out, shape, features.symmetry_order(shape), {}, {}, training, name, metrics,
         pw_method="support_table", pp_method="support_table",
@@ -167,11 +167,12 @@ class LoadedModel:
         return None
 
     @functools.cached_property
-    def pair_table(self) -> np.ndarray | None:
-        """support_pairs.pair_table of the shape when the pp method is "support_table"."""
+    def pair_tables(self) -> support_pairs.PairTables | None:
+        """support_pairs.pair_tables of the shape when the pp method is "support_table"."""
         if pp_method(self.manifest) != "support_table":
             return None
-        return support_pairs.pair_table(self.shape, int(self.manifest["pp"]["table_size"]))
+        pp = self.manifest["pp"]
+        return support_pairs.pair_tables(self.shape, int(pp["table_size"]), float(pp["band"]))
 
     @functools.cached_property
     def hull_rule(self) -> HullRule | None:

@@ -43,7 +43,7 @@ from ..errors import InputError
 from ..geometry import ContactBatch, GeometricResolver
 from ..geometry.records import FEATURE_WIDTH
 from ..geometry.resolver import pair_inputs, wall_inputs
-from ..shapes import Shape
+from ..shapes import Ellipse, Shape
 from . import (
     _block_kernels,
     _mlp_kernels,
@@ -142,7 +142,7 @@ class NetworkModel:
         }
         pw_by_table = export.pw_method(self.manifest) == "support_table"
         self.pw_table = loaded.support_table if pw_by_table else None  # None: pw nets
-        self.pp_table = loaded.pair_table  # None: pp nets (else support_pairs.pair_table)
+        self.pp_tables = loaded.pair_tables  # None: pp nets (else support_pairs.PairTables)
         self.pp_band = float(self.manifest["pp"].get("band") or 0.0)
         self.hull_rule = loaded.hull_rule  # None: no hull rule
         self.chord_rule = self.manifest["pp"].get("normal_sign") == "chord"
@@ -201,7 +201,7 @@ class NetworkModel:
         """
         if kind == "pw" and self.pw_table is not None:
             return wall_table.pw_contacts(self.pw_table, inputs)
-        if kind == "pp" and self.pp_table is not None:  # it has no pp net inputs
+        if kind == "pp" and self.pp_tables is not None:  # it has no pp net inputs
             raise InputError("a support-table model takes raw pp descriptors: predict_pp_raw")
         nets = self.nets[kind]
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
@@ -236,13 +236,14 @@ class NetworkModel:
 
     @functools.cached_property
     def pp_support_args(self) -> tuple:
-        """(table, reach, band, semi-axes) of the support-table kernels."""
-        semi = np.array([self.shape.a, self.shape.b], dtype=float)
-        return (self.pp_table, float(self.shape.bounding_radius), self.pp_band, semi)
+        """(table1, table2, reach, band, exact) of the support-table kernels
+        (``_support_pair_kernels.pp_support_contacts``) for pairs of the model's shape."""
+        tables = self.pp_tables
+        return support_pair_args(self.shape, tables, self.shape, tables, self.pp_band)
 
     def predict_pp_raw(self, raw: np.ndarray):
         """Predict from raw standardized descriptors (n, 4) [rel, x, y, theta]."""
-        if self.pp_table is not None:
+        if self.pp_tables is not None:
             return self._pp_support(raw)
         return self.predict(
             "pp", features.pp_model_inputs(raw, self.symmetry, self.centre_line_tables)
@@ -251,6 +252,27 @@ class NetworkModel:
     def predict_pw_raw(self, raw: np.ndarray):
         """Predict from raw standardized descriptors (n, 2) [alpha, d]."""
         return self.predict("pw", features.pw_inputs(raw[:, 0], raw[:, 1]))
+
+
+def support_pair_args(shape1: Shape, tables1, shape2: Shape, tables2, band: float) -> tuple:
+    """The support-table kernels' arguments (pair, reach (2,), band, exact) for pairs of
+    ``shape1`` and ``shape2`` with their ``support_pairs.PairTables`` (built for ``band``):
+    exact rows by the closed-form kernel when both are ellipses, else by the generic
+    kernels (``_support_pair_kernels.pp_support_contacts``)."""
+    levels = tables1.levels if len(tables1.levels) else tables2.levels
+    if len(tables1.levels) and len(tables2.levels) and not np.array_equal(*(
+        t.levels for t in (tables1, tables2)
+    )):  # fmt: skip
+        raise InputError("support tables of one pair need the same cap levels (one band)")
+    pair = (tables1.table, tables1.caps, tables2.table, tables2.caps, levels)
+    reach = np.array([shape1.bounding_radius, shape2.bounding_radius], dtype=float)
+    if isinstance(shape1, Ellipse) and isinstance(shape2, Ellipse):
+        semi = np.array([[shape1.a, shape1.b], [shape2.a, shape2.b]], dtype=float)
+        exact = (semi, np.empty(0), np.empty(0))
+    else:
+        geo = GeometricResolver((shape1, shape2))
+        exact = (np.empty((0, 2)), *geo.packed_shapes)
+    return (pair, reach, float(band), exact)
 
 
 def _shipped_dirs() -> list[Path]:
@@ -321,7 +343,7 @@ class NetworkResolver:
                 f"{model.manifest.get('name')!r} has the paper's inputs, for which every "
                 "candidate pair is left to the classifier"
             )
-        if (refine or exact_band) and model.pp_table is not None:
+        if (refine or exact_band) and model.pp_tables is not None:
             raise InputError(
                 f"refine and exact_band refine nets; {model.manifest.get('name')!r} resolves "
                 "pairs from its support table (exact status, no nets to refine)"
@@ -438,7 +460,7 @@ class NetworkResolver:
         For callers holding validated C-contiguous float64 arrays of equal
         length (the engine, records.py layout), as GeometricResolver's.
         """
-        if self.model.pp_table is not None:
+        if self.model.pp_tables is not None:
             self._pp_support_into(size1, pose1, size2, pose2, out)
             return
         rows = _block_rows(len(size1))

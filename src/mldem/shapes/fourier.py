@@ -175,7 +175,9 @@ class FourierShape(Shape):
         a, b = self.coeffs[:, 0], self.coeffs[:, 1]
         if derivative == 0:
             return np.cos(kt) @ a + np.sin(kt) @ b
-        return (-np.sin(kt) @ (a * k)) + np.cos(kt) @ (b * k)
+        if derivative == 1:
+            return (-np.sin(kt) @ (a * k)) + np.cos(kt) @ (b * k)
+        return -(np.cos(kt) @ (a * k * k) + np.sin(kt) @ (b * k * k))  # derivative 2
 
     def _point_and_derivative(self, theta):
         th = np.asarray(theta, dtype=float)
@@ -185,6 +187,19 @@ class FourierShape(Shape):
         p = self.scale * (np.stack([r * c, r * s], axis=-1) - self._pole_offset)
         dp = self.scale * np.stack([dr * c - r * s, dr * s + r * c], axis=-1)
         return p, dp
+
+    def curve(self, theta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Boundary point p, dp / dtheta and d2p / dtheta2 (each (..., 2), body frame, unit
+        size) at pole angle ``theta`` (the series parameter), exact from the series."""
+        th = np.asarray(theta, dtype=float)
+        r, dr, ddr = (self._series(th, derivative=k) for k in range(3))
+        c, s = np.cos(th), np.sin(th)
+        p = self.scale * (np.stack([r * c, r * s], axis=-1) - self._pole_offset)
+        dp = self.scale * np.stack([dr * c - r * s, dr * s + r * c], axis=-1)
+        ddp = self.scale * np.stack(
+            [(ddr - r) * c - 2.0 * dr * s, (ddr - r) * s + 2.0 * dr * c], axis=-1
+        )
+        return p, dp, ddp
 
     def point(self, theta) -> np.ndarray:
         """Boundary point(s) at pole angle ``theta`` (the series parameter), body frame."""

@@ -133,7 +133,9 @@ def make_resolver(deck: Deck):
 
     GeoDEM: a GeometricResolver on the first block's shape (others via ``for_pair``).
     NetDEM: ``NetworkResolver.load(model, strict)`` for the first block's shape;
-    every shape of the deck must be the model's. InputError naming ``resolver.model``
+    every shape of the deck must be the model's; a library model (``mldem train
+    --shapes``): ``LibraryResolver``, which must hold every shape of the deck. InputError
+    naming ``resolver.model``
     (or the option that set it, ``Deck.with_model``) when the model cannot be loaded
     or does not cover the shapes.
     """
@@ -143,16 +145,35 @@ def make_resolver(deck: Deck):
         from ..geometry import GeometricResolver
 
         return GeometricResolver(shapes[0])
-    from ..ml.inference import NetworkResolver
+    from ..ml.inference import NetworkResolver, resolve_model_path
+    from ..ml.library import is_library
 
     where = deck.model_option or "resolver.model"
     try:
+        if is_library(resolve_model_path(str(spec.model).split("+")[0])):
+            return _library_resolver(spec, shapes)
         net = NetworkResolver.load(spec.model, strict=spec.strict, shape=shapes[0])
         for shape in shapes[1:]:
             net.for_pair(shape, shape)
     except InputError as exc:
         raise InputError(f"{where}: {exc}") from None
     return net
+
+
+def _library_resolver(spec, shapes):
+    """A LibraryResolver for the deck's shapes (every pair of them must be the library's)."""
+    from ..ml.inference import resolve_model_path
+    from ..ml.library import LibraryResolver
+
+    if spec.strict or "+" in str(spec.model):
+        raise InputError(
+            "a library model has no trained ranges and no nets: strict and the +refine / "
+            "+exact-band options do not apply to it"
+        )
+    lib = LibraryResolver.load(resolve_model_path(spec.model))
+    for shape in shapes:
+        lib.model.template(shape)
+    return lib
 
 
 def deck_signature(deck: Deck) -> str:

@@ -108,10 +108,21 @@ def register(app: typer.Typer) -> None:
 
     @app.command()
     def train(
-        shape: Annotated[str, typer.Option(help='"ellipse:0.5", "grain-1" or a descriptor .json')],
         out: Annotated[
             Path, typer.Option(help="model directory to write (e.g. models/ellipse-0.5)")
         ],
+        shape: Annotated[
+            str | None, typer.Option(help='"ellipse:0.5", "grain-1" or a descriptor .json')
+        ] = None,
+        shapes: Annotated[
+            Path | None,
+            typer.Option(
+                help="a folder of shape files (e.g. mldem shapes from-image's): a library "
+                "model for all of them, support tables per template, no nets and no data "
+                "(models/README.md, 'Many shapes'); instead of --shape"
+            ),
+        ] = None,
+        glob: Annotated[str, typer.Option(help="with --shapes: which files")] = "*.json",
         data: Annotated[
             Path | None, typer.Option(help="existing dataset directory to reuse")
         ] = None,
@@ -192,8 +203,13 @@ def register(app: typer.Typer) -> None:
         from .train import TrainConfig, train_model
 
         t0 = time.perf_counter()
-        sh = parse_shape(shape)
+        if (shape is None) == (shapes is None):
+            raise InputError("mldem train needs one of --shape or --shapes")
         out_folder(out)
+        if shapes is not None:
+            _library_model(shapes, glob, out, t0)
+            return
+        sh = parse_shape(shape)
         if pp_method != "nets":
             _support_model(shape, sh, out, pp_method, pw_method, t0)
             return
@@ -271,6 +287,22 @@ def register(app: typer.Typer) -> None:
         training["seconds"] = time.perf_counter() - t0
         save_support_model(out, sh, out.name, training)
         typer.echo(f"wrote {out} (support tables, no nets) in {time.perf_counter() - t0:.1f} s")
+
+    def _library_model(folder: Path, glob: str, out: Path, t0: float) -> None:
+        """``mldem train --shapes DIR``: a library model of the folder's shapes."""
+        from .library import build_library, folder_shapes
+
+        found = folder_shapes(folder, glob)
+        command = f"mldem train --shapes {folder} --glob {glob!r} --out {out}"
+        typer.echo(f"{len(found)} shapes in {folder}")
+
+        def progress(i: int, n: int) -> None:
+            typer.echo(f"  tables {i}/{n} ({time.perf_counter() - t0:.1f} s)")
+
+        build_library(found, out, out.name, command, progress=progress)
+        size = sum(f.stat().st_size for f in out.iterdir()) / 1e6
+        typer.echo(f"wrote {out} ({len(found)} shapes, {size:.1f} MB) in "
+                   f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
 
     @app.command()
     def evaluate(

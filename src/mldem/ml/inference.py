@@ -61,7 +61,7 @@ BLOCK_ROWS = 2048  # fewest cases per block (a prange iteration of _block_kernel
 BLOCKS_PER_THREAD = 2  # blocks per numba thread in a large call: some balance, little overhead
 
 
-def _block_rows(n: int) -> int:
+def block_rows(n: int) -> int:
     """Cases per block of a call of n cases: at least BLOCK_ROWS, about BLOCKS_PER_THREAD
     blocks per numba thread."""
     return max(BLOCK_ROWS, -(-n // (BLOCKS_PER_THREAD * numba.get_num_threads())))
@@ -463,7 +463,7 @@ class NetworkResolver:
         if self.model.pp_tables is not None:
             self._pp_support_into(size1, pose1, size2, pose2, out)
             return
-        rows = _block_rows(len(size1))
+        rows = block_rows(len(size1))
         kernel = _block_kernels.pp_blocks if len(size1) > rows else _block_kernels.pp_one_block
         refinement = tuple(
             _block_kernels.Refinement(self.refine, self.exact_band, *self._geo.packed_shapes)
@@ -479,7 +479,7 @@ class NetworkResolver:
     def _pp_support_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
         """``particle_particle_into`` of a support-table pp model (``support_pairs``); the
         pairs beyond its band get the exact ellipse kernel in the same call (fallbacks)."""
-        n, rows = len(size1), _block_rows(len(size1))
+        n, rows = len(size1), block_rows(len(size1))
         pairs = (size1, pose1, size2, pose2, out)
         if n > rows:
             k = _support_pair_kernels.pp_support_blocks(rows, *self.model.pp_support_args, *pairs)
@@ -489,7 +489,7 @@ class NetworkResolver:
 
     def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:
         """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""
-        rows = _block_rows(len(size))
+        rows = block_rows(len(size))
         if self.model.pw_table is not None:
             if len(size) > rows:
                 _block_kernels.pw_table_blocks(rows, size, pose, wall, self.model.pw_table, out)

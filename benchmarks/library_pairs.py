@@ -57,12 +57,12 @@ def bed_groups(shapes: dict, reps: int) -> dict:
     i, j = i[keep], j[keep]
     groups = {}
     for a, b in sorted({(hashes[ids[p]], hashes[ids[q]]) for p, q in zip(i, j, strict=True)}):
-        sel = [(p, q) for p, q in zip(i, j, strict=True) if (hashes[ids[p]], hashes[ids[q]]) == (a, b)]
+        sel = [
+            (p, q) for p, q in zip(i, j, strict=True) if (hashes[ids[p]], hashes[ids[q]]) == (a, b)
+        ]
         p, q = (np.tile(np.array(x), reps) for x in zip(*sel, strict=True))
-        groups[(a, b)] = (
-            np.ascontiguousarray(size[p]), np.ascontiguousarray(np.column_stack([pos[p], angle[p]])),
-            np.ascontiguousarray(size[q]), np.ascontiguousarray(np.column_stack([pos[q], angle[q]])),
-        )  # fmt: skip
+        pose_p, pose_q = (np.column_stack([pos[k], angle[k]]) for k in (p, q))
+        groups[(a, b)] = tuple(np.ascontiguousarray(x) for x in (size[p], pose_p, size[q], pose_q))
     return groups
 
 

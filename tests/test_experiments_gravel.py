@@ -1,5 +1,6 @@
-"""mldem experiment gravel (slow: about a minute on 2 cores): a bed of >= 20 distinct
-gravel shapes runs on exact geometry with every pair type in contact."""
+"""mldem experiment gravel (slow: about two minutes on 2 cores): a bed of >= 20 distinct
+gravel shapes runs on exact geometry with every pair type in contact, and on NetDEM's
+library model of its shapes (ml/library.py)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ def test_gravel_quick(tmp_path):
     from mldem.engine.recorders import read_hdf5
     from mldem.experiments import gravel
 
-    s = gravel.run("geo", tmp_path, quick=True)
+    s = gravel.run("both", tmp_path, quick=True)
     assert s["distinct_shapes"] >= 20
     assert set(s["shapes_by_kind"]) == {"fourier", "polygon"}
     geo = s["runs"]["GeoDEM"]
@@ -35,3 +36,9 @@ def test_gravel_quick(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["shapes_reused"] is False
     for fig in s["figures"]:
         assert (tmp_path / fig).is_file()
+    # NetDEM: the library built from the deck's shapes, a settled heap too
+    net = s["runs"]["NetDEM"]
+    assert "LibraryResolver" in s["netdem_model"] and net["netdem_fallbacks"] > 0
+    assert net["particles_below_floor"] == 0 and net["final_mean_speed_m_per_s"] < 0.05
+    assert (tmp_path / "library" / "manifest.json").is_file()
+    assert (tmp_path / "record_net.h5").is_file()

@@ -159,7 +159,12 @@ def register(app: typer.Typer) -> None:
     dense("compression", "Experiment 4 (Figs. 22-24): oedometric compression of the packing.")
     dense("repose", "Experiment 5 (Figs. 25-27): angle of repose; tangent-sliding scan.")
     dense("irregular", "Experiment 6 (Figs. 28-30): 500 grains, packing + compression.", "grain-1")
-    dense("gravel", "Real grains: packing + repose of gravel grains from a photograph (GeoDEM).")
+    dense(
+        "gravel",
+        "Real grains: packing + repose of gravel grains from a photograph; NetDEM is a library "
+        "model of its shapes (built unless --model names one).",
+        "",
+    )
 
     @app.command(name="paper")
     def paper_command(

@@ -11,8 +11,10 @@ a library of 30 of those shapes (Fourier grains and polygons), 150 particles
 falling into a 0.25 m box and settling (packing) until the right wall is removed
 at :data:`REMOVE_AT` s; the bed then slumps into a heap (repose). Every pair type
 (Fourier-Fourier, Fourier-polygon, polygon-polygon, particle-wall) is exact
-geometry (GeoDEM); NetDEM for many shapes is not implemented, so ``--resolver
-net`` is an error and ``both`` runs GeoDEM with a note.
+geometry (GeoDEM); NetDEM (``--resolver net`` / ``both``) is a library model of the
+deck's 30 shapes (``ml/library.py``, as ``mldem train --shapes`` builds it: support
+tables for the Fourier grains, exact geometry for polygon pairs), built into
+``<out>/library/`` or given with ``--model``.
 
 Measured: at the wall's removal, the bulk packing fraction, mean coordination and
 bed height; at the end, the angle of repose (:func:`mldem.analysis.repose`, as in
@@ -34,6 +36,7 @@ from ..analysis import coordination, motion
 from ..analysis import packing as packing_analysis
 from ..analysis import repose as repose_analysis
 from ..deck import parse_deck
+from ..deck.build import deck_shapes
 from ..errors import InputError
 from . import common, dense
 
@@ -229,6 +232,31 @@ def fig_heap(record, folder: Path) -> Path:
 # -- run --------------------------------------------------------------------------------------
 
 
+def library_for(shapes: list, folder: Path, model: str | None):
+    """The NetDEM library resolver of the deck's ``shapes``: the library model ``model``
+    when given (not empty), else one built into ``folder`` (``mldem train --shapes``'s
+    tables; reused when it holds exactly these shapes)."""
+    from ..ml.library import LibraryResolver, build_library
+
+    if model:
+        lib = LibraryResolver.load(model)
+        for shape in shapes:
+            lib.model.template(shape)
+        return lib
+    hashes = sorted(s.shape_hash() for s in shapes)
+    manifest = folder / "manifest.json"
+    if manifest.is_file():
+        try:
+            held = sorted(e["shape_hash"] for e in json.loads(manifest.read_text())["shapes"])
+            if held == hashes:
+                return LibraryResolver.load(folder)
+        except (OSError, ValueError, KeyError, TypeError, InputError):
+            pass
+    entries = [(s.shape_hash(), s) for s in shapes]
+    command = "mldem experiment gravel (the deck's shapes; as mldem train --shapes)"
+    return LibraryResolver.load(build_library(entries, folder, "gravel-library", command))
+
+
 def run(
     resolver: str = "geo",
     out: str | Path | None = None,
@@ -236,36 +264,43 @@ def run(
     progress: bool = False,
     model: str | None = None,
 ) -> dict[str, Any]:
-    """The gravel experiment under ``out`` (default results/gravel); returns the summary."""
+    """The gravel experiment under ``out`` (default results/gravel); returns the summary.
+    ``model``: a library model for NetDEM (default: built from the deck's shapes)."""
     if resolver not in common.RESOLVER_CHOICES:
         raise InputError(
             f"resolver: expected one of {list(common.RESOLVER_CHOICES)}, got {resolver!r}"
         )
-    if resolver == "net":
-        raise InputError(
-            "resolver 'net': NetDEM for many grain shapes in one bed is not implemented "
-            "(one model per shape today); use --resolver geo"
-        )
+    keys = {"geo": ["geo"], "net": ["net"], "both": ["geo", "net"]}[resolver]
     notes = []
-    if resolver == "both":
-        notes.append("NetDEM skipped, GeoDEM only: no NetDEM model covers many grain shapes")
+    if "net" in keys and common.contact_choice() == "area":
+        if resolver == "net":
+            raise InputError(common.area_without_netdem())
+        keys, notes = ["geo"], [common.AREA_NETDEM_NOTE]
     folder = common.output_dir("gravel", out)
     shapes_dir, reused = ensure_shapes(folder / "shapes")
     raw = gravel_raw(shapes_dir, quick)
     deck = parse_deck(raw)
-    sim, kw = common.build(deck)
-    kinds = [s.family for s in sim.shapes]
-    res = common.timed_run(sim, kw["duration"], kw["record_every"], progress)
-    rec = res.record
     t_remove = removal_time(raw)
-    k_remove = int(np.searchsorted(rec.time, t_remove - 0.5 * deck.run.dt)) - 1
     width = float(raw["particles"][0]["box"][2])
-    geo = {
-        "packing": bed_measures(rec, k_remove, width),
-        **heap_measures(rec),
-        "contacts_by_pair_type": pair_types(rec, kinds),
-        **common.run_info(res),
-    }
+    runs, measures, outputs = {}, {}, []
+    for key in keys:
+        net = None
+        if key == "net":
+            net = library_for(deck_shapes(deck), folder / "library", model)
+        sim, kw = common.build(deck, net)
+        kinds = [s.family for s in sim.shapes]
+        res = common.timed_run(sim, kw["duration"], kw["record_every"], progress)
+        rec = res.record
+        k_remove = int(np.searchsorted(rec.time, t_remove - 0.5 * deck.run.dt)) - 1
+        measures[common.label(key)] = {
+            "packing": bed_measures(rec, k_remove, width),
+            **heap_measures(rec),
+            "contacts_by_pair_type": pair_types(rec, kinds),
+            **common.run_info(res),
+        }
+        runs[key] = res
+        outputs += dense.write_run_outputs(folder, "gravel", key, rec, "gravel")
+    rec = runs[keys[0]].record
     summary: dict[str, Any] = {
         "experiment": "real grains: packing and angle of repose of gravel grains segmented "
         "from a photograph (not in the paper)",
@@ -285,10 +320,11 @@ def run(
         },
         "wall_removed_at_s": t_remove,
         "duration_s": deck.run.duration,
-        "runs": {"GeoDEM": geo},
-        "outputs": dense.write_run_outputs(folder, "gravel", "geo", rec, "gravel"),
+        "runs": measures,
+        "outputs": outputs,
     }
-    runs = {"geo": res}
+    if "net" in runs:
+        summary["netdem_model"] = runs["net"].netdem
     dur = deck.run.duration
     summary["figures"] = [
         "shapes/outlines.png",

@@ -73,7 +73,10 @@ def _run_each(
             resolver, f, quick, progress, model, packing_out=folder_of("packing")
         ),
         "irregular": lambda f: irregular.run(resolver, f, quick, progress),
-        "gravel": lambda f: gravel.run(resolver, f, quick, progress),
+        # GeoDEM only: its NetDEM (a library, exact geometry for 92 % of the bed's pairs,
+        # benchmarks/results/library_pairs.json) runs no faster; `experiment gravel
+        # --resolver both` runs it
+        "gravel": lambda f: gravel.run("geo", f, quick, progress),
     }
     results: dict[str, Any] = {}
     for name in only or EXPERIMENTS:

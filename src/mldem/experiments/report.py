@@ -217,7 +217,7 @@ def comparison_rows(results: dict) -> list[list[str]]:
     if gv:
         rows.append(
             _row("gravel (real grains): slumped flank angle (deg)", "not in the paper", gv,
-                 "flank_angle_deg", "mldem experiment gravel (GeoDEM only)")
+                 "flank_angle_deg", "mldem experiment gravel (NetDEM: --resolver both)")
         )  # fmt: skip
     scan = rp.get("tangent_scan", {})
     rows.append(

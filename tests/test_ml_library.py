@@ -155,3 +155,12 @@ def test_train_shapes_writes_a_library_in_one_command(folder, tmp_path):
     with pytest.raises(InputError, match="unreadable") as exc:
         LibraryResolver.load(out)
     assert "\n" not in str(exc.value)
+
+
+def test_a_deck_library_of_all_a_from_image_folder_skips_its_record(folder):
+    """pick = "all" over a from-image folder: its summary.json is not a shape (before this,
+    the deck failed on it)."""
+    from mldem.deck.schema import LibraryShapeSpec
+
+    spec = LibraryShapeSpec.model_validate({"type": "library", "dir": str(folder)})
+    assert len(spec.shapes()) == 5

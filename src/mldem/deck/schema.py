@@ -23,6 +23,7 @@ from pydantic import (
 from ..errors import InputError
 from ..shapes import Ellipse, FourierShape, Polygon, Shape, load_shape
 from ..shapes.fourier import MAX_HARMONICS, template_names
+from ..shapes.io import NOT_SHAPE_FILES
 from ..shapes.polygon import MAX_VERTICES
 from .generators import ExplicitParticles, GeneratorBase, generator
 from .state_file import StateParticles
@@ -259,7 +260,8 @@ class FileShapeSpec(DeckModel):
 class LibraryShapeSpec(DeckModel):
     """``type = "library"``: the shape files matching ``glob`` in ``dir`` (relative
     to the deck file, else to the working folder; sorted by name), all of them
-    (``pick = "all"``) or ``pick = N`` drawn without replacement with ``seed``.
+    (``pick = "all"``, less from-image's ``summary.json``: ``shapes.io.NOT_SHAPE_FILES``)
+    or ``pick = N`` drawn without replacement with ``seed``.
 
     A particle block of a library shape gives its particles the library's shapes in
     turn, shuffled (each shape count // n or one more times); its particles are then
@@ -281,6 +283,8 @@ class LibraryShapeSpec(DeckModel):
         if not folder.is_dir():
             raise ValueError(f"shape library {str(folder)!r} is not a folder")
         files = sorted(p for p in folder.glob(self.glob) if p.is_file())
+        if self.pick == "all":  # (pick = N draws from every file, as it always did)
+            files = [p for p in files if p.name not in NOT_SHAPE_FILES]
         if not files:
             raise ValueError(f"shape library {str(folder)!r} has no files matching {self.glob!r}")
         if isinstance(self.pick, int):

@@ -42,12 +42,12 @@ from ..geometry import ContactBatch, GeometricResolver
 from ..geometry.records import FEATURE_WIDTH
 from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Ellipse, FourierShape, Shape, load_shape, shape_from_descriptor
+from ..shapes.io import NOT_SHAPE_FILES
 from . import _block_kernels, _net_kernels, _support_pair_kernels, support_pairs, wall_table
 from .inference import block_rows, support_pair_args
 
 FORMAT = "mldem-netdem-library"
 FORMAT_VERSION = 1
-SKIPPED_FILES = ("summary.json",)  # ``mldem shapes from-image``'s record, not a shape
 
 
 def smooth(shape: Shape) -> bool:
@@ -57,12 +57,12 @@ def smooth(shape: Shape) -> bool:
 
 def folder_shapes(folder: str | Path, glob: str = "*.json") -> list[tuple[str, Shape]]:
     """(file stem, shape) of every shape file matching ``glob`` in ``folder`` (sorted by
-    name; ``mldem.load_shape``), each distinct template once, less ``SKIPPED_FILES``;
+    name; ``mldem.load_shape``), each distinct template once, less ``NOT_SHAPE_FILES``;
     InputError naming the folder or the file."""
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(f"--shapes {str(folder)!r} is not a folder")
-    files = sorted(p for p in folder.glob(glob) if p.is_file() and p.name not in SKIPPED_FILES)
+    files = sorted(p for p in folder.glob(glob) if p.is_file() and p.name not in NOT_SHAPE_FILES)
     if not files:
         raise InputError(f"--shapes {str(folder)!r} has no shape files matching {glob!r}")
     found: list[tuple[str, Shape]] = []
@@ -134,7 +134,7 @@ def build_library(
         "training": {"command": command, "seconds": round(time.perf_counter() - t0, 2)},
         "shapes": entries,
     }
-    np.savez(out / "tables.npz", **arrays)
+    np.savez_compressed(out / "tables.npz", **arrays)
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
     return out
 

@@ -48,6 +48,8 @@ SHAPE_FORMAT_VERSION = 1
 SVG_CURVE_POINTS = 16
 #: file suffixes load_shape reads
 SUFFIXES = (".json", ".csv", ".txt", ".npy", ".npz", ".svg")
+#: files of a shape folder that are not shapes: ``mldem shapes from-image``'s record
+NOT_SHAPE_FILES = ("summary.json",)
 
 
 def shape_record(shape: Shape, **meta: Any) -> dict[str, Any]:

@@ -116,6 +116,35 @@ class BatchIntoMixin:
         _store(self.particle_wall(size, pose, wall[:, 0], wall[:, 1]), out)
 
 
+class PublicFromIntoMixin:
+    """The public methods from the ``_into`` methods, for resolvers whose fast path is the
+    engine's (the inverse of :class:`BatchIntoMixin`): inputs validated and broadcast by
+    ``resolver.pair_inputs`` / ``wall_inputs``, a Contact / None for scalars, a
+    ContactBatch for arrays."""
+
+    def particle_particle(self, size1, pose1, size2, pose2):
+        """Contact between particle 1 and particle 2 (sizes in metres, poses (x, y, angle))."""
+        from .records import FEATURE_WIDTH, ContactBatch
+        from .resolver import pair_inputs
+
+        s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)
+        out = np.empty((len(s1), FEATURE_WIDTH))
+        self.particle_particle_into(s1, p1, s2, p2, out)
+        batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
+        return batch[0] if scalar else batch
+
+    def particle_wall(self, size, pose, alpha, d_o):
+        """Contact between a particle and the wall x sin(alpha) - y cos(alpha) - d_o = 0."""
+        from .records import FEATURE_WIDTH, ContactBatch
+        from .resolver import wall_inputs
+
+        s, p, wall, scalar = wall_inputs(size, pose, alpha, d_o)
+        out = np.empty((len(s), FEATURE_WIDTH))
+        self.particle_wall_into(s, p, wall, out)
+        batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
+        return batch[0] if scalar else batch
+
+
 def check_resolver(resolver: object) -> Resolver:
     """``resolver`` if it satisfies :class:`Resolver`; InputError naming what is missing."""
     from ..errors import InputError

@@ -40,9 +40,9 @@ import numba
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import ContactBatch, GeometricResolver
+from ..geometry import GeometricResolver
+from ..geometry.protocol import PublicFromIntoMixin
 from ..geometry.records import FEATURE_WIDTH
-from ..geometry.resolver import pair_inputs, wall_inputs
 from ..shapes import Ellipse, Shape
 from . import (
     _block_kernels,
@@ -306,7 +306,7 @@ def resolve_model_path(path_or_name: str | Path) -> Path:
     )
 
 
-class NetworkResolver:
+class NetworkResolver(PublicFromIntoMixin):
     """Learned contact resolver with the GeometricResolver's interface (paper Sections 3-4).
 
     ``particle_particle(size1, pose1, size2, pose2)`` and ``particle_wall(size, pose,
@@ -437,22 +437,6 @@ class NetworkResolver:
         self.refined_count = 0
         self.refine_exact_count = 0
         self.invalid_count = 0
-
-    def particle_particle(self, size1, pose1, size2, pose2):
-        """Contact between particle 1 and particle 2 (sizes in metres, poses (x, y, angle))."""
-        s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)
-        out = np.empty((len(s1), FEATURE_WIDTH))
-        self.particle_particle_into(s1, p1, s2, p2, out)
-        batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
-        return batch[0] if scalar else batch
-
-    def particle_wall(self, size, pose, alpha, d_o):
-        """Contact between a particle and the wall x sin(alpha) - y cos(alpha) - d_o = 0."""
-        s, p, wall, scalar = wall_inputs(size, pose, alpha, d_o)
-        out = np.empty((len(s), FEATURE_WIDTH))
-        self.particle_wall_into(s, p, wall, out)
-        batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
-        return batch[0] if scalar else batch
 
     def particle_particle_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
         """Fill ``out`` (n, 6) = [touching, overlap, px, py, nx, ny] without validation.

@@ -38,9 +38,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr, ValidationError
 
 from ..errors import InputError
-from ..geometry import ContactBatch, GeometricResolver
-from ..geometry.records import FEATURE_WIDTH
-from ..geometry.resolver import pair_inputs, wall_inputs
+from ..geometry import GeometricResolver
+from ..geometry.protocol import PublicFromIntoMixin
 from ..shapes import Ellipse, FourierShape, Shape, load_shape, shape_from_descriptor
 from ..shapes.io import NOT_SHAPE_FILES
 from . import _block_kernels, _net_kernels, _support_pair_kernels, support_pairs, wall_table
@@ -283,7 +282,7 @@ class LibraryResolver:
         self._first.particle_wall_into(size, pose, wall, out)
 
 
-class LibraryPair:
+class LibraryPair(PublicFromIntoMixin):
     """Contacts of particles of two library templates (a ``geometry.protocol.PairResolver``);
     counts go to the resolver."""
 
@@ -328,17 +327,3 @@ class LibraryPair:
         else:
             _net_kernels.pw_table_contacts(size, pose, wall, table, out)
         self.owner.evaluated_count += len(size)
-
-    def particle_particle(self, size1, pose1, size2, pose2):
-        s1, p1, s2, p2, scalar = pair_inputs(size1, pose1, size2, pose2)
-        out = np.empty((len(s1), FEATURE_WIDTH))
-        self.particle_particle_into(s1, p1, s2, p2, out)
-        batch = ContactBatch.from_kernel_output(out, p1[:, :2], p2[:, :2])
-        return batch[0] if scalar else batch
-
-    def particle_wall(self, size, pose, alpha, d_o):
-        s, p, wall, scalar = wall_inputs(size, pose, alpha, d_o)
-        out = np.empty((len(s), FEATURE_WIDTH))
-        self.particle_wall_into(s, p, wall, out)
-        batch = ContactBatch.from_kernel_output(out, p[:, :2], None)
-        return batch[0] if scalar else batch

@@ -150,8 +150,10 @@ def make_resolver(deck: Deck):
 
     where = deck.model_option or "resolver.model"
     try:
-        if is_library(resolve_model_path(str(spec.model).split("+")[0])):
-            return _library_resolver(spec, shapes)
+        model = str(spec.model)  # less its +refine / +exact-band suffixes, unless a folder
+        base = model if Path(model).is_dir() else model.split("+")[0]
+        if is_library(resolve_model_path(base)):
+            return _library_resolver(spec, base != model, shapes)
         net = NetworkResolver.load(spec.model, strict=spec.strict, shape=shapes[0])
         for shape in shapes[1:]:
             net.for_pair(shape, shape)
@@ -160,12 +162,13 @@ def make_resolver(deck: Deck):
     return net
 
 
-def _library_resolver(spec, shapes):
-    """A LibraryResolver for the deck's shapes (every pair of them must be the library's)."""
+def _library_resolver(spec, suffixed: bool, shapes):
+    """A LibraryResolver for the deck's shapes (every pair of them must be the library's);
+    ``suffixed``: the model name carried +refine / +exact-band."""
     from ..ml.inference import resolve_model_path
     from ..ml.library import LibraryResolver
 
-    if spec.strict or "+" in str(spec.model):
+    if spec.strict or suffixed:
         raise InputError(
             "a library model has no trained ranges and no nets: strict and the +refine / "
             "+exact-band options do not apply to it"

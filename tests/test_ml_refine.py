@@ -118,7 +118,7 @@ def test_threads_and_blocks_do_not_change_the_records(name):
 
     from mldem.geometry.records import FEATURE_WIDTH
     from mldem.geometry.sampling_region import sample_wall_cases
-    from mldem.ml.inference import _block_rows
+    from mldem.ml.inference import block_rows
 
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs 2 numba threads")
@@ -138,7 +138,7 @@ def test_threads_and_blocks_do_not_change_the_records(name):
         counts = (resolver.evaluated_count, resolver.refined_count, resolver.refine_exact_count)
         runs.append((pp, pw, counts))
         if threads == 2:  # 4 blocks of 5000 cases (2 of 10000 on one thread)
-            assert _block_rows(20000) == 5000
+            assert block_rows(20000) == 5000
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])

@@ -2,6 +2,7 @@
 templates against GeoDEM (status exact for all pair types, polygon pairs and walls exact
 geometry), a deck of many shapes run with the library, and the refusals."""
 
+import io
 import json
 import shutil
 from pathlib import Path
@@ -164,3 +165,22 @@ def test_a_deck_library_of_all_a_from_image_folder_skips_its_record(folder):
 
     spec = LibraryShapeSpec.model_validate({"type": "library", "dir": str(folder)})
     assert len(spec.shapes()) == 5
+
+
+def test_damaged_libraries_are_refused_in_one_line(folder, tmp_path):
+    """A truncated tables.npz, tables of another band, a missing template's tables."""
+    out = tmp_path / "lib"
+    build_library(folder_shapes(folder)[:2], out, "lib", "test")
+    good = (out / "tables.npz").read_bytes()
+    (out / "tables.npz").write_bytes(good[: len(good) // 2])
+    cases = [("unreadable", None)]
+    arrays = dict(np.load(io.BytesIO(good)))
+    cases.append(("cap levels", {**arrays, "levels": arrays["levels"] * 2.0}))
+    first = next(k for k in arrays if k.endswith("/table"))
+    cases.append(("lacks", {k: v for k, v in arrays.items() if k != first}))
+    for match, content in cases:
+        if content is not None:
+            np.savez(out / "tables.npz", **content)
+        with pytest.raises(InputError, match=match) as exc:
+            LibraryResolver.load(out)
+        assert "\n" not in str(exc.value)

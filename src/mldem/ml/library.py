@@ -30,6 +30,8 @@ from __future__ import annotations
 import functools
 import json
 import time
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal
@@ -166,11 +168,23 @@ class LibraryModel:
             raw = json.loads((path / "manifest.json").read_text())
             self.manifest = _Manifest.model_validate(raw)
             arrays = dict(np.load(path / "tables.npz", allow_pickle=False))
-        except (OSError, ValueError, ValidationError, KeyError) as exc:
+        except (
+            OSError,
+            ValueError,
+            ValidationError,
+            KeyError,
+            zipfile.BadZipFile,
+            zlib.error,
+        ) as exc:
             why = " ".join(str(exc).split())
             raise InputError(f"library model at {str(path)!r} is unreadable: {why}") from None
         m = self.manifest
         levels = arrays.get("levels")
+        if levels is None or not np.array_equal(levels, support_pairs.cap_levels(m.band)):
+            raise InputError(
+                f"library model {str(path)!r}: tables.npz's cap levels are not those of the "
+                f"manifest's band {m.band}"
+            )
         self.templates: dict[str, _Template] = {}
         for entry in m.shapes:
             # (a polygon rebuilt from its rounded descriptor is rescaled, so its hash moves
@@ -186,6 +200,11 @@ class LibraryModel:
                     self._check(entry.id, tables)
                 if entry.pw == "support_table":
                     wall = arrays[f"{key}/wall"]
+                    if wall.shape != (3, m.wall_table_size + 1):
+                        raise InputError(
+                            f"library model {str(path)!r}: the wall table of shape "
+                            f"{entry.id!r} does not have the manifest's wall_table_size"
+                        )
             except KeyError as exc:
                 raise InputError(
                     f"library model {str(path)!r}: tables.npz lacks {exc} of shape {entry.id!r}"

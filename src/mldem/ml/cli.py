@@ -197,7 +197,8 @@ def register(app: typer.Typer) -> None:
         results: Annotated[Path | None, typer.Option(help="default results/models/<name>")] = None,
         evaluate: Annotated[bool, typer.Option(help="evaluate and draw figures afterwards")] = True,
     ) -> None:
-        """Generate data, train the nets and evaluate them, end to end."""
+        """Generate data, train the nets and evaluate them, end to end (--shape); or build a
+        library model of a folder's shapes, no data or training (--shapes)."""
         from .evaluate import evaluate_model
         from .sampling import Dataset, SamplingConfig, make_dataset
         from .train import TrainConfig, train_model

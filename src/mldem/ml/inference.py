@@ -254,11 +254,14 @@ class NetworkModel:
         return self.predict("pw", features.pw_inputs(raw[:, 0], raw[:, 1]))
 
 
-def support_pair_args(shape1: Shape, tables1, shape2: Shape, tables2, band: float) -> tuple:
+def support_pair_args(
+    shape1: Shape, tables1, shape2: Shape, tables2, band: float, geo=None
+) -> tuple:
     """The support-table kernels' arguments (pair, reach (2,), band, exact) for pairs of
     ``shape1`` and ``shape2`` with their ``support_pairs.PairTables`` (built for ``band``):
     exact rows by the closed-form kernel when both are ellipses, else by the generic
-    kernels (``_support_pair_kernels.pp_support_contacts``)."""
+    kernels (``_support_pair_kernels.pp_support_contacts``) on the shapes packed by
+    ``geo`` (a GeometricResolver of the two; default a new one)."""
     levels = tables1.levels if len(tables1.levels) else tables2.levels
     if len(tables1.levels) and len(tables2.levels) and not np.array_equal(*(
         t.levels for t in (tables1, tables2)
@@ -270,7 +273,7 @@ def support_pair_args(shape1: Shape, tables1, shape2: Shape, tables2, band: floa
         semi = np.array([[shape1.a, shape1.b], [shape2.a, shape2.b]], dtype=float)
         exact = (semi, np.empty(0), np.empty(0))
     else:
-        geo = GeometricResolver((shape1, shape2))
+        geo = GeometricResolver((shape1, shape2)) if geo is None else geo
         exact = (np.empty((0, 2)), *geo.packed_shapes)
     return (pair, reach, float(band), exact)
 

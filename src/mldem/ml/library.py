@@ -316,7 +316,8 @@ class LibraryPair(PublicFromIntoMixin):
         if self.t1.tables is None or self.t2.tables is None:
             return None
         band = self.owner.model.manifest.band
-        return support_pair_args(self.t1.shape, self.t1.tables, self.t2.shape, self.t2.tables, band)
+        t1, t2 = self.t1, self.t2
+        return support_pair_args(t1.shape, t1.tables, t2.shape, t2.tables, band, self._geo)
 
     def particle_particle_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
         n = len(size1)

@@ -190,9 +190,8 @@ def pocket_caps(fs: _FourierSupport, n: int, band: float) -> np.ndarray:
     reach = fs.shape.bounding_radius
     raw = cap_tables(hull, pockets, phi, h, support, cap_levels(band), 0.5 * dphi, sag, reach)
     travel = np.hypot(*np.diff(support, axis=0).T)  # support point's path between samples
-    groups = lambda a: np.concatenate([a[:-1].reshape(n, _SUB, *a.shape[1:]),  # noqa: E731
-                                       a[_SUB::_SUB, None]], axis=1)  # fmt: skip
-    per = groups(raw)  # (n, SUB + 1, L, 4)
+    # (n, SUB + 1, L, 4): each interval's sub-directions and the next interval's first
+    per = np.concatenate([raw[:-1].reshape(n, _SUB, *raw.shape[1:]), raw[_SUB::_SUB, None]], 1)
     slack = travel.reshape(n, _SUB).max(axis=1)[:, None] + spacing
     caps = np.empty((n,) + raw.shape[1:])
     caps[..., :2] = per[..., :2].max(axis=1) + slack[..., None]

@@ -13,6 +13,7 @@ from mldem import Ellipse, GeometricResolver, NetworkResolver
 from mldem.errors import InputError
 from mldem.ml import export, support_pairs
 from mldem.ml.inference import resolve_model_path
+from tests.reference.beds import bed_pairs
 
 SHAPE = Ellipse(0.5)
 BED = Path(__file__).resolve().parents[1] / "examples" / "data" / "packing_state_geo.npz"
@@ -94,13 +95,7 @@ def test_settled_bed_contacts_match_geodem():
     """Every candidate pair of the committed settled ellipse bed: same status, overlap MAE
     below 1e-3 of the median overlap (the issue asks 10 %; the paper nets miss 28 % of
     these contacts and their overlap error is 1.8x the median)."""
-    state = np.load(BED)
-    size, pos, angle = state["sizes"], state["positions"], state["angles"]
-    i, j = np.triu_indices(len(size), 1)
-    keep = np.hypot(*(pos[i] - pos[j]).T) < SHAPE.bounding_radius * (size[i] + size[j])
-    i, j = i[keep], j[keep]
-    cases = (size[i], np.column_stack([pos[i], angle[i]]), size[j])
-    cases = (*cases, np.column_stack([pos[j], angle[j]]))
+    cases = bed_pairs(BED.name, SHAPE.bounding_radius)
     net = NetworkResolver.load("ellipse-0.5")
     got, want = net.particle_particle(*cases), GeometricResolver(SHAPE).particle_particle(*cases)
     assert want.touching.sum() > 500

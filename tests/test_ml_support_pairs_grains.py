@@ -146,19 +146,11 @@ def test_a_grain_model_resolves_the_settled_bed_as_geodem(tmp_path):
     GeoDEM's status on all, overlaps within the leading-order bound 0.5 delta^2 / rho_min,
     and the pairs the tables cannot certify (pockets near the lens, deep hulls) counted as
     fallbacks."""
-    from pathlib import Path
-
     from mldem import NetworkResolver
     from mldem.ml import export
+    from tests.reference.beds import bed_pairs
 
-    bed = Path(__file__).resolve().parents[1] / "examples" / "data"
-    state = np.load(bed / "irregular_packing_state_geo.npz")
-    size, pos, angle = state["sizes"], state["positions"], state["angles"]
-    i, j = np.triu_indices(len(size), 1)
-    keep = np.hypot(*(pos[i] - pos[j]).T) < GRAIN.bounding_radius * (size[i] + size[j])
-    i, j = i[keep], j[keep]
-    cases = (size[i], np.column_stack([pos[i], angle[i]]), size[j])
-    cases = (*cases, np.column_stack([pos[j], angle[j]]))
+    cases = bed_pairs("irregular_packing_state_geo.npz", GRAIN.bounding_radius)
     model = export.save_support_model(tmp_path / "g", GRAIN, "g", {"method": "support_table"})
     net = NetworkResolver.load(model)
     got, want = net.particle_particle(*cases), GeometricResolver(GRAIN).particle_particle(*cases)
@@ -170,4 +162,4 @@ def test_a_grain_model_resolves_the_settled_bed_as_geodem(tmp_path):
     rho = net.model.manifest["metrics"]["pp_table"]["min_curvature_radius"]
     assert np.all(err <= 0.5 * delta**2 / rho + 1e-7)
     counts = net.counts()
-    assert counts["evaluated"] + counts["fallbacks"] == len(size[i]) and counts["fallbacks"] > 0
+    assert counts["evaluated"] + counts["fallbacks"] == len(cases[0]) and counts["fallbacks"] > 0

@@ -42,18 +42,13 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr, Validat
 from ..errors import InputError
 from ..geometry import GeometricResolver
 from ..geometry.protocol import PublicFromIntoMixin
-from ..shapes import Ellipse, FourierShape, Shape, load_shape, shape_from_descriptor
+from ..shapes import Shape, load_shape, shape_from_descriptor
 from ..shapes.io import NOT_SHAPE_FILES
 from . import _block_kernels, _net_kernels, _support_pair_kernels, support_pairs, wall_table
 from .inference import block_rows, support_pair_args
 
 FORMAT = "mldem-netdem-library"
 FORMAT_VERSION = 1
-
-
-def smooth(shape: Shape) -> bool:
-    """Whether the support-table kernels take the template (an ellipse or a Fourier grain)."""
-    return isinstance(shape, Ellipse | FourierShape)
 
 
 def folder_shapes(folder: str | Path, glob: str = "*.json") -> list[tuple[str, Shape]]:
@@ -114,8 +109,8 @@ def build_library(
     for i, (ident, shape) in enumerate(shapes):
         key = shape.shape_hash()
         entry = {"id": ident, "shape": shape.descriptor(), "shape_hash": key}
-        entry["pp"] = "support_table" if smooth(shape) else "exact"
-        entry["pw"] = "support_table" if smooth(shape) and shape.is_convex else "exact"
+        entry["pp"] = "support_table" if support_pairs.takes(shape) else "exact"
+        entry["pw"] = "support_table" if support_pairs.takes(shape) and shape.is_convex else "exact"
         if entry["pp"] == "support_table":
             tables = support_pairs.pair_tables(shape, table_size, band)
             arrays[f"{key}/table"], arrays[f"{key}/caps"] = tables.table, tables.caps

@@ -50,10 +50,15 @@ _SUB = 8  # cap-table directions per table interval
 _SEGMENTS = 1 << 14  # outline chords of a grain's cap tables
 
 
+def takes(shape: Shape) -> bool:
+    """Whether the support-function method handles the template: an ellipse or a Fourier
+    grain (smooth; convex or not)."""
+    return isinstance(shape, Ellipse | FourierShape)
+
+
 def check_template(shape: Shape) -> None:
-    """InputError unless ``shape`` is a template the support-function method handles:
-    an ellipse or a Fourier grain (smooth; convex or not)."""
-    if not isinstance(shape, Ellipse | FourierShape):
+    """InputError unless the support-function method handles ``shape`` (``takes``)."""
+    if not takes(shape):
         raise InputError(
             f"the support-table pp method needs a smooth template (an ellipse or a Fourier "
             f"grain); {shape!r} has corners"

@@ -25,7 +25,9 @@ class PairBuffers(NamedTuple):
     candidate index of each active row; size1/size2[M], pose1/pose2[M,3]
     gathered resolver inputs; geo[M,6] resolver outputs; out[M,3] forces;
     fbuf[M,4] per-contact force and torques; energy[M] elastic energy of each
-    row under the area law (J/m; ``_kernels.area_pair_rows``).
+    row under the area law (J/m; ``_kernels.area_pair_rows``); cache[M,W] the state a
+    coherent resolver keeps per candidate (``geometry.protocol.CachedPairResolver``;
+    W = 0 when none does), zero when new, carried over like hist, not checkpointed.
     """
 
     pairs: np.ndarray
@@ -41,9 +43,12 @@ class PairBuffers(NamedTuple):
     out: np.ndarray
     fbuf: np.ndarray
     energy: np.ndarray
+    cache: np.ndarray
 
     @classmethod
-    def allocate(cls, pairs: np.ndarray, hist: np.ndarray, group_off: np.ndarray) -> PairBuffers:
+    def allocate(
+        cls, pairs: np.ndarray, hist: np.ndarray, group_off: np.ndarray, cache=None
+    ) -> PairBuffers:
         m = len(pairs)
         return cls(
             np.ascontiguousarray(pairs, dtype=np.int64),
@@ -59,6 +64,7 @@ class PairBuffers(NamedTuple):
             np.zeros((m, LAW_OUT_WIDTH)),
             np.zeros((m, FBUF_WIDTH)),
             np.zeros(m),
+            np.zeros((m, 0)) if cache is None else np.ascontiguousarray(cache, dtype=float),
         )
 
 

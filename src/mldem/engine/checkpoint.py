@@ -161,7 +161,7 @@ def _check_arrays(path: Path, arrays: dict[str, np.ndarray], meta_shapes: list) 
     needed = [f"state.{k}" for k in ParticleState._fields if k != "nc"]
     needed += ["walls", "wall_hist", "tethers", "acc"]
     if any(k.startswith(("pb.", "wb.")) for k in arrays):
-        needed += [f"pb.{k}" for k in PairBuffers._fields]
+        needed += [f"pb.{k}" for k in PairBuffers._fields if k != "cache"]
         needed += [f"wb.{k}" for k in WallBuffers._fields[2:]]
     missing = [k for k in needed if k not in arrays]
     if missing:

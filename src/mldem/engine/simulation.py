@@ -35,7 +35,7 @@ import numpy as np
 
 from ..errors import InputError, require_finite
 from ..geometry.kernels import use_threads
-from ..geometry.protocol import AreaPairResolver, check_resolver
+from ..geometry.protocol import AreaPairResolver, CachedPairResolver, check_resolver
 from ..shapes import Ellipse, Shape, shape_from_descriptor
 from . import _kernels, checkpoint, guards
 from .broadphase import candidate_pairs
@@ -340,6 +340,7 @@ class Simulation:
         pairs, group, key = pairs[order], group[order], key[order]
         hist = np.zeros(len(pairs))
         old = dyn.pairs
+        cache = np.zeros((len(pairs), 0 if old is None else old.cache.shape[1]))
         if old is not None and len(old.pairs):
             old_key = old.pairs[:, 0] * n + old.pairs[:, 1]
             o = np.argsort(old_key)
@@ -347,8 +348,9 @@ class Simulation:
             at = np.minimum(np.searchsorted(old_sorted, key), len(old_sorted) - 1)
             found = old_sorted[at] == key
             hist[found] = old.hist[o[at[found]]]
+            cache[found] = old.cache[o[at[found]]]
         group_off = np.searchsorted(group, np.arange(n_shapes * n_shapes + 1)).astype(np.int64)
-        dyn.pairs = PairBuffers.allocate(pairs, hist, group_off)
+        dyn.pairs = PairBuffers.allocate(pairs, hist, group_off, cache)
         st.ref_pos[:] = st.pos
         dyn.skin_used = skin
         dyn.rebuilds += 1
@@ -363,6 +365,20 @@ class Simulation:
         self._wall_resolvers = [self.resolver.for_pair(s, s) for s in self.shapes]
         self._update_walls_move()
         self._area_law = isinstance(self.contact, AreaSpring)
+        # groups whose resolver keeps per-candidate state (depth features only)
+        self._group_cached = [
+            not self._area_law
+            and isinstance(r, CachedPairResolver)
+            and r.pair_cache_width > 0
+            for r in self._group_resolvers
+        ]
+        width = max(
+            (r.pair_cache_width for r, c in zip(self._group_resolvers, self._group_cached) if c),
+            default=0,
+        )
+        pb = self.dynamic.pairs
+        if pb is not None:  # empty rows: a new resolver may read its rows differently
+            self.dynamic.pairs = pb._replace(cache=np.zeros((len(pb.pairs), width)))
         fused = (
             self.resolver.exact_ellipse_kernel
             and not self._area_law
@@ -424,12 +440,14 @@ class Simulation:
             for g, cnt in enumerate(pb.group_cnt):
                 if cnt:
                     s = slice(off, off + cnt)
-                    resolve = (
-                        self._group_resolvers[g].particle_particle_area_into
-                        if self._area_law
-                        else self._group_resolvers[g].particle_particle_into
-                    )
-                    resolve(pb.size1[s], pb.pose1[s], pb.size2[s], pb.pose2[s], pb.geo[s])
+                    res = self._group_resolvers[g]
+                    args = (pb.size1[s], pb.pose1[s], pb.size2[s], pb.pose2[s], pb.geo[s])
+                    if self._group_cached[g]:
+                        res.particle_particle_cached_into(*args, pb.cache, pb.act[s])
+                    elif self._area_law:
+                        res.particle_particle_area_into(*args)
+                    else:
+                        res.particle_particle_into(*args)
                     off += cnt
             if self._area_law:
                 _kernels.area_pair_rows(self._law, pb, dyn.n_active)

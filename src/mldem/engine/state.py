@@ -117,7 +117,8 @@ class DynamicState:
         out = {f"state.{k}": v for k, v in self.particles._asdict().items()}
         out.update(walls=self.walls, wall_hist=self.wall_hist, tethers=self.tethers, acc=self.acc)
         if self.pairs is not None:
-            out.update({f"pb.{k}": v for k, v in self.pairs._asdict().items()})
+            # the resolver's cache is a speed-up that it rebuilds, not state
+            out.update({f"pb.{k}": v for k, v in self.pairs._asdict().items() if k != "cache"})
         if self.walls_buf is not None:
             # the first two fields are self.walls and self.wall_hist
             out.update({f"wb.{k}": v for k, v in self.walls_buf._asdict().items()
@@ -150,7 +151,10 @@ class DynamicState:
             for key, length in (("pb.energy", "pb.hist"), ("wb.energy", "wb.size")):
                 if key not in arrays:  # checkpoints from before the area law
                     arrays = {**arrays, key: np.zeros(len(arrays[length]))}
-            state.pairs = PairBuffers(*(get(f"pb.{k}") for k in PairBuffers._fields))
+            m = len(arrays["pb.pairs"])
+            state.pairs = PairBuffers(
+                *(get(f"pb.{k}") for k in PairBuffers._fields if k != "cache"), np.zeros((m, 0))
+            )
             wb = {k: get(f"wb.{k}") for k in WallBuffers._fields[2:]}
             state.walls_buf = WallBuffers(walls, hist, **wb)
         return state

@@ -31,6 +31,7 @@ import numba
 import numpy as np
 from numba import prange
 
+from ._coherent_kernels import cached_crossings
 from ._features import _containment, _region_features
 from ._packing import pack_shape
 from ._regions import _CROSS_W, _LABEL, _PAR1, _PAR2, _group_regions
@@ -87,13 +88,14 @@ def _pair_scratch():
 
 
 @numba.njit(cache=True)
-def _pair_crossings(s1, s2, f1, f2, scratch, walk_only=False):
+def _pair_crossings(s1, s2, f1, f2, scratch, walk_only=False, cache=None, skin=0.0):
     """Boundary crossings of a pair into scratch.cross (world-local point, boundary
     parameters); their count. From the outline trees, or the walks where the trees' descent
     overflows its stack.
 
     f1 = (0, 0, cos, sin, size) of particle 1, f2 = (x2, y2, cos, sin, size) of particle
-    2 (world-local, origin O1).
+    2 (world-local, origin O1). cache: the pair's near-leaf row (``_coherent_kernels``,
+    skin in particle 2's unit frame) or None for the full descent.
     """
     if walk_only:
         return _walk_crossings(s1, s2, f1, f2, scratch)
@@ -101,9 +103,15 @@ def _pair_crossings(s1, s2, f1, f2, scratch, walk_only=False):
     x2, y2, c2, n2, size2 = f2[0], f2[1], f2[2], f2[3], f2[4]
     xf12 = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)
     tc = scratch.tcross
-    nc = tree_crossings(
-        s1, s2, xf12, size1 / size2, tc, scratch.roots, scratch.stack, scratch.pending
-    )
+    if cache is None:
+        nc = tree_crossings(
+            s1, s2, xf12, size1 / size2, tc, scratch.roots, scratch.stack, scratch.pending
+        )
+    else:
+        nc = cached_crossings(
+            s1, s2, xf12, size1 / size2, skin, cache, tc, scratch.roots, scratch.stack,
+            scratch.pending,
+        )  # fmt: skip
     if nc < 0:
         return _walk_crossings(s1, s2, f1, f2, scratch)
     cross = scratch.cross
@@ -197,9 +205,12 @@ def _one_inside(s1, s2, f1, f2):
 
 
 @numba.njit(cache=True)
-def _pair_one(s1, s2, size1, pose1, size2, pose2, row, scratch, walk_only=False):
+def _pair_one(
+    s1, s2, size1, pose1, size2, pose2, row, scratch, walk_only=False, cache=None, skin=0.0
+):
     """Features of one pair into row (6,), world coordinates; PairScratch given; the
-    crossings from the walks instead of the outline trees with walk_only.
+    crossings from the walks instead of the outline trees with walk_only, through the
+    pair's near-leaf row ``cache`` (skin: particle 2's unit frame) when given.
 
     More than two crossings are grouped into overlap regions and the region with the
     largest overlap is reported.
@@ -217,7 +228,7 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, scratch, walk_only=False)
         row[2] += ox
         row[3] += oy
         return
-    ncross = _pair_crossings(s1, s2, f1, f2, scratch, walk_only)
+    ncross = _pair_crossings(s1, s2, f1, f2, scratch, walk_only, cache, skin)
     if ncross < 2:
         if ncross == 1:
             return  # tangency within the refinement tolerance: treated as no contact
@@ -248,33 +259,49 @@ def _pair_one(s1, s2, size1, pose1, size2, pose2, row, scratch, walk_only=False)
 
 
 @numba.njit(cache=True)
-def _pair_rows(s1, s2, size1, pose1, size2, pose2, out, start, stop):
-    """Rows start..stop-1 of a pair batch on the calling thread."""
+def _pair_rows(
+    s1, s2, size1, pose1, size2, pose2, out, start, stop, cache=None, rows=None, skin=0.0
+):
+    """Rows start..stop-1 of a pair batch on the calling thread (pair i through the
+    near-leaf row cache[rows[i]] when a cache is given)."""
     scratch = _pair_scratch()
     for i in range(start, stop):
-        _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
+        if cache is None:
+            _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
+        else:
+            _pair_one(
+                s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch,
+                False, cache[rows[i]], skin,
+            )  # fmt: skip
 
 
 @numba.njit(cache=True, parallel=True)
-def _pair_parallel(s1, s2, size1, pose1, size2, pose2, out, bounds):
+def _pair_parallel(s1, s2, size1, pose1, size2, pose2, out, bounds, cache=None, rows=None, skin=0.0):
     """A pair batch on all threads, one chunk of rows bounds[c]..bounds[c + 1] per task."""
     for c in prange(len(bounds) - 1):
-        _pair_rows(s1, s2, size1, pose1, size2, pose2, out, bounds[c], bounds[c + 1])
+        _pair_rows(
+            s1, s2, size1, pose1, size2, pose2, out, bounds[c], bounds[c + 1], cache, rows, skin
+        )
 
 
-def pair(data1, data2, size1, pose1, size2, pose2, out) -> None:
+def pair(data1, data2, size1, pose1, size2, pose2, out, cache=None, rows=None, skin=0.0) -> None:
     """Particle-particle features of n pairs into out (n, 6) (see records.py).
 
     data1, data2 from :func:`pack_shape` (one float64 array each); size (n,), pose (n, 3)
-    float64 contiguous.
+    float64 contiguous. cache (M, ``CACHE_WIDTH``) float64 and rows (n,) int64: pair i
+    keeps its near-leaf list in cache[rows[i]] between calls (``_coherent_kernels``;
+    zero rows are empty), with the skin ``skin`` in particle 2's unit frame; the
+    same features as without a cache (rows may not repeat within a call).
     """
     n = len(size1)
     if n == 0:
         return
     if use_threads(n):
-        _pair_parallel(data1, data2, size1, pose1, size2, pose2, out, chunk_bounds(n))
+        _pair_parallel(
+            data1, data2, size1, pose1, size2, pose2, out, chunk_bounds(n), cache, rows, skin
+        )
     else:
-        _pair_rows(data1, data2, size1, pose1, size2, pose2, out, 0, n)
+        _pair_rows(data1, data2, size1, pose1, size2, pose2, out, 0, n, cache, rows, skin)
 
 
 @numba.njit(cache=True)

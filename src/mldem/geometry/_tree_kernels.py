@@ -286,10 +286,16 @@ def _leaf_pair(s1, s2, xf, scale, oa, ob, n1, n2, cross, ncross, pending, npend)
 @numba.njit(cache=True)
 def _pair_descent(s1, s2, xf, scale, cross, stack, pending):
     """Both trees descended together (any pair of shapes); (ncross, npend), -1 on overflow."""
+    return descend_from(s1, s2, xf, scale, 0, 0, cross, 0, stack, pending, 0)
+
+
+@numba.njit(cache=True)
+def descend_from(s1, s2, xf, scale, a0, b0, cross, ncross, stack, pending, npend):
+    """The descent of node a0 of tree 1 and node b0 of tree 2 (``_pair_descent`` from the
+    roots): crossings appended to cross after ncross, leaves to walk to pending after npend;
+    returns (ncross, npend), npend -1 on overflow."""
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
-    ncross = 0
-    npend = 0
-    stack[0, 0], stack[0, 1] = 0, 0
+    stack[0, 0], stack[0, 1] = a0, b0
     top = 1
     while top > 0:
         top -= 1
@@ -327,11 +333,18 @@ def _pair_descent(s1, s2, xf, scale, cross, stack, pending):
 @numba.njit(cache=True, inline="always")
 def _capsules_meet(s1, s2, xf, scale, oa, ob):
     """True when the capsules of node oa (boundary 1, mapped by xf) and ob meet."""
+    return _capsules_meet_within(s1, s2, xf, scale, oa, ob, 0.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _capsules_meet_within(s1, s2, xf, scale, oa, ob, skin):
+    """True when the capsules of node oa (boundary 1, mapped by xf) and ob come within
+    skin (particle 2's unit frame) of each other."""
     ax0 = xf[0] + xf[2] * s1[oa + _X0] - xf[3] * s1[oa + _Y0]
     ay0 = xf[1] + xf[3] * s1[oa + _X0] + xf[2] * s1[oa + _Y0]
     ax1 = xf[0] + xf[2] * s1[oa + _X1] - xf[3] * s1[oa + _Y1]
     ay1 = xf[1] + xf[3] * s1[oa + _X1] + xf[2] * s1[oa + _Y1]
-    r = scale * s1[oa + _EPS] + s2[ob + _EPS]
+    r = scale * s1[oa + _EPS] + s2[ob + _EPS] + skin
     return _segments_within(
         ax0, ay0, ax1, ay1, s2[ob + _X0], s2[ob + _Y0], s2[ob + _X1], s2[ob + _Y1], r
     )

@@ -24,6 +24,9 @@ The engine also asks two things of the top-level resolver:
 - ``counts()`` / ``reset_counts()``: the resolver's own counters (NetDEM: pairs
   evaluated, sent to exact geometry, refined), for summaries; ``describe()``: a
   JSON-able description (type, model, options) for records and summaries.
+
+A pair resolver may also keep state per candidate pair between steps
+(:class:`CachedPairResolver`); the engine then holds that state for it.
 """
 
 from __future__ import annotations
@@ -97,6 +100,30 @@ class AreaPairResolver(Protocol):
     def particle_wall_area_into(
         self, size: np.ndarray, pose: np.ndarray, wall: np.ndarray, out: np.ndarray
     ) -> None: ...
+
+
+@runtime_checkable
+class CachedPairResolver(Protocol):
+    """A pair resolver that keeps state per candidate pair from one call to the next
+    (temporal coherence; GeoDEM's near-leaf lists, ``geometry/_coherent_kernels``).
+
+    The engine holds the state: a float64 array ``cache`` (M, ``pair_cache_width``), one
+    row per Verlet candidate, zero when the candidate is new, carried over when the list
+    is rebuilt, and dropped (zeroed) on a checkpoint restart. ``rows`` (n,) int64 gives
+    the cache row of each of the n pairs of a call (no row twice). The state is a speed-up
+    only: the features are those of ``particle_particle_into`` for the same poses,
+    whatever the rows hold.
+    """
+
+    @property
+    def pair_cache_width(self) -> int:
+        """Floats per candidate row; 0 when this shape pair keeps no state."""
+        ...
+
+    def particle_particle_cached_into(
+        self, size1: np.ndarray, pose1: np.ndarray, size2: np.ndarray, pose2: np.ndarray,
+        out: np.ndarray, cache: np.ndarray, rows: np.ndarray,
+    ) -> None: ...  # fmt: skip
 
 
 def _store(batch, out: np.ndarray) -> None:

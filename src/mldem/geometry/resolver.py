@@ -73,11 +73,14 @@ class GeometricResolver:
     is the line x sin(alpha) - y cos(alpha) - d_o = 0.
     """
 
-    def __init__(self, shape: Shape | tuple[Shape, Shape]):
+    def __init__(self, shape: Shape | tuple[Shape, Shape], *, coherent: bool = True):
         shapes = tuple(shape) if isinstance(shape, (tuple, list)) else (shape, shape)
         if len(shapes) != 2 or not all(isinstance(s, Shape) for s in shapes):
             raise InputError(f"GeometricResolver needs a Shape or a pair of Shapes, got {shape!r}")
         self.shapes: tuple[Shape, Shape] = shapes
+        #: keep near-leaf lists per candidate pair in the engine (pair_cache_width); False
+        #: runs the full descent at every step (the same features, for comparisons)
+        self.coherent = bool(coherent)
         self._pairs: dict[tuple[str, str], GeometricResolver] = {}
 
     def __repr__(self) -> str:
@@ -89,7 +92,7 @@ class GeometricResolver:
             return self
         key = (shape1.shape_hash(), shape2.shape_hash())
         if key not in self._pairs:
-            self._pairs[key] = GeometricResolver((shape1, shape2))
+            self._pairs[key] = GeometricResolver((shape1, shape2), coherent=self.coherent)
         return self._pairs[key]
 
     #: the engine may compute ellipse features with geometry.kernels (the same numbers)
@@ -157,6 +160,33 @@ class GeometricResolver:
             from . import _generic_kernels
 
             _generic_kernels.pair(self._packed[0], self._packed[1], size1, pose1, size2, pose2, out)
+
+    #: skin of the near-leaf lists (``_coherent_kernels``): a fraction of particle 2's size
+    COHERENCE_SKIN = 1e-3
+
+    @property
+    def pair_cache_width(self) -> int:
+        """Floats of state per candidate pair (``protocol.CachedPairResolver``): the
+        near-leaf lists of the outline trees; none for ellipse pairs (closed forms)."""
+        if self._both_ellipses or not self.coherent:
+            return 0
+        from ._coherent_kernels import CACHE_WIDTH
+
+        return CACHE_WIDTH
+
+    def particle_particle_cached_into(self, size1, pose1, size2, pose2, out, cache, rows) -> None:
+        """:meth:`particle_particle_into` with each pair's near-leaf list kept in
+        cache[rows[i]] (cache (M, pair_cache_width) float64, rows (n,) int64): the same
+        features, from the listed leaf pairs while the pair has moved less than the skin."""
+        if self._both_ellipses:
+            self.particle_particle_into(size1, pose1, size2, pose2, out)
+            return
+        from . import _generic_kernels
+
+        _generic_kernels.pair(
+            self._packed[0], self._packed[1], size1, pose1, size2, pose2, out, cache, rows,
+            self.COHERENCE_SKIN,
+        )  # fmt: skip
 
     def particle_wall_into(self, size, pose, wall, out) -> None:
         """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""

@@ -8,7 +8,8 @@ CPU time). Generic (Fourier, polygon, mixed) kernels are timed when
 mldem.geometry._generic_kernels exists. ``time_resolver(resolver, kind, cases)``
 times any object with the Resolver methods on the same cases through the public
 API; its rows go to "resolvers" (GeometricResolver now, NetworkResolver later).
-Needs no shapely.
+``fourier-bed-steady``: the settled grain bed's pairs through GeoDEM's near-node cache
+(``time_steady``), as the engine resolves them step after step. Needs no shapely.
 """
 
 from __future__ import annotations
@@ -130,6 +131,56 @@ def time_kernel(kind: str, shapes, cases, threads: int, repeats: int) -> dict:
     )
 
 
+def time_steady(shapes, cases, threads: int, repeats: int, drift: float = 1e-6) -> dict:
+    """pairs/s of the exact kernel through its near-node cache (the engine's path in a bed).
+
+    One untimed call builds every pair's list; each timed call then sees both particles of
+    every pair moved by a random ~``drift`` of their size and ~``drift`` rad (a bed at
+    rest moves about 1e-7 of a size per step; the lists stay valid for about skin / drift
+    calls). ``rebuilt_fraction``: the timed calls' pairs that rebuilt their list.
+    """
+    from mldem.geometry import _generic_kernels as g
+    from mldem.geometry._coherent_kernels import CACHE_WIDTH
+
+    packed = [g.pack_shape(s) for s in shapes]
+    size1, pose1, size2, pose2 = cases
+    n = len(size1)
+    rng = np.random.default_rng(0)
+    poses = [(pose1, pose2)]
+    for _ in range(repeats):
+        moved = []
+        for p, size in ((poses[-1][0], size1), (poses[-1][1], size2)):
+            q = p.copy()
+            q[:, :2] += rng.normal(0.0, drift, (n, 2)) * size[:, None]
+            q[:, 2] += rng.normal(0.0, drift, n)
+            moved.append(q)
+        poses.append(tuple(moved))
+    cache, rows, out = np.zeros((n, CACHE_WIDTH)), np.arange(n), np.zeros((n, FEATURE_WIDTH))
+    skin = GeometricResolver.COHERENCE_SKIN
+    numba.set_num_threads(threads)
+    g.pair(*packed, size1, pose1, size2, pose2, out, cache, rows, skin)
+    wall, cpu, rebuilt = np.inf, np.inf, 0
+    for p1, p2 in poses[1:]:
+        ref = cache[:, 1:5].copy()
+        t, c = time.perf_counter(), time.process_time()
+        g.pair(*packed, size1, p1, size2, p2, out, cache, rows, skin)
+        wall = min(wall, time.perf_counter() - t)
+        cpu = min(cpu, time.process_time() - c)
+        rebuilt += int(np.sum(np.any(cache[:, 1:5] != ref, axis=1)))
+    return dict(
+        threads=threads,
+        n_pairs=n,
+        touching_fraction=float(np.mean(out[:, 0] > 0.5)),
+        seconds=wall,
+        pairs_per_s=n / wall,
+        cpu_seconds=cpu,
+        pairs_per_cpu_s=n / cpu,
+        drift=drift,
+        skin=skin,
+        rebuilt_fraction=rebuilt / (n * repeats),
+    )
+
+
 def time_resolver(resolver, kind: str, cases, repeats: int = 3) -> dict:
     """pairs/s of ``resolver.particle_particle`` / ``particle_wall`` (public API, any resolver).
 
@@ -176,6 +227,7 @@ def benchmark_types(n_ellipse: int, n_generic: int):
             ("polygon-polygon", "pair", (poly, poly), n_generic),
             ("ellipse-polygon", "pair", (ell, poly), n_generic),
             ("fourier-bed", "bed", (grain, grain), n_generic),
+            ("fourier-bed-steady", "steady", (grain, grain), n_generic),
         ]
         for nv in (16, 256, 4096):
             outline = wavy_outline(nv)
@@ -195,6 +247,8 @@ def _ratios(rows: list[dict]) -> dict:
     return dict(
         note="one thread, pairs per CPU-second, measured in this run",
         fourier_bed_over_ellipse_bed=ratio("fourier-bed", "ellipse-bed"),
+        fourier_bed_steady_over_ellipse_bed=ratio("fourier-bed-steady", "ellipse-bed"),
+        fourier_bed_steady_over_fourier_bed=ratio("fourier-bed-steady", "fourier-bed"),
         fourier_fourier_over_ellipse_ellipse=ratio("fourier-fourier", "ellipse-ellipse"),
         fourier_fourier_pairs_per_s=rate.get("fourier-fourier"),
         fourier_wall_pairs_per_s=rate.get("fourier-wall"),
@@ -239,8 +293,10 @@ def main() -> None:
         if args.only and name not in args.only:
             continue
         t = time.perf_counter()
-        if kind == "bed":
-            cases, kind = bed_cases(name, shapes[0].bounding_radius, n), "pair"
+        if kind in ("bed", "steady"):
+            bed = "fourier-bed" if kind == "steady" else name
+            cases = bed_cases(bed, shapes[0].bounding_radius, n)
+            kind = "pair" if kind == "bed" else kind
         elif kind == "pair":
             cases = pair_cases(shapes[0], shapes[-1], n, seed)
         else:
@@ -248,7 +304,10 @@ def main() -> None:
         sampling = time.perf_counter() - t
         for threads in thread_counts:
             row = dict(pair_type=name, shapes=[repr(s) for s in shapes])
-            row.update(time_kernel(kind, shapes, cases, threads, repeats))
+            if kind == "steady":
+                row.update(time_steady(shapes, cases, threads, repeats))
+            else:
+                row.update(time_kernel(kind, shapes, cases, threads, repeats))
             row["sampling_seconds"] = sampling
             rows.append(row)
             print(

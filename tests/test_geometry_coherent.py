@@ -1,4 +1,4 @@
-"""Near-leaf lists (geometry/_coherent_kernels.py): the cached path against the full descent.
+"""Near-node lists (geometry/_coherent_kernels.py): the cached path against the full descent.
 
 The cache is a speed-up only (geometry.protocol.CachedPairResolver): through it the
 features must be those of the plain kernel at the same poses, on random pairs of every

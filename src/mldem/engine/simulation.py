@@ -367,13 +367,15 @@ class Simulation:
         self._area_law = isinstance(self.contact, AreaSpring)
         # groups whose resolver keeps per-candidate state (depth features only)
         self._group_cached = [
-            not self._area_law
-            and isinstance(r, CachedPairResolver)
-            and r.pair_cache_width > 0
+            not self._area_law and isinstance(r, CachedPairResolver) and r.pair_cache_width > 0
             for r in self._group_resolvers
         ]
         width = max(
-            (r.pair_cache_width for r, c in zip(self._group_resolvers, self._group_cached) if c),
+            (
+                r.pair_cache_width
+                for r, c in zip(self._group_resolvers, self._group_cached, strict=True)
+                if c
+            ),
             default=0,
         )
         pb = self.dynamic.pairs

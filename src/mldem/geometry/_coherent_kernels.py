@@ -1,14 +1,18 @@
-"""Near-leaf lists: the outline trees' descent kept from one step to the next, numba.
+"""Near-node lists: the outline trees' descent kept from one step to the next, numba.
 
 In a bed the same pairs touch step after step and move by a small fraction of a
 leaf per step, yet the descent of ``_tree_kernels`` re-opens every node pair from
 the roots at each call (about 70 % of a touching grain pair's cost). A candidate
-pair's cache row instead keeps the leaf pairs whose capsules come within a
-``skin`` of each other at a reference pose, in the descent's order. The rows are
-the engine's, one per Verlet candidate (``PairBuffers.cache``), zero when new.
+pair's cache row instead keeps the frontier of that descent at a reference pose,
+run with every test widened by a ``skin``: the node pairs of at most
+``GROUP_LEAVES`` leaves each whose bounding circles and capsules come within the
+skin of each other, reached by the descent's split rule, in its order. Each call
+then runs the plain descent (``_tree_kernels.descend_from``) below each listed node
+pair only. The rows are the engine's, one per Verlet candidate
+(``PairBuffers.cache``), zero when new.
 
-Why it is exact: a capsule contains its arc, so the arcs of a leaf pair left off
-the list are farther apart than ``skin`` at the reference pose (particle 2's unit
+Why it is exact: a capsule contains its arc, so the arcs below a node pair left off
+the list are farther apart than the skin at the reference pose (particle 2's unit
 frame). Particle 1's outline enters that frame by q = T + S p with S a scaled
 rotation; between the reference map (T0, S0) and the current one (T, S) a point
 with |p| <= RB1 moves by at most
@@ -16,20 +20,27 @@ with |p| <= RB1 moves by at most
     |T - T0| + ||S - S0|| RB1,   ||S - S0|| = sqrt((S cos - S0 cos0)^2 + (S sin - S0 sin0)^2)
 
 (the difference of two scaled rotations is a scaled rotation, whose norm is that
-root). While this bound stays below the skin, arcs left off the list cannot
-meet, so every crossing lies on a listed leaf pair; the listed pairs are then
-tested exactly as the descent tests leaves (bounding circles, ``_leaf_pair``,
-walks of the pending leaves), and give the descent's crossings. The list is rebuilt
-when the bound reaches the skin, or when it overflows (then the full descent runs).
+root; chord ends and circle centres are boundary points or their means, so
+|p| <= RB1 holds for them too). While this bound stays below the skin, no node pair
+left off the list can pass the plain tests, so every crossing the full descent finds
+lies below a listed pair; the list is rebuilt at the current pose when the bound
+reaches the skin, and the full descent runs where the list overflows.
 
-The inflated descent visits a superset of the plain descent's node pairs in the
-same depth-first order, so the listed leaf pairs that the plain descent would also
-reach come in its order and give its Newton crossings bit for bit. A listed pair
-that the plain descent prunes above the leaves (its arcs are apart) gives no
-crossing; it may add a walk of a nearly parallel leaf, which finds only crossings
+The widened descent visits a superset of the plain descent's node pairs in the same
+depth-first order (the same split rule and push order), so the listed subtrees give
+the plain descent's leaf tests in its order: the same Newton crossings bit for bit.
+A listed subtree that the plain descent prunes higher up (its arcs are apart) gives
+no crossing; it may add a walk of a nearly parallel leaf, which finds only crossings
 already found (dropped within ``_SAME_CROSSING``) unless a crossing lies within an
-eighth of a leaf of a leaf's end on a nearly tangent pair: then its coordinates may
-differ in the last bits (tests/test_geometry_coherent.py compares both paths).
+eighth of a leaf of a leaf's end on a nearly tangent pair: then its last bits may
+differ. tests/test_geometry_coherent.py finds the features equal bit for bit on
+every pair type, across rebuilds, on a settled bed and in an engine run.
+
+Choice of ``GROUP_LEAVES`` = 16 and the skin (``GeometricResolver.COHERENCE_SKIN`` =
+1e-3 of particle 2's size): measured on grain-1 (4096 leaves) in the settled bed and
+under compression (docs/contact-geometry.md): leaf-level lists need a skin of 1e-4
+to stay short, which the compressed bed leaves within a few steps (27 % of the
+pairs rebuilt per step against 3 % at 1e-3).
 
 Cache row layout (float64, ``CACHE_WIDTH``): [state, T0x, T0y, S0cos, S0sin, skin,
 count, then count (node a, node b) pairs]; state 0 empty, 1 list, 2 overflowed at
@@ -136,7 +147,7 @@ def _listed_crossings(s1, s2, xf, scale, row, cross, roots, stack, pending):
 
 @numba.njit(cache=True)
 def cached_crossings(s1, s2, xf, scale, skin, row, cross, roots, stack, pending):
-    """``tree_crossings`` through the cache row: the listed leaf pairs while the motion
+    """``tree_crossings`` through the cache row: the listed node pairs while the motion
     since the row's reference map is below its skin, else a new list at xf (skin
     ``skin``, particle 2's unit frame) first; the full descent where the list overflows.
     Returns the crossing count, -1 where the descent overflowed (as tree_crossings)."""

@@ -94,7 +94,7 @@ def _pair_crossings(s1, s2, f1, f2, scratch, walk_only=False, cache=None, skin=0
     overflows its stack.
 
     f1 = (0, 0, cos, sin, size) of particle 1, f2 = (x2, y2, cos, sin, size) of particle
-    2 (world-local, origin O1). cache: the pair's near-leaf row (``_coherent_kernels``,
+    2 (world-local, origin O1). cache: the pair's near-node row (``_coherent_kernels``,
     skin in particle 2's unit frame) or None for the full descent.
     """
     if walk_only:
@@ -210,7 +210,7 @@ def _pair_one(
 ):
     """Features of one pair into row (6,), world coordinates; PairScratch given; the
     crossings from the walks instead of the outline trees with walk_only, through the
-    pair's near-leaf row ``cache`` (skin: particle 2's unit frame) when given.
+    pair's near-node row ``cache`` (skin: particle 2's unit frame) when given.
 
     More than two crossings are grouped into overlap regions and the region with the
     largest overlap is reported.
@@ -263,7 +263,7 @@ def _pair_rows(
     s1, s2, size1, pose1, size2, pose2, out, start, stop, cache=None, rows=None, skin=0.0
 ):
     """Rows start..stop-1 of a pair batch on the calling thread (pair i through the
-    near-leaf row cache[rows[i]] when a cache is given)."""
+    near-node row cache[rows[i]] when a cache is given)."""
     scratch = _pair_scratch()
     for i in range(start, stop):
         if cache is None:
@@ -276,7 +276,9 @@ def _pair_rows(
 
 
 @numba.njit(cache=True, parallel=True)
-def _pair_parallel(s1, s2, size1, pose1, size2, pose2, out, bounds, cache=None, rows=None, skin=0.0):
+def _pair_parallel(
+    s1, s2, size1, pose1, size2, pose2, out, bounds, cache=None, rows=None, skin=0.0
+):
     """A pair batch on all threads, one chunk of rows bounds[c]..bounds[c + 1] per task."""
     for c in prange(len(bounds) - 1):
         _pair_rows(
@@ -289,7 +291,7 @@ def pair(data1, data2, size1, pose1, size2, pose2, out, cache=None, rows=None, s
 
     data1, data2 from :func:`pack_shape` (one float64 array each); size (n,), pose (n, 3)
     float64 contiguous. cache (M, ``CACHE_WIDTH``) float64 and rows (n,) int64: pair i
-    keeps its near-leaf list in cache[rows[i]] between calls (``_coherent_kernels``;
+    keeps its near-node list in cache[rows[i]] between calls (``_coherent_kernels``;
     zero rows are empty), with the skin ``skin`` in particle 2's unit frame; the
     same features as without a cache (rows may not repeat within a call).
     """

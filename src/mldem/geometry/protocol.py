@@ -105,7 +105,7 @@ class AreaPairResolver(Protocol):
 @runtime_checkable
 class CachedPairResolver(Protocol):
     """A pair resolver that keeps state per candidate pair from one call to the next
-    (temporal coherence; GeoDEM's near-leaf lists, ``geometry/_coherent_kernels``).
+    (temporal coherence; GeoDEM's near-node lists, ``geometry/_coherent_kernels``).
 
     The engine holds the state: a float64 array ``cache`` (M, ``pair_cache_width``), one
     row per Verlet candidate, zero when the candidate is new, carried over when the list

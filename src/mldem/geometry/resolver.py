@@ -78,7 +78,7 @@ class GeometricResolver:
         if len(shapes) != 2 or not all(isinstance(s, Shape) for s in shapes):
             raise InputError(f"GeometricResolver needs a Shape or a pair of Shapes, got {shape!r}")
         self.shapes: tuple[Shape, Shape] = shapes
-        #: keep near-leaf lists per candidate pair in the engine (pair_cache_width); False
+        #: keep near-node lists per candidate pair in the engine (pair_cache_width); False
         #: runs the full descent at every step (the same features, for comparisons)
         self.coherent = bool(coherent)
         self._pairs: dict[tuple[str, str], GeometricResolver] = {}
@@ -161,13 +161,13 @@ class GeometricResolver:
 
             _generic_kernels.pair(self._packed[0], self._packed[1], size1, pose1, size2, pose2, out)
 
-    #: skin of the near-leaf lists (``_coherent_kernels``): a fraction of particle 2's size
+    #: skin of the near-node lists (``_coherent_kernels``): a fraction of particle 2's size
     COHERENCE_SKIN = 1e-3
 
     @property
     def pair_cache_width(self) -> int:
         """Floats of state per candidate pair (``protocol.CachedPairResolver``): the
-        near-leaf lists of the outline trees; none for ellipse pairs (closed forms)."""
+        near-node lists of the outline trees; none for ellipse pairs (closed forms)."""
         if self._both_ellipses or not self.coherent:
             return 0
         from ._coherent_kernels import CACHE_WIDTH
@@ -175,9 +175,9 @@ class GeometricResolver:
         return CACHE_WIDTH
 
     def particle_particle_cached_into(self, size1, pose1, size2, pose2, out, cache, rows) -> None:
-        """:meth:`particle_particle_into` with each pair's near-leaf list kept in
+        """:meth:`particle_particle_into` with each pair's near-node list kept in
         cache[rows[i]] (cache (M, pair_cache_width) float64, rows (n,) int64): the same
-        features, from the listed leaf pairs while the pair has moved less than the skin."""
+        features, from the listed node pairs while the pair has moved less than the skin."""
         if self._both_ellipses:
             self.particle_particle_into(size1, pose1, size2, pose2, out)
             return

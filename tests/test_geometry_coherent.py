@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from reference.beds import bed_pairs
-from reference.cases import sample_pairs
+from reference.cases import random_walk, sample_pairs
 
 from mldem import FourierShape, GeometricResolver
 from mldem.geometry import _coherent_kernels as ck
@@ -37,19 +37,6 @@ PAIRS = {
 }
 
 
-def _walk(cases, steps, scale, rng):
-    """The poses of ``steps`` calls: each a random displacement of both particles of about
-    ``scale`` of the smaller size (translation) and ``scale`` rad (rotation)."""
-    size1, pose1, size2, pose2 = cases
-    small = np.minimum(size1, size2)[:, None]
-    p1, p2 = pose1.copy(), pose2.copy()
-    for _ in range(steps):
-        yield p1, p2
-        for p in (p1, p2):
-            p[:, :2] += rng.normal(0.0, scale, (len(p), 2)) * small
-            p[:, 2] += rng.normal(0.0, scale, len(p))
-
-
 def _follow(shape1, shape2, cases, steps, scale, seed=3):
     """Plain and cached features over a walk: (largest |difference| / smaller size,
     status mismatches, fraction of calls that reused a list, touching fraction)."""
@@ -60,7 +47,7 @@ def _follow(shape1, shape2, cases, steps, scale, seed=3):
     plain, cached = np.zeros((n, 6)), np.zeros((n, 6))
     worst, mismatches, reused, calls, touching = 0.0, 0, 0, 0, 0
     small = np.minimum(size1, size2)
-    for k, (p1, p2) in enumerate(_walk(cases, steps, scale, np.random.default_rng(seed))):
+    for k, (p1, p2) in enumerate(random_walk(cases, steps, scale, np.random.default_rng(seed))):
         g.pair(a, b, size1, p1, size2, p2, plain)
         before = cache[:, ck._C_T : ck._C_S + 2].copy()
         g.pair(a, b, size1, p1, size2, p2, cached, cache, rows, SKIN)

@@ -120,6 +120,7 @@ def test_a_deck_of_many_shapes_runs_with_the_library(folder, library, tmp_path):
     sim.run(**kw)
     counts = sim.resolver.counts()
     assert counts["evaluated"] > 0 and counts["fallbacks"] > 0
+    assert sim.dynamic.pairs.cache.shape[1] > 0  # exact rows keep near-node lists
     strict = {**raw, "resolver": {**raw["resolver"], "strict": True}}
     with pytest.raises(InputError, match="no trained ranges"):
         build_simulation(parse_deck(strict))

@@ -266,13 +266,20 @@ def _pair_rows(
     near-node row cache[rows[i]] when a cache is given)."""
     scratch = _pair_scratch()
     for i in range(start, stop):
-        if cache is None:
-            _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
-        else:
-            _pair_one(
-                s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch,
-                False, cache[rows[i]], skin,
-            )  # fmt: skip
+        pair_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache, rows, skin)
+
+
+@numba.njit(cache=True)
+def pair_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache=None, rows=None, skin=0.0):
+    """Row i of a pair batch (``pair``'s arrays): the full descent, or through the near-node
+    row cache[rows[i]] (skin in particle 2's unit frame) when a cache is given."""
+    if cache is None:
+        _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
+    else:
+        _pair_one(
+            s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch,
+            False, cache[rows[i]], skin,
+        )  # fmt: skip
 
 
 @numba.njit(cache=True, parallel=True)

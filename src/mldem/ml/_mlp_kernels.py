@@ -4,7 +4,12 @@
 of an input array. Rows go through in chunks of ``CHUNK``, copied to a
 feature-major tile so that every layer is a loop over the chunk's rows that
 LLVM vectorizes (8 float32 lanes with AVX2), taking five inputs per pass
-(``_dense``); the tanh is applied while the layer's outputs are still in L1.
+(``_dense``); the tanh is applied while the layer's outputs are still in L1. Every
+tile runs whole (CHUNK rows, the last one padded with finite stale rows): under
+fastmath LLVM's vector body and its remainder loop round differently, so with
+short tiles a row's outputs depended on where it fell in a batch (on AVX-512, 3 of
+20000 rows differed in the last float32 bits between 1 and 2 threads). The padding
+costs at most one tile of work per call.
 For the 15-unit nets of Table 1 this is 1.6x (classifier) to 1.75x (stacked
 regressors) faster than numpy's BLAS matmul, bias add and tanh pass per layer
 (``benchmarks/investigations/netdem_profile.py``, AMD EPYC without AVX-512), and it needs no
@@ -26,7 +31,6 @@ from numba.extending import overload
 
 CHUNK = 128  # rows per tile: the widest layer's tile (15 x 128 float32) stays in L1
 UNROLL = 5  # inputs per pass over a tile (_dense)
-LANES = 8  # a tile's rows are processed in multiples of this (float32 AVX2 lanes)
 
 # float32 tanh (scripts/fit_tanh.py): x P(x^2) / Q(x^2) on |x| <= 9, largest error
 # 2e-8 in exact arithmetic, 3.1e-7 in float32
@@ -126,7 +130,7 @@ def forward_rows(x, rows, W, b, widths, columns, y):
     h_b = np.zeros((wide, CHUNK), dtype=x.dtype)
     for start in range(0, len(rows), CHUNK):
         count = min(CHUNK, len(rows) - start)
-        tile_rows = -(-count // LANES) * LANES  # a short last tile: little padding work
+        tile_rows = CHUNK  # whole tiles: every row through the vector body (see module doc)
         for r in range(count):
             for k in range(n_in):
                 tile[k, r] = x[rows[start + r], k]

@@ -212,7 +212,9 @@ def _exact_ellipse_row(semi, s1, p1, s2, p2, row):
 
 
 @numba.njit(cache=True, nogil=True)
-def _support_rows(pair, reach, band, exact, s1, p1, s2, p2, out, start, stop):
+def _support_rows(
+    pair, reach, band, exact, s1, p1, s2, p2, out, start, stop, cache=None, crows=None, skin=0.0
+):
     """Rows start..stop of ``pp_support_contacts``; returns how many got exact rows."""
     semi, packed1, packed2 = exact
     closed_form = semi.shape[0] == 2
@@ -225,27 +227,36 @@ def _support_rows(pair, reach, band, exact, s1, p1, s2, p2, out, start, stop):
             left[k] = i
             k += 1
     if k and not closed_form:
-        exact_rows(packed1, packed2, s1, p1, s2, p2, left[:k], out)
+        exact_rows(packed1, packed2, s1, p1, s2, p2, left[:k], out, cache, crows, skin)
     return k
 
 
 @numba.njit(cache=True, nogil=True)
-def pp_support_contacts(pair, reach, band, exact, s1, p1, s2, p2, out):
+def pp_support_contacts(
+    pair, reach, band, exact, s1, p1, s2, p2, out, cache=None, crows=None, skin=0.0
+):
     """Rows out (n, 6) of n pairs (sizes (n,), poses (n, 3)) of particles with tables
     ``pair`` (``pair_row``); ``exact`` = (semi, packed1,
     packed2): the semi-axes (2, 2) of two ellipse templates for the closed-form kernel,
     or an empty semi and both templates packed for the generic kernels
-    (``GeometricResolver.packed_shapes``). Returns how many pairs got the exact rows."""
-    return _support_rows(pair, reach, band, exact, s1, p1, s2, p2, out, 0, len(s1))
+    (``GeometricResolver.packed_shapes``). Returns how many pairs got the exact rows.
+    cache, crows, skin: the generic kernels' near-node lists for the exact rows (row i
+    through cache[crows[i]], ``geometry.kernels.exact_rows``), None for the full descent."""
+    n = len(s1)
+    return _support_rows(pair, reach, band, exact, s1, p1, s2, p2, out, 0, n, cache, crows, skin)
 
 
 @numba.njit(cache=True, parallel=True)
-def pp_support_blocks(rows, pair, reach, band, exact, s1, p1, s2, p2, out):
+def pp_support_blocks(
+    rows, pair, reach, band, exact, s1, p1, s2, p2, out, cache=None, crows=None, skin=0.0
+):
     """``pp_support_contacts`` in blocks of ``rows`` pairs over numba's threads."""
     n = len(s1)
     n_blocks = -(-n // rows)
     counts = np.zeros(n_blocks, dtype=np.int64)
     for b in numba.prange(n_blocks):
         stop = min(n, (b + 1) * rows)
-        counts[b] = _support_rows(pair, reach, band, exact, s1, p1, s2, p2, out, b * rows, stop)
+        counts[b] = _support_rows(
+            pair, reach, band, exact, s1, p1, s2, p2, out, b * rows, stop, cache, crows, skin
+        )
     return counts.sum()

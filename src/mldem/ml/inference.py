@@ -447,31 +447,54 @@ class NetworkResolver(PublicFromIntoMixin):
         For callers holding validated C-contiguous float64 arrays of equal
         length (the engine, records.py layout), as GeometricResolver's.
         """
+        self._pairs_into(size1, pose1, size2, pose2, out, None, None)
+
+    @property
+    def pair_cache_width(self) -> int:
+        """Floats of state per candidate pair (``geometry.protocol.CachedPairResolver``):
+        the near-node lists of the pairs that go to exact geometry (fallbacks, the
+        support tables' exact rows); none for ellipses (closed forms)."""
+        return self._geo.pair_cache_width
+
+    def particle_particle_cached_into(self, size1, pose1, size2, pose2, out, cache, rows):
+        """:meth:`particle_particle_into` with the pairs that go to exact geometry kept in
+        their near-node lists cache[rows[i]] (``GeometricResolver``): the same features.
+        (``refine`` and ``exact_band`` rows still run the full descent.)"""
+        self._pairs_into(size1, pose1, size2, pose2, out, cache, rows)
+
+    def _pairs_into(self, size1, pose1, size2, pose2, out, cache, rows) -> None:
         if self.model.pp_tables is not None:
-            self._pp_support_into(size1, pose1, size2, pose2, out)
+            self._pp_support_into(size1, pose1, size2, pose2, out, cache, rows)
             return
-        rows = block_rows(len(size1))
-        kernel = _block_kernels.pp_blocks if len(size1) > rows else _block_kernels.pp_one_block
+        block = block_rows(len(size1))
+        kernel = _block_kernels.pp_blocks if len(size1) > block else _block_kernels.pp_one_block
         refinement = tuple(
             _block_kernels.Refinement(self.refine, self.exact_band, *self._geo.packed_shapes)
         )
         pairs = (size1, pose1, size2, pose2)
-        totals, j = kernel(rows, pairs, *self.model.pp_nets, refinement, out)
+        totals, j = kernel(block, pairs, *self.model.pp_nets, refinement, out)
         self._count(totals, "particle-particle pairs")
         if len(j):
             exact = np.empty((len(j), FEATURE_WIDTH))
-            self._geo.particle_particle_into(size1[j], pose1[j], size2[j], pose2[j], exact)
+            pairs = (size1[j], pose1[j], size2[j], pose2[j], exact)
+            if cache is None:
+                self._geo.particle_particle_into(*pairs)
+            else:
+                self._geo.particle_particle_cached_into(*pairs, cache, rows[j])
             out[j] = exact
 
-    def _pp_support_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
+    def _pp_support_into(self, size1, pose1, size2, pose2, out, cache=None, rows=None) -> None:
         """``particle_particle_into`` of a support-table pp model (``support_pairs``); the
-        pairs beyond its band get the exact ellipse kernel in the same call (fallbacks)."""
-        n, rows = len(size1), block_rows(len(size1))
+        pairs beyond its band get the exact kernel in the same call (fallbacks), through
+        their near-node lists cache[rows[i]] when a cache is given."""
+        n, block = len(size1), block_rows(len(size1))
         pairs = (size1, pose1, size2, pose2, out)
-        if n > rows:
-            k = _support_pair_kernels.pp_support_blocks(rows, *self.model.pp_support_args, *pairs)
+        coherence = () if cache is None else (cache, rows, self._geo.COHERENCE_SKIN)
+        args = self.model.pp_support_args
+        if n > block:
+            k = _support_pair_kernels.pp_support_blocks(block, *args, *pairs, *coherence)
         else:
-            k = _support_pair_kernels.pp_support_contacts(*self.model.pp_support_args, *pairs)
+            k = _support_pair_kernels.pp_support_contacts(*args, *pairs, *coherence)
         self._count(np.array([n - k, 0, 0, k, 0]), "particle-particle pairs")
 
     def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:

@@ -315,18 +315,38 @@ class LibraryPair(PublicFromIntoMixin):
         return support_pair_args(t1.shape, t1.tables, t2.shape, t2.tables, band, self._geo)
 
     def particle_particle_into(self, size1, pose1, size2, pose2, out: np.ndarray) -> None:
+        self._pairs_into(size1, pose1, size2, pose2, out, None, None)
+
+    @property
+    def pair_cache_width(self) -> int:
+        """Floats of state per candidate pair (``geometry.protocol.CachedPairResolver``):
+        the near-node lists of the pairs that go to exact geometry."""
+        return self._geo.pair_cache_width
+
+    def particle_particle_cached_into(self, size1, pose1, size2, pose2, out, cache, rows):
+        """:meth:`particle_particle_into` with the pairs that go to exact geometry kept in
+        their near-node lists cache[rows[i]] (``GeometricResolver``): the same features."""
+        self._pairs_into(size1, pose1, size2, pose2, out, cache, rows)
+
+    def _pairs_into(self, size1, pose1, size2, pose2, out, cache, rows) -> None:
         n = len(size1)
         args = self._kernel_args
         if args is None:
-            self._geo.particle_particle_into(size1, pose1, size2, pose2, out)
+            if cache is None:
+                self._geo.particle_particle_into(size1, pose1, size2, pose2, out)
+            else:
+                self._geo.particle_particle_cached_into(
+                    size1, pose1, size2, pose2, out, cache, rows
+                )
             self.owner.fallback_count += n
             return
         pairs = (size1, pose1, size2, pose2, out)
-        rows = block_rows(n)
-        if n > rows:
-            k = _support_pair_kernels.pp_support_blocks(rows, *args, *pairs)
+        coherence = () if cache is None else (cache, rows, self._geo.COHERENCE_SKIN)
+        block = block_rows(n)
+        if n > block:
+            k = _support_pair_kernels.pp_support_blocks(block, *args, *pairs, *coherence)
         else:
-            k = _support_pair_kernels.pp_support_contacts(*args, *pairs)
+            k = _support_pair_kernels.pp_support_contacts(*args, *pairs, *coherence)
         self.owner.evaluated_count += n - k
         self.owner.fallback_count += k
 

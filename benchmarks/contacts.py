@@ -119,15 +119,21 @@ def time_kernel(kind: str, shapes, cases, threads: int, repeats: int) -> dict:
     warm()
     fn, out = kernel_call(kind, shapes, cases)
     dt, cpu = _best_time(fn, repeats)
-    n = len(cases[0])
+    return _rate_row(threads, out, dt, cpu)
+
+
+def _rate_row(threads: int, out: np.ndarray, wall: float, cpu: float, **extra) -> dict:
+    """A timing row: n pairs (rows of out) in ``wall`` and ``cpu`` seconds."""
+    n = len(out)
     return dict(
         threads=threads,
         n_pairs=n,
         touching_fraction=float(np.mean(out[:, 0] > 0.5)),
-        seconds=dt,
-        pairs_per_s=n / dt,
+        seconds=wall,
+        pairs_per_s=n / wall,
         cpu_seconds=cpu,
         pairs_per_cpu_s=n / cpu,
+        **extra,
     )
 
 
@@ -167,17 +173,8 @@ def time_steady(shapes, cases, threads: int, repeats: int, drift: float = 1e-6) 
         wall = min(wall, time.perf_counter() - t)
         cpu = min(cpu, time.process_time() - c)
         rebuilt += int(np.sum(np.any(cache[:, 1:5] != ref, axis=1)))
-    return dict(
-        threads=threads,
-        n_pairs=n,
-        touching_fraction=float(np.mean(out[:, 0] > 0.5)),
-        seconds=wall,
-        pairs_per_s=n / wall,
-        cpu_seconds=cpu,
-        pairs_per_cpu_s=n / cpu,
-        drift=drift,
-        skin=skin,
-        rebuilt_fraction=rebuilt / (n * repeats),
+    return _rate_row(
+        threads, out, wall, cpu, drift=drift, skin=skin, rebuilt_fraction=rebuilt / (n * repeats)
     )
 
 

@@ -52,12 +52,14 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._shape_layout import _CX, _CY, _HI, _LO, _NLEAF, _RAD, _RB, _node_off
+from ._shape_layout import _HI, _LO, _NLEAF, _RB, _node_off
 from ._tree_kernels import (
     _SAME_CROSSING,
     _capsules_meet_within,
     _walk_leaf,
     descend_from,
+    node_circles,
+    push_split,
     tree_crossings,
 )
 
@@ -95,10 +97,8 @@ def near_node_pairs(s1, s2, xf, scale, skin, row, stack):
         top -= 1
         a, b = stack[top, 0], stack[top, 1]
         oa, ob = _node_off(s1, a), _node_off(s2, b)
-        cx = xf[0] + xf[2] * s1[oa + _CX] - xf[3] * s1[oa + _CY] - s2[ob + _CX]
-        cy = xf[1] + xf[3] * s1[oa + _CX] + xf[2] * s1[oa + _CY] - s2[ob + _CY]
-        ha, hb = scale * s1[oa + _RAD], s2[ob + _RAD]
-        if cx * cx + cy * cy > (ha + hb + skin) ** 2:
+        d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)
+        if d2 > (ha + hb + skin) ** 2:
             continue
         if not _capsules_meet_within(s1, s2, xf, scale, oa, ob, skin):
             continue
@@ -115,14 +115,7 @@ def near_node_pairs(s1, s2, xf, scale, skin, row, stack):
             row[_C_STATE] = _OVERFLOW
             return -1
         # the descent's split rule and push order (_tree_kernels.descend_from)
-        la, lb = wa == 1.0, wb == 1.0
-        if lb or (not la and ha >= hb):
-            stack[top, 0], stack[top, 1] = 2 * a + 1, b
-            stack[top + 1, 0], stack[top + 1, 1] = 2 * a + 2, b
-        else:
-            stack[top, 0], stack[top, 1] = a, 2 * b + 1
-            stack[top + 1, 0], stack[top + 1, 1] = a, 2 * b + 2
-        top += 2
+        top = push_split(stack, top, a, b, wa == 1.0, wb == 1.0, ha, hb)
     row[_C_COUNT] = count
     row[_C_STATE] = _LISTED
     return count

@@ -289,6 +289,28 @@ def _pair_descent(s1, s2, xf, scale, cross, stack, pending):
     return descend_from(s1, s2, xf, scale, 0, 0, cross, 0, stack, pending, 0)
 
 
+@numba.njit(cache=True, inline="always")
+def node_circles(s1, s2, xf, scale, oa, ob):
+    """(squared distance of the centres, radius 1, radius 2) of the bounding circles of
+    the node at offset oa of tree 1 (mapped by xf and scaled) and ob of tree 2."""
+    cx = xf[0] + xf[2] * s1[oa + _CX] - xf[3] * s1[oa + _CY] - s2[ob + _CX]
+    cy = xf[1] + xf[3] * s1[oa + _CX] + xf[2] * s1[oa + _CY] - s2[ob + _CY]
+    return cx * cx + cy * cy, scale * s1[oa + _RAD], s2[ob + _RAD]
+
+
+@numba.njit(cache=True, inline="always")
+def push_split(stack, top, a, b, la, lb, ha, hb):
+    """Push the two child pairs of node pair (a, b) by the descent's split rule (split
+    the larger node unless it is a leaf; la, lb: a, b are leaves); the new top."""
+    if lb or (not la and ha >= hb):
+        stack[top, 0], stack[top, 1] = 2 * a + 1, b
+        stack[top + 1, 0], stack[top + 1, 1] = 2 * a + 2, b
+    else:
+        stack[top, 0], stack[top, 1] = a, 2 * b + 1
+        stack[top + 1, 0], stack[top + 1, 1] = a, 2 * b + 2
+    return top + 2
+
+
 @numba.njit(cache=True)
 def descend_from(s1, s2, xf, scale, a0, b0, cross, ncross, stack, pending, npend):
     """The descent of node a0 of tree 1 and node b0 of tree 2 (``_pair_descent`` from the
@@ -301,11 +323,8 @@ def descend_from(s1, s2, xf, scale, a0, b0, cross, ncross, stack, pending, npend
         top -= 1
         a, b = stack[top, 0], stack[top, 1]
         oa, ob = _node_off(s1, a), _node_off(s2, b)
-        # bounding circles of the capsules
-        cx = xf[0] + xf[2] * s1[oa + _CX] - xf[3] * s1[oa + _CY] - s2[ob + _CX]
-        cy = xf[1] + xf[3] * s1[oa + _CX] + xf[2] * s1[oa + _CY] - s2[ob + _CY]
-        ha, hb = scale * s1[oa + _RAD], s2[ob + _RAD]
-        if cx * cx + cy * cy > (ha + hb) ** 2:
+        d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)  # of the capsules
+        if d2 > (ha + hb) ** 2:
             continue
         la = s1[oa + _HI] - s1[oa + _LO] == 1.0
         lb = s2[ob + _HI] - s2[ob + _LO] == 1.0
@@ -320,13 +339,7 @@ def descend_from(s1, s2, xf, scale, a0, b0, cross, ncross, stack, pending, npend
             continue
         if top + 2 > stack.shape[0]:
             return ncross, -1
-        if lb or (not la and ha >= hb):
-            stack[top, 0], stack[top, 1] = 2 * a + 1, b
-            stack[top + 1, 0], stack[top + 1, 1] = 2 * a + 2, b
-        else:
-            stack[top, 0], stack[top, 1] = a, 2 * b + 1
-            stack[top + 1, 0], stack[top + 1, 1] = a, 2 * b + 2
-        top += 2
+        top = push_split(stack, top, a, b, la, lb, ha, hb)
     return ncross, npend
 
 

@@ -91,3 +91,13 @@ def test_paper_nets_fallbacks_through_the_cache():
     net.reset_counts()
     listed = _cached_matches_plain(net, (size1, pose1, size2, pose2), seed=9)
     assert net.counts()["fallbacks"] > 100 and listed > 0.1
+
+
+def test_exact_band_rows_through_the_cache():
+    """grain-1-gap+refine+exact-band: the pairs its classifier calls apart get exact rows,
+    through the near-node lists (bit for bit; refine's seeded rows are unchanged)."""
+    net = NetworkResolver.load("grain-1-gap+refine+exact-band")
+    cases = sample_pairs(GRAIN, GRAIN, 800, np.random.default_rng(6))
+    net.reset_counts()
+    listed = _cached_matches_plain(net, cases, seed=10)
+    assert net.counts()["refine_exact"] > 0 and listed > 0.01

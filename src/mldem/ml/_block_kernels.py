@@ -119,9 +119,10 @@ def _nets(x, code, status, regress, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _pp_block(lo, hi, pairs, nets, refinement, x, code, out):
+def _pp_block(lo, hi, pairs, nets, refinement, x, code, out, cache=None, crows=None, skin=0.0):
     """Cases lo:hi of pp_blocks: (cases evaluated, rows refined, rows sent to the exact
-    kernel)."""
+    kernel). cache, crows, skin: the exact band's rows through GeoDEM's near-node lists
+    (``geometry.kernels.exact_rows``), None for the full descent."""
     s1, p1, s2, p2 = pairs
     a1, b1, a2, b2 = s1[lo:hi], p1[lo:hi], s2[lo:hi], p2[lo:hi]
     xb, cb, ob = x[lo:hi], code[lo:hi], out[lo:hi]
@@ -137,7 +138,9 @@ def _pp_block(lo, hi, pairs, nets, refinement, x, code, out):
         exact = geometry_kernels.refine_rows(shape1, shape2, a1, b1, a2, b2, rows, ob)
     if exact_band:
         band_apart = np.flatnonzero(cb == CLASSIFIED_APART)
-        geometry_kernels.exact_rows(shape1, shape2, a1, b1, a2, b2, band_apart, ob)
+        geometry_kernels.exact_rows(
+            shape1, shape2, s1, p1, s2, p2, band_apart + lo, out, cache, crows, skin
+        )
         refined += len(band_apart)
         exact += len(band_apart)
     return evaluated, refined, exact
@@ -166,14 +169,15 @@ def _totals(counts, code):
 @numba.njit(cache=True, parallel=True)
 def pp_blocks(
     rows, pairs, frame, in_scaler, rules, status, regress, out_scaler, chord_rule, refinement,
-    out,
+    out, cache=None, crows=None, skin=0.0,
 ):  # fmt: skip
     """Particle-particle records of n world pairs into out (n, 6), in blocks of ``rows``
     cases on numba's threads; returns ``_totals``.
 
     pairs (s1, p1, s2, p2) (records.py layout); frame ... chord_rule the fields of a
     :class:`PairNets` (``kernel(rows, pairs, *pp_nets, refinement, out)``); refinement a
-    :class:`Refinement`. FALLBACK rows of out are left zero.
+    :class:`Refinement`. FALLBACK rows of out are left zero. cache, crows, skin: the
+    exact band's near-node lists (pair i in cache[crows[i]]; ``_pp_block``).
     """
     # The PairNets travels as its fields: a prange body takes tuples of arrays one level
     # deep only (numba 0.68's gufunc arguments: a PairNets argument fails with "scalar
@@ -184,15 +188,16 @@ def pp_blocks(
     for b in numba.prange(n_blocks):
         nets = (frame, in_scaler, rules, status, regress, out_scaler, chord_rule)  # PairNets
         counts[b, 0], counts[b, 1], counts[b, 2] = _pp_block(
-            b * rows, min(n, (b + 1) * rows), pairs, nets, refinement, x, code, out
-        )
+            b * rows, min(n, (b + 1) * rows), pairs, nets, refinement, x, code, out,
+            cache, crows, skin,
+        )  # fmt: skip
     return _totals(counts, code)
 
 
 @numba.njit(cache=True, nogil=True)
 def pp_one_block(
     rows, pairs, frame, in_scaler, rules, status, regress, out_scaler, chord_rule, refinement,
-    out,
+    out, cache=None, crows=None, skin=0.0,
 ):  # fmt: skip
     """pp_blocks as a single block on the calling thread, for calls of at most ``rows``
     cases: a parallel function costs 20-30 us more per call even when it runs one block."""
@@ -200,7 +205,7 @@ def pp_one_block(
     x, code, counts = _work(n, 1, regress)
     nets = (frame, in_scaler, rules, status, regress, out_scaler, chord_rule)  # PairNets
     counts[0, 0], counts[0, 1], counts[0, 2] = _pp_block(
-        0, n, pairs, nets, refinement, x, code, out
+        0, n, pairs, nets, refinement, x, code, out, cache, crows, skin
     )
     return _totals(counts, code)
 

@@ -459,7 +459,7 @@ class NetworkResolver(PublicFromIntoMixin):
     def particle_particle_cached_into(self, size1, pose1, size2, pose2, out, cache, rows):
         """:meth:`particle_particle_into` with the pairs that go to exact geometry kept in
         their near-node lists cache[rows[i]] (``GeometricResolver``): the same features.
-        (``refine`` and ``exact_band`` rows still run the full descent.)"""
+        (``exact_band`` rows use them too; ``refine``'s exact retries run the full descent.)"""
         self._pairs_into(size1, pose1, size2, pose2, out, cache, rows)
 
     def _pairs_into(self, size1, pose1, size2, pose2, out, cache, rows) -> None:
@@ -472,7 +472,8 @@ class NetworkResolver(PublicFromIntoMixin):
             _block_kernels.Refinement(self.refine, self.exact_band, *self._geo.packed_shapes)
         )
         pairs = (size1, pose1, size2, pose2)
-        totals, j = kernel(block, pairs, *self.model.pp_nets, refinement, out)
+        coherence = () if cache is None else (cache, rows, self._geo.COHERENCE_SKIN)
+        totals, j = kernel(block, pairs, *self.model.pp_nets, refinement, out, *coherence)
         self._count(totals, "particle-particle pairs")
         if len(j):
             exact = np.empty((len(j), FEATURE_WIDTH))

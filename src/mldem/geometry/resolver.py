@@ -174,6 +174,11 @@ class GeometricResolver:
 
         return CACHE_WIDTH
 
+    def cache_args(self, cache, rows) -> tuple:
+        """The trailing (cache, rows, skin) arguments of the exact kernels that keep
+        near-node lists (``geometry.kernels.exact_rows`` and its callers); () for None."""
+        return () if cache is None else (cache, rows, self.COHERENCE_SKIN)
+
     def particle_particle_cached_into(self, size1, pose1, size2, pose2, out, cache, rows) -> None:
         """:meth:`particle_particle_into` with each pair's near-node list kept in
         cache[rows[i]] (cache (M, pair_cache_width) float64, rows (n,) int64): the same
@@ -184,9 +189,8 @@ class GeometricResolver:
         from . import _generic_kernels
 
         _generic_kernels.pair(
-            self._packed[0], self._packed[1], size1, pose1, size2, pose2, out, cache, rows,
-            self.COHERENCE_SKIN,
-        )  # fmt: skip
+            *self._packed, size1, pose1, size2, pose2, out, *self.cache_args(cache, rows)
+        )
 
     def particle_wall_into(self, size, pose, wall, out) -> None:
         """Fill ``out`` (n, 6) for walls ``wall`` (n, 2) = [alpha, d_o], without validation."""

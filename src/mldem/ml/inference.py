@@ -472,7 +472,7 @@ class NetworkResolver(PublicFromIntoMixin):
             _block_kernels.Refinement(self.refine, self.exact_band, *self._geo.packed_shapes)
         )
         pairs = (size1, pose1, size2, pose2)
-        coherence = () if cache is None else (cache, rows, self._geo.COHERENCE_SKIN)
+        coherence = self._geo.cache_args(cache, rows)
         totals, j = kernel(block, pairs, *self.model.pp_nets, refinement, out, *coherence)
         self._count(totals, "particle-particle pairs")
         if len(j):
@@ -490,7 +490,7 @@ class NetworkResolver(PublicFromIntoMixin):
         their near-node lists cache[rows[i]] when a cache is given."""
         n, block = len(size1), block_rows(len(size1))
         pairs = (size1, pose1, size2, pose2, out)
-        coherence = () if cache is None else (cache, rows, self._geo.COHERENCE_SKIN)
+        coherence = self._geo.cache_args(cache, rows)
         args = self.model.pp_support_args
         if n > block:
             k = _support_pair_kernels.pp_support_blocks(block, *args, *pairs, *coherence)

@@ -341,7 +341,7 @@ class LibraryPair(PublicFromIntoMixin):
             self.owner.fallback_count += n
             return
         pairs = (size1, pose1, size2, pose2, out)
-        coherence = () if cache is None else (cache, rows, self._geo.COHERENCE_SKIN)
+        coherence = self._geo.cache_args(cache, rows)
         block = block_rows(n)
         if n > block:
             k = _support_pair_kernels.pp_support_blocks(block, *args, *pairs, *coherence)

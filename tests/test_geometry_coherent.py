@@ -119,7 +119,7 @@ def test_motion_bound_holds():
 
 
 def test_resolver_offers_the_cache():
-    res = GeometricResolver(GRAIN)
+    res = GeometricResolver(GRAIN, tracking=False)
     assert isinstance(res, CachedPairResolver)
     assert res.pair_cache_width == ck.CACHE_WIDTH
     assert res.for_pair(ELLIPSE, ELLIPSE).pair_cache_width == 0  # closed forms
@@ -129,13 +129,15 @@ def test_resolver_offers_the_cache():
 
 def test_engine_runs_bit_for_bit_with_and_without_the_cache():
     """60 steps of the grain compression (the settled bed under a moving lid): the same
-    trajectory with the cache as without it, and the cache in use."""
+    trajectory with the near-node lists as without them, and the lists in use (the tracked
+    run: tests/test_geometry_tracked.py)."""
     from mldem.deck import build_simulation, load_deck
 
     deck = load_deck(Path(__file__).parents[1] / "examples" / "irregular_compression.toml")
     sims = []
     for coherent in (False, True):
-        sim, _ = build_simulation(deck, GeometricResolver(GRAIN, coherent=coherent))
+        resolver = GeometricResolver(GRAIN, coherent=coherent, tracking=False)
+        sim, _ = build_simulation(deck, resolver)
         for _ in range(60):
             sim.step()
         sims.append(sim)

@@ -1,8 +1,9 @@
 """NetDEM's exact rows through GeoDEM's near-node lists (geometry.protocol.CachedPairResolver
 on LibraryPair and NetworkResolver): the pairs a learned or tabulated resolver sends to
 exact geometry keep their lists from call to call; the features must be those of the same
-resolver without a cache, bit for bit, on pairs moved by motions inside the skin (lists
-reused) and beyond it (lists rebuilt), and the lists must be in use."""
+resolver without a cache (bit for bit through the lists, to 1e-10 of a size where smooth
+pairs are also tracked), on pairs moved by motions inside the skin (lists reused) and
+beyond it (lists rebuilt), and the lists must be in use."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from reference.cases import random_walk, sample_pairs
 
 from mldem import Ellipse, FourierShape, GeometricResolver, NetworkResolver
 from mldem.geometry import _coherent_kernels as ck
+from mldem.geometry import _tracked_kernels as tk
 from mldem.geometry.protocol import CachedPairResolver
 from mldem.ml.library import LibraryResolver, build_library, folder_shapes
 from mldem.shapes import save_shape
@@ -27,18 +29,26 @@ GRAIN = FourierShape.template("grain-1")
 def _cached_matches_plain(res, cases, seed: int) -> float:
     """Plain and cached features of ``res`` (a CachedPairResolver) over a walk of 4 calls
     inside the skin and 2 beyond it; the cache rows scattered in a larger cache (the
-    engine's layout). Asserts bit-identical rows; returns the fraction of rows listed."""
-    assert isinstance(res, CachedPairResolver) and res.pair_cache_width == ck.CACHE_WIDTH
+    engine's layout). Asserts the same rows: bit for bit through near-node lists alone,
+    the same status and features within 1e-10 of the smaller size where smooth pairs are
+    also tracked (``_tracked_kernels``); returns the fraction of rows listed."""
+    assert isinstance(res, CachedPairResolver)
+    assert res.pair_cache_width in (ck.CACHE_WIDTH, tk.TRACK_WIDTH)
     n = len(cases[0])
     rng = np.random.default_rng(seed)
     cache = np.zeros((2 * n, res.pair_cache_width))
     rows = rng.permutation(2 * n)[:n].astype(np.int64)
     plain, cached = np.empty((n, 6)), np.empty((n, 6))
+    small = np.minimum(cases[0], cases[2])[:, None]
     walk = [*random_walk(cases, 4, SKIN / 10, rng), *random_walk(cases, 2, 5 * SKIN, rng)]
     for p1, p2 in walk:
         res.particle_particle_into(cases[0], p1, cases[2], p2, plain)
         res.particle_particle_cached_into(cases[0], p1, cases[2], p2, cached, cache, rows)
-        assert np.array_equal(plain, cached)
+        if res.pair_cache_width == ck.CACHE_WIDTH:
+            assert np.array_equal(plain, cached)
+        else:
+            assert np.array_equal(plain[:, 0], cached[:, 0])
+            assert np.all(np.abs(plain - cached) <= 1e-10 * small)
     return float(np.mean(cache[rows, ck._C_STATE] == ck._LISTED))
 
 
@@ -95,7 +105,7 @@ def test_paper_nets_fallbacks_through_the_cache():
 
 def test_exact_band_rows_through_the_cache():
     """grain-1-gap+refine+exact-band: the pairs its classifier calls apart get exact rows,
-    through the near-node lists (bit for bit; refine's seeded rows are unchanged)."""
+    through the near-node lists (refine's seeded rows are unchanged)."""
     net = NetworkResolver.load("grain-1-gap+refine+exact-band")
     cases = sample_pairs(GRAIN, GRAIN, 800, np.random.default_rng(6))
     net.reset_counts()

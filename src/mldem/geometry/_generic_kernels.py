@@ -31,7 +31,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from ._coherent_kernels import cached_crossings
+from ._coherent_kernels import CACHE_WIDTH, cached_crossings
 from ._features import _containment, _region_features
 from ._packing import pack_shape
 from ._regions import _CROSS_W, _LABEL, _PAR1, _PAR2, _group_regions
@@ -43,9 +43,21 @@ from ._shape_layout import (
     _point,
     _to_unit,
     _unit1_to_unit2,
+    unit1_to_unit2_tuple,
 )
 from ._support import _support_bound
 from ._threads import chunk_bounds, use_threads
+from ._tracked_kernels import (
+    BUILD_AGREE,
+    TRACK_SLOTS,
+    TRACK_WIDTH,
+    build_apart,
+    build_touching,
+    may_build,
+    refuse,
+    smooth_pair,
+    tracked_features,
+)
 from ._tree_kernels import tree_crossings, tree_scratch
 from ._tree_queries import inside
 from ._walk import _polygon_crossings, _walk_boundary
@@ -210,7 +222,8 @@ def _pair_one(
 ):
     """Features of one pair into row (6,), world coordinates; PairScratch given; the
     crossings from the walks instead of the outline trees with walk_only, through the
-    pair's near-node row ``cache`` (skin: particle 2's unit frame) when given.
+    pair's near-node row ``cache`` (skin: particle 2's unit frame) when given, and tracked
+    (``_tracked_kernels``) when that row has the track's slots (width ``TRACK_WIDTH``).
 
     More than two crossings are grouped into overlap regions and the region with the
     largest overlap is reported.
@@ -221,6 +234,12 @@ def _pair_one(
     go, c1, n1, c2, n2, x2, y2, dist = _pair_frames(s1, s2, pose1, pose2, size1, size2)
     if not go:
         return
+    xf = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)
+    if cache is None:
+        tr = scratch.roots[:0]
+    else:
+        tr = cache[CACHE_WIDTH:]  # the track's slots (none in a row of CACHE_WIDTH)
+    track = tr.shape[0] >= TRACK_SLOTS and dist > 0.0 and smooth_pair(s1, s2)
     f1 = np.array([0.0, 0.0, c1, n1, size1])
     f2 = np.array([x2, y2, c2, n2, size2])
     if dist == 0.0:  # coincident centroids: the containment rule with n = (1, 0)
@@ -238,6 +257,8 @@ def _pair_one(
             _containment(s1, s2, f1, f2, row)
             row[2] += ox
             row[3] += oy
+        elif track and may_build(tr):
+            build_apart(s1, s2, xf, size1 / size2, tr, scratch.stack)
         return
     cross = scratch.cross
     if ncross > 2:
@@ -256,6 +277,34 @@ def _pair_one(
             row[1] = ov
             row[2], row[3] = mx + ox, my + oy
             row[4], row[5] = nx, ny
+    if track and ncross == 2 and row[0] == 1.0 and may_build(tr):
+        _start_track(s1, s2, xf, size1, size2, x2, y2, c2, n2, ox, oy, cross, tr, row, scratch)
+
+
+@numba.njit(cache=True)
+def _start_track(s1, s2, xf, size1, size2, x2, y2, c2, n2, ox, oy, cross, tr, row, scratch):
+    """Track a lens pair from its two crossings and plain features row (world): the
+    certificate of ``_tracked_kernels.build_touching``, then the tracked features at the
+    same map, kept only when they agree with the plain ones."""
+    par = np.array([cross[0, _PAR1], cross[0, _PAR2], cross[1, _PAR1], cross[1, _PAR2]])
+    if np.isnan(par).any():
+        return  # crossings from the walks: no parameters
+    if not build_touching(s1, s2, xf, size1 / size2, tr, par, row[1] / size2, scratch.stack):
+        return
+    check = np.empty(6)
+    ok = tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, check)
+    check[2] += ox
+    check[3] += oy
+    tol = BUILD_AGREE * size2
+    if not (
+        ok
+        and abs(check[1] - row[1]) <= tol
+        and abs(check[2] - row[2]) <= tol
+        and abs(check[3] - row[3]) <= tol
+        and abs(check[4] - row[4]) <= BUILD_AGREE
+        and abs(check[5] - row[5]) <= BUILD_AGREE
+    ):
+        refuse(tr, 10)
 
 
 @numba.njit(cache=True)
@@ -265,21 +314,66 @@ def _pair_rows(
     """Rows start..stop-1 of a pair batch on the calling thread (pair i through the
     near-node row cache[rows[i]] when a cache is given)."""
     scratch = _pair_scratch()
-    for i in range(start, stop):
-        pair_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache, rows, skin)
+    if cache is None:
+        for i in range(start, stop):
+            _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
+    else:
+        for i in range(start, stop):
+            c = cache[rows[i]]
+            _row_through_cache(s1, s2, size1, pose1, size2, pose2, out, i, scratch, c, skin)
 
 
 @numba.njit(cache=True)
 def pair_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache=None, rows=None, skin=0.0):
     """Row i of a pair batch (``pair``'s arrays): the full descent, or through the near-node
-    row cache[rows[i]] (skin in particle 2's unit frame) when a cache is given."""
+    row cache[rows[i]] (skin in particle 2's unit frame) when a cache is given, from the
+    pair's track first when the row has the track's slots."""
     if cache is None:
         _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
     else:
-        _pair_one(
-            s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch,
-            False, cache[rows[i]], skin,
-        )  # fmt: skip
+        c = cache[rows[i]]
+        _row_through_cache(s1, s2, size1, pose1, size2, pose2, out, i, scratch, c, skin)
+
+
+@numba.njit(cache=True, inline="always")
+def _row_through_cache(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache, skin):
+    """Row i through its cache row: from the track, else ``_pair_one`` on the near-node
+    list, in a call of its own (with _pair_one's call and its row views inlined in the
+    rows' loop, a tracked pair apart cost 0.39 against 0.22 us, measured; an ``is None``
+    test is not pruned after inlining, so the loops that inline this one take the cache
+    as an argument)."""
+    if not _tracked_row(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], cache):
+        _cached_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache, skin)
+
+
+@numba.njit(cache=True)
+def _cached_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache, skin):
+    """Row i through its near-node row ``cache`` (``_pair_one``)."""
+    _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch, False, cache, skin)
+
+
+@numba.njit(cache=True, inline="always")
+def _tracked_row(s1, s2, size1, pose1, size2, pose2, row, cache):
+    """The features of a pair into row from its track (``_tracked_kernels``; cache: its
+    cache row), or False (row undefined) where the pair holds no valid track. Kept apart
+    from ``_pair_one`` and inlined with ``pair_row`` and ``tracked_features``: a numba call
+    taking arrays costs about 0.1 us, as much as a tracked pair apart (measured)."""
+    if cache.shape[0] < TRACK_WIDTH or not smooth_pair(s1, s2):
+        return False
+    go, c1, n1, c2, n2, x2, y2, dist = _pair_frames(s1, s2, pose1, pose2, size1, size2)
+    if not go:
+        for k in range(6):
+            row[k] = 0.0
+        return True
+    if dist == 0.0:
+        return False
+    xf = unit1_to_unit2_tuple(c1, n1, size1, x2, y2, c2, n2, size2)
+    if not tracked_features(s1, s2, xf, cache[CACHE_WIDTH:], size2, x2, y2, c2, n2, row):
+        return False
+    if row[0] == 1.0:
+        row[2] += pose1[0]
+        row[3] += pose1[1]
+    return True
 
 
 @numba.njit(cache=True, parallel=True)

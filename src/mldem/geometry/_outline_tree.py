@@ -9,7 +9,10 @@ chord (measured on ``_SAMPLES`` points per leaf, plus a margin bounding the
 curve between samples), so the arc lies inside it. A leaf also stores ``turn``,
 the largest angle between the arc's tangent and its chord: two leaves whose
 chords cross at an angle larger than the sum of their turns are both graphs
-over either chord, so they cross at most once (``_tree_kernels``).
+over either chord, so they cross at most once (``_tree_kernels``). Every node stores
+the cone of its arc's tangent directions (``_ALO``, ``_AHI``: a leaf's chord angle
++- its turn, a node's the union of its children's), so the cone over any run of
+leaves takes O(log n) nodes (``_tracked_kernels``).
 
 Nodes are stored heap-wise (root 0, children 2k + 1 and 2k + 2 halving the leaf
 range) as rows of ``_NW`` values, appended to the packed shape; the header
@@ -20,8 +23,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._shape_layout import _KIND, _NTAB, _NW, ELLIPSE, FOURIER, POLYGON
-from ._tree_kernels import _sample_leaves
+from ._shape_layout import (
+    _AHI,
+    _ALO,
+    _HI,
+    _KIND,
+    _LO,
+    _NTAB,
+    _NW,
+    _TURN,
+    _X0,
+    _X1,
+    _Y0,
+    _Y1,
+    ELLIPSE,
+    FOURIER,
+    POLYGON,
+)
+from ._tree_kernels import _sample_leaves, tangent_cone_union
 
 _N_ELLIPSE_LEAVES = 1024
 _SAMPLES = 32  # sample intervals per leaf for eps and turn
@@ -47,8 +66,8 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray
 
 
 def build_tree(sp: np.ndarray) -> np.ndarray:
-    """(n_nodes, _NW) rows [cx, cy, rad, lo, hi, eps, x0, y0, x1, y1, turn, 0...] of the tree
-    of sp (unit frame).
+    """(n_nodes, _NW) rows [cx, cy, rad, lo, hi, eps, x0, y0, x1, y1, turn, cone lo, cone hi,
+    0...] of the tree of sp (unit frame).
 
     eps: the arc of leaves lo..hi-1 lies within eps of the chord (x0, y0)-(x1, y1), so within
     the circle (cx, cy, rad) about the chord's midpoint;
@@ -93,4 +112,23 @@ def build_tree(sp: np.ndarray) -> np.ndarray:
             stack.append((2 * k + 1, lo, mid))
             stack.append((2 * k + 2, mid, hi))
     last = int(np.flatnonzero(used).max()) + 1
-    return rows[:last]
+    rows = rows[:last]
+    _tangent_cones(rows, used[:last])
+    return rows
+
+
+def _tangent_cones(rows: np.ndarray, used: np.ndarray) -> None:
+    """Fill each node's tangent cone [lo, hi] (``_ALO``, ``_AHI``): a leaf's chord angle +- its
+    turn, a node's the union of its children's (children after parents in heap order)."""
+    for k in range(len(rows) - 1, -1, -1):
+        if not used[k]:
+            continue
+        r = rows[k]
+        if r[_HI] - r[_LO] == 1:
+            a = np.arctan2(r[_Y1] - r[_Y0], r[_X1] - r[_X0])
+            t = r[_TURN]
+            cone = (a - t, a + t) if 2.0 * t < 0.5 * np.pi else (-np.inf, np.inf)
+        else:
+            left, right = rows[2 * k + 1], rows[2 * k + 2]
+            cone = tangent_cone_union(left[_ALO], left[_AHI], right[_ALO], right[_AHI])
+        r[_ALO], r[_AHI] = cone

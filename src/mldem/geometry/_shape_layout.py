@@ -38,7 +38,9 @@ _VX, _VY, _EX, _EY, _LEN = range(5)
 # outline tree (``_outline_tree``): header slots (free slots of the _HDR header) and the node
 # row (16 values, two cache lines): the bounding circle of the capsule (chord midpoint, half
 # chord + thickness) and the leaf range [lo, hi) first (what the descent reads at every node),
-# then the thickness, the chord's ends and the tangent turn (leaves)
+# then the thickness, the chord's ends, the tangent turn (leaves) and the tangent cone: the
+# range [lo, hi] (rad) of the direction of the arc's tangent toward increasing parameter
+# (-inf, inf where it spans pi / 2 or more)
 _NLEAF, _OFF_TREE = 13, 14
 # enclosed area of the unit-frame outline (header slot 15; ``_area_kernels``)
 _AREA = 15
@@ -46,7 +48,7 @@ _AREA = 15
 # along the boundary from parameter 0 to the row's first parameter (unit frame)
 _SEC = 7
 _NW = 16
-_CX, _CY, _RAD, _LO, _HI, _EPS, _X0, _Y0, _X1, _Y1, _TURN = range(11)
+_CX, _CY, _RAD, _LO, _HI, _EPS, _X0, _Y0, _X1, _Y1, _TURN, _ALO, _AHI = range(13)
 
 
 @numba.njit(cache=True, inline="always")
@@ -207,13 +209,20 @@ def _from_unit(px, py, cx, cy, cs, sn, size):
 
 
 @numba.njit(cache=True, inline="always")
-def _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2):
+def unit1_to_unit2_tuple(c1, n1, size1, x2, y2, c2, n2, size2):
     """xf = (Tx, Ty, S cos, S sin) of the map q = T + S p from particle 1's unit frame
     (centroid at the world-local origin, rotation (c1, n1)) to particle 2's (centroid
-    (x2, y2)): q = Rot(-th2)(D1 Rot(th1) p + (O1 - O2)) / D2."""
+    (x2, y2)): q = Rot(-th2)(D1 Rot(th1) p + (O1 - O2)) / D2; a tuple (no allocation:
+    the tracked path, where an array cost 0.1-0.2 us per pair)."""
     cd, sd = c2 * c1 + n2 * n1, c2 * n1 - n2 * c1  # cos, sin of th1 - th2
     s12 = size1 / size2
+    tx, ty = _to_unit(0.0, 0.0, x2, y2, c2, n2, size2)
+    return tx, ty, s12 * cd, s12 * sd
+
+
+@numba.njit(cache=True, inline="always")
+def _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2):
+    """:func:`unit1_to_unit2_tuple` as a (4,) array."""
     xf = np.empty(4)
-    xf[0], xf[1] = _to_unit(0.0, 0.0, x2, y2, c2, n2, size2)
-    xf[2], xf[3] = s12 * cd, s12 * sd
+    xf[0], xf[1], xf[2], xf[3] = unit1_to_unit2_tuple(c1, n1, size1, x2, y2, c2, n2, size2)
     return xf

@@ -78,6 +78,22 @@ def _point_tangent(sp, piece, u):
     return sp[o + _VX] + u * ex, sp[o + _VY] + u * ey, ex, ey
 
 
+@numba.njit(cache=True)
+def tangent_cone_union(alo, ahi, blo, bhi):
+    """The union (lo, hi) (rad) of the tangent cones [alo, ahi], [blo, bhi] of two
+    consecutive arcs, b put on the branch nearest a (consecutive arcs share the tangent at
+    their junction; with both cones under pi / 2 wide, that branch is the one where they
+    meet); (-inf, inf) once the union spans pi / 2 or more (too wide to bound a crossing)."""
+    if not (np.isfinite(alo) and np.isfinite(blo)):
+        return -np.inf, np.inf
+    d = 0.5 * (blo + bhi) - 0.5 * (alo + ahi)
+    shift = d - ((d + np.pi) % (2.0 * np.pi) - np.pi)
+    lo, hi = min(alo, blo - shift), max(ahi, bhi - shift)
+    if hi - lo < 0.5 * np.pi:
+        return lo, hi
+    return -np.inf, np.inf
+
+
 @numba.njit(cache=True, inline="always")
 def _leaf_range(sp, i, nleaf):
     """(piece, u0, u1): the walk piece and parameter range of leaf i."""

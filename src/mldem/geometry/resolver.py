@@ -14,7 +14,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import InputError
-from ..shapes import Ellipse, Shape
+from ..shapes import Ellipse, Polygon, Shape
 from .records import FEATURE_WIDTH, Contact, ContactBatch
 
 
@@ -73,7 +73,13 @@ class GeometricResolver:
     is the line x sin(alpha) - y cos(alpha) - d_o = 0.
     """
 
-    def __init__(self, shape: Shape | tuple[Shape, Shape], *, coherent: bool = True):
+    def __init__(
+        self,
+        shape: Shape | tuple[Shape, Shape],
+        *,
+        coherent: bool = True,
+        tracking: bool = True,
+    ):
         shapes = tuple(shape) if isinstance(shape, (tuple, list)) else (shape, shape)
         if len(shapes) != 2 or not all(isinstance(s, Shape) for s in shapes):
             raise InputError(f"GeometricResolver needs a Shape or a pair of Shapes, got {shape!r}")
@@ -81,6 +87,10 @@ class GeometricResolver:
         #: keep near-node lists per candidate pair in the engine (pair_cache_width); False
         #: runs the full descent at every step (the same features, for comparisons)
         self.coherent = bool(coherent)
+        #: with coherent, also track smooth pairs' crossings from step to step
+        #: (``_tracked_kernels``: the same features to about 1e-15 of a size, not bit for
+        #: bit); False keeps the lists alone, which give the plain features bit for bit
+        self.tracking = bool(tracking)
         self._pairs: dict[tuple[str, str], GeometricResolver] = {}
 
     def __repr__(self) -> str:
@@ -92,7 +102,9 @@ class GeometricResolver:
             return self
         key = (shape1.shape_hash(), shape2.shape_hash())
         if key not in self._pairs:
-            self._pairs[key] = GeometricResolver((shape1, shape2), coherent=self.coherent)
+            self._pairs[key] = GeometricResolver(
+                (shape1, shape2), coherent=self.coherent, tracking=self.tracking
+            )
         return self._pairs[key]
 
     #: the engine may compute ellipse features with geometry.kernels (the same numbers)
@@ -167,12 +179,16 @@ class GeometricResolver:
     @property
     def pair_cache_width(self) -> int:
         """Floats of state per candidate pair (``protocol.CachedPairResolver``): the
-        near-node lists of the outline trees; none for ellipse pairs (closed forms)."""
+        near-node lists of the outline trees, and the track's slots with ``tracking``
+        (smooth pairs only: a pair with a polygon keeps the lists alone); none for
+        ellipse pairs (closed forms)."""
         if self._both_ellipses or not self.coherent:
             return 0
         from ._coherent_kernels import CACHE_WIDTH
+        from ._tracked_kernels import TRACK_WIDTH
 
-        return CACHE_WIDTH
+        smooth = not any(isinstance(s, Polygon) for s in self.shapes)
+        return TRACK_WIDTH if self.tracking and smooth else CACHE_WIDTH
 
     def cache_args(self, cache, rows) -> tuple:
         """The trailing (cache, rows, skin) arguments of the exact kernels that keep

@@ -1,0 +1,517 @@
+"""Tracked contacts: a touching or apart pair of smooth outlines followed from step to
+step with a certificate that nothing else changed, numba.
+
+A pair of smooth outlines (Fourier grains, ellipses) that touches in one lens has two
+boundary crossings P, Q and the features of Appendix A: the chord P Q, its midpoint M,
+the normal n, and the two points where the line through M along n meets the lens arcs.
+In a bed these move by a small fraction of a leaf per step, yet the near-node lists
+(``_coherent_kernels``) still re-test every leaf pair near the lens and search the two
+rays from scratch. A tracked pair instead keeps, in the extension of its cache row, the
+boundary parameters of P, Q and the two ray hits, and each call runs Newton's method
+from them: four small solves in place of the descent below the listed node pairs and two
+ray walks.
+
+The certificate, built at a reference map (T0, S0) of particle 1's unit frame into
+particle 2's (radius r, particle 2's unit frame; the motion bound of
+``_coherent_kernels``):
+
+1. Boxes. Around each crossing, a run of leaves on each outline (``BOX_FACTOR`` r /
+   sin(crossing angle) of arc on either side); the two boxes are disjoint on each outline.
+2. Clearance. Every leaf pair whose capsules come within r of each other at the reference
+   lies in a box (a descent of both trees with every test widened by r). While the
+   motion bound stays below r, every crossing of the current outlines was within r at the
+   reference, so lies in a box.
+3. At most one crossing per box. The tangent directions of each outline over its part of
+   the box lie in a cone (leaf chords +- their turns); two arcs whose tangents lie in
+   cones with no line direction in common cross at most once (the chord between two
+   crossings would be a direction of both). The cones' gap exceeds the largest relative
+   rotation the motion bound allows, 2 asin(r / (2 |S| RB1)).
+4. Each call: Newton's method from the last crossing in each box; a root inside the box
+   is then the only crossing there, so the pair has exactly these two crossings, which
+   bound one lens. At the build, the midpoint of each lens arc is checked to lie inside
+   the other particle; the lens arcs cannot change sides while no other crossing
+   appears.
+5. Rays. The line through M along n meets each lens arc exactly once when the arc is a
+   graph over the chord: its tangents, oriented from P to Q, make an angle below pi / 2
+   with P Q. The tangent cones over the union of the boxes and the lens are kept and
+   checked against the current chord at each call; then a bracketed Newton search on the
+   arc gives the hit, and it is the plain kernel's (``_features._line_hit``: the nearest
+   hit inside the other particle, which on a lens pair is this one).
+
+A pair apart is tracked when no leaf pair comes within r: while the motion stays below r
+the outlines cannot meet, so neither crossings nor containment can appear. Any failure
+(motion past r, Newton leaving a box, a chord past the cones) drops the track and the
+call takes the near-node path, which may start a new track. A track is refused where the
+certificate fails (a second contact nearby, a shallow lens, several regions) and retried
+after the pair has moved ``r``.
+
+Features agree with the plain kernel's to the Newton tolerance (about 1e-15 of a size;
+tests/test_geometry_tracked.py), not bit for bit: the roots are reached from the last
+step's instead of from the leaves' chords. At the build the tracked features are
+compared with the plain ones and the track is refused beyond ``BUILD_AGREE``.
+
+Track slots (float64, ``TRACK_WIDTH`` from the row's offset ``CACHE_WIDTH``; the first
+six mirror the list's so ``_coherent_kernels._motion`` reads them): [state, T0x, T0y,
+S0cos, S0sin, r, uP, vP, uQ, vQ, uN, vN, box P (u lo, u hi, v lo, v hi), box Q (the
+same), lens cone of outline 1 (lo, hi; its unit frame, oriented P to Q), lens cone of
+outline 2 (lo, hi)]; parameters unwrapped (``_tree_kernels._point_tangent`` is periodic),
+boxes whole leaves. A cache row of width ``CACHE_WIDTH`` (no extension) is never tracked.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ._coherent_kernels import CACHE_WIDTH, _motion
+from ._shape_layout import (
+    _AHI,
+    _ALO,
+    _HI,
+    _KIND,
+    _LO,
+    _NLEAF,
+    _RB,
+    POLYGON,
+    _gauge,
+    _node_off,
+)
+from ._tree_kernels import (
+    _capsules_meet_within,
+    _leaf_range,
+    _newton_crossing,
+    _point_tangent,
+    node_circles,
+    push_split,
+    tangent_cone_union,
+)
+
+_NONE, _TOUCHING, _APART, _REFUSED = 0.0, 1.0, 2.0, 3.0
+_STATE, _R = 0, 5
+_UP, _VP, _UQ, _VQ, _UN, _VN = 6, 7, 8, 9, 10, 11
+_BOX_P, _BOX_Q = 12, 16  # (u lo, u hi, v lo, v hi)
+_CONE1, _CONE2 = 20, 22
+_WHY = 24  # why the last build was refused (``WHY``)
+_LIFE, _WAIT, _BACKOFF = 25, 26, 27  # calls served; calls a refusal waits; young deaths
+TRACK_SLOTS = 28
+#: the reasons a track was last refused or dropped (slot ``_WHY``)
+WHY = (
+    "",
+    "apart, a leaf pair within the smallest radius",
+    "lens: degenerate chord or depth",
+    "lens: an arc's midpoint outside the other particle",
+    "lens: tangent crossing",
+    "lens: box wider than MAX_BOX_LEAVES",
+    "lens: tangent cones of a box share a direction",
+    "lens: boxes overlap or span a turn",
+    "lens: a leaf pair within r outside the boxes",
+    "lens: an arc not a graph over the chord",
+    "tracked features differ from the plain ones",
+    "dropped: moved the radius",
+    "dropped: a crossing's Newton left its box",
+    "dropped: a lens arc no longer a graph over the chord",
+    "dropped: a ray's Newton failed",
+)
+TRACK_WIDTH = CACHE_WIDTH + TRACK_SLOTS
+
+BOX_FACTOR = 2.0  # box half-width: BOX_FACTOR r / sin(crossing angle) of arc
+MAX_BOX_LEAVES = 128  # half-width of a box in leaves, at most
+R_MAX = 1e-3  # largest certificate radius (particle 2's unit frame)
+R_LENS = 0.5  # r <= R_LENS * the lens depth
+R_HALVINGS = 4  # halvings of r tried where the certificate fails
+RETRY_CALLS = 8  # a refused pair is tried again after this many calls (a try: ~5-10 us)
+# A track dropped for its motion after fewer than MIN_LIFE calls cost more to build than
+# it saved (a build costs 2-3 list-path calls): the pair then waits 2^k calls before the
+# next build, k counting such young deaths in a row (at most MAX_BACKOFF), so that a
+# moving bed (compression: tracks of 1e-4 outlive 2 steps) falls back to the lists alone
+# and a bed at rest tracks every pair it can
+MIN_LIFE = 4
+MAX_BACKOFF = 8
+R_APART = (1e-3, 1e-4, 1e-5)  # radii tried for a pair apart
+# Newton (crossings and rays) stops after a step shorter than this fraction of a leaf
+# (1e-9 of the parameter): converging quadratically from last step's root, the error
+# after it is about (|F''| / 2 |F'|) step^2 < 1e-15 (measured against the plain
+# kernel's 1e-11 tolerance: tests/test_geometry_tracked.py); a tighter tolerance costs
+# one more dependent iteration per root (0.3 us per tracked pair in all)
+_NEWTON_TOL = 1e-6
+_CHORD_MARGIN = 1e-3  # rad kept below pi / 2 between a lens arc's tangents and the chord
+BUILD_AGREE = 1e-9  # tracked against plain features at the build (particle 2's size)
+
+
+@numba.njit(cache=True, inline="always")
+def _wrap(a):
+    """Angle a wrapped to [-pi, pi)."""
+    return a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))
+
+
+@numba.njit(cache=True)
+def _range_cone(sp, lo, hi, acc_lo, acc_hi, stack):
+    """The tangent cone over leaves lo .. hi - 1 (0 <= lo < hi <= nleaf) of sp merged into
+    (acc_lo, acc_hi) (NaN: none yet), from the O(log n) tree nodes that tile the range, left
+    to right (``_outline_tree``: cones of the tangent toward increasing parameter, unit frame)."""
+    stack[0, 0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        k = stack[top, 0]
+        o = _node_off(sp, k)
+        nlo, nhi = sp[o + _LO], sp[o + _HI]
+        if nhi <= lo or nlo >= hi:
+            continue
+        if lo <= nlo and nhi <= hi:
+            if np.isnan(acc_lo):
+                acc_lo, acc_hi = sp[o + _ALO], sp[o + _AHI]
+            else:
+                acc_lo, acc_hi = tangent_cone_union(acc_lo, acc_hi, sp[o + _ALO], sp[o + _AHI])
+            continue
+        stack[top, 0] = 2 * k + 2  # the right child after the left one
+        stack[top + 1, 0] = 2 * k + 1
+        top += 2
+    return acc_lo, acc_hi
+
+
+@numba.njit(cache=True)
+def _cone(sp, i0, count, stack):
+    """(lo, hi): angles (rad) bounding the tangent direction, oriented toward increasing
+    parameter, over leaves i0 .. i0 + count - 1 (mod nleaf; count <= nleaf) of sp in its unit
+    frame; (-inf, inf) where that spans pi / 2 or more."""
+    n = int(sp[_NLEAF])
+    i0 = i0 % n
+    stop = i0 + count
+    lo, hi = _range_cone(sp, i0, min(stop, n), np.nan, np.nan, stack)
+    if stop > n:  # across leaf 0: the run goes on from leaf 0
+        lo, hi = _range_cone(sp, 0, stop - n, lo, hi, stack)
+    return lo, hi
+
+
+@numba.njit(cache=True)
+def clear_outside(s1, s2, xf, scale, r, boxes, nbox, stack):
+    """True when every leaf pair whose capsules come within r of each other (particle 2's
+    unit frame, outline 1 mapped by xf) lies in one of the first nbox boxes: rows
+    (i0, ni, j0, nj), leaves i0 .. i0 + ni - 1 of outline 1 and j0 .. j0 + nj - 1 of
+    outline 2 (mod nleaf). False also when the stack (k, 2) overflows."""
+    n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
+    stack[0, 0], stack[0, 1] = 0, 0
+    top = 1
+    while top > 0:
+        top -= 1
+        a, b = stack[top, 0], stack[top, 1]
+        oa, ob = _node_off(s1, a), _node_off(s2, b)
+        d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)
+        if d2 > (ha + hb + r) ** 2:
+            continue
+        if not _capsules_meet_within(s1, s2, xf, scale, oa, ob, r):
+            continue
+        lo_a, lo_b = int(s1[oa + _LO]), int(s2[ob + _LO])
+        wa, wb = int(s1[oa + _HI]) - lo_a, int(s2[ob + _HI]) - lo_b
+        boxed = False
+        for k in range(nbox):
+            if (lo_a - boxes[k, 0]) % n1 + wa <= boxes[k, 1] and (
+                lo_b - boxes[k, 2]
+            ) % n2 + wb <= boxes[k, 3]:
+                boxed = True
+                break
+        if boxed:
+            continue
+        if wa == 1 and wb == 1:
+            return False
+        if top + 2 > stack.shape[0]:
+            return False
+        top = push_split(stack, top, a, b, wa == 1, wb == 1, ha, hb)
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _map(xf, px, py):
+    """Point of outline 1's unit frame in particle 2's: T + S p."""
+    return xf[0] + xf[2] * px - xf[3] * py, xf[1] + xf[3] * px + xf[2] * py
+
+
+@numba.njit(cache=True)
+def _ray_hit(sp, xf, mapped, neg, pos, start, mx, my, tx, ty, tol):
+    """Parameter u in (neg, pos) of outline sp (mapped by xf into particle 2's frame when
+    ``mapped``) where t . (q(u) - M) = 0, given that it is < 0 at neg and > 0 at pos and
+    monotone between: Newton's method from start, bisecting where a step leaves the
+    bracket. Returns (ok, u)."""
+    u = start
+    if not (neg < u < pos or pos < u < neg):
+        u = 0.5 * (neg + pos)
+    for _ in range(40):
+        px, py, dx, dy = _point_tangent(sp, 0, u)
+        if mapped:
+            px, py = _map(xf, px, py)
+            dx, dy = xf[2] * dx - xf[3] * dy, xf[3] * dx + xf[2] * dy
+        g = tx * (px - mx) + ty * (py - my)
+        if g == 0.0:
+            return True, u
+        if g < 0.0:
+            neg = u
+        else:
+            pos = u
+        dg = tx * dx + ty * dy
+        if dg != 0.0 and abs(g / dg) <= tol:
+            return True, u - g / dg
+        un = u - g / dg if dg != 0.0 else 0.5 * (neg + pos)
+        if not (neg < un < pos or pos < un < neg):
+            un = 0.5 * (neg + pos)
+        u = un
+    return False, u
+
+
+@numba.njit(cache=True)
+def _chord_clear(lo, hi, rot, tau):
+    """True when every angle of [lo, hi] + rot is within pi / 2 - _CHORD_MARGIN of tau."""
+    c = _wrap(0.5 * (lo + hi) + rot - tau)
+    return abs(c) + 0.5 * (hi - lo) < 0.5 * np.pi - _CHORD_MARGIN
+
+
+@numba.njit(cache=True, inline="always")
+def _drop(tr, why):
+    """Drop the track, for the reason ``WHY[why]``; after a young death (``MIN_LIFE``) the
+    pair waits 2^k calls before the next build."""
+    tr[_STATE] = _NONE
+    tr[_WHY] = why
+    if tr[_LIFE] >= MIN_LIFE:
+        tr[_BACKOFF] = 0.0
+    elif why == 11:
+        tr[_BACKOFF] = min(tr[_BACKOFF] + 1.0, MAX_BACKOFF)
+        tr[_STATE] = _REFUSED
+        tr[_WAIT] = 2.0 ** tr[_BACKOFF]
+
+
+@numba.njit(cache=True, inline="always")
+def tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
+    """Features of a tracked pair into row (6,) (point world-local, origin O1), from the
+    track slots tr (updated); xf = (Tx, Ty, S cos, S sin) maps particle 1's unit frame
+    into particle 2's, (x2, y2, c2, n2, size2) particle 2's frame. Returns False (row
+    untouched, track dropped) when the certificate does not hold at xf."""
+    state = tr[_STATE]
+    if state != _TOUCHING and state != _APART:
+        return False
+    if _motion(s1, xf, tr) * (1.0 + 1e-12) + 1e-15 >= tr[_R]:
+        _drop(tr, 11)
+        return False
+    if state == _APART:
+        for k in range(6):
+            row[k] = 0.0
+        tr[_LIFE] += 1.0
+        return True
+    w1 = _leaf_range(s1, 0, int(s1[_NLEAF]))[2]
+    w2 = _leaf_range(s2, 0, int(s2[_NLEAF]))[2]
+    tol1, tol2 = _NEWTON_TOL * w1, _NEWTON_TOL * w2
+    okp, up, vp, px, py = _newton_crossing(s1, s2, xf, 0, tr[_UP], 0, tr[_VP], tol1, tol2)
+    okq, uq, vq, qx, qy = _newton_crossing(s1, s2, xf, 0, tr[_UQ], 0, tr[_VQ], tol1, tol2)
+    b, c = _BOX_P, _BOX_Q
+    if not (
+        okp
+        and okq
+        and tr[b] <= up <= tr[b + 1]
+        and tr[b + 2] <= vp <= tr[b + 3]
+        and tr[c] <= uq <= tr[c + 1]
+        and tr[c + 2] <= vq <= tr[c + 3]
+    ):
+        _drop(tr, 12)
+        return False
+    dx, dy = qx - px, qy - py
+    d = np.sqrt(dx * dx + dy * dy)
+    tx, ty = dx / d, dy / d
+    tau = np.arctan2(ty, tx)
+    rot = np.arctan2(xf[3], xf[2])
+    if not (
+        _chord_clear(tr[_CONE1], tr[_CONE1 + 1], rot, tau)
+        and _chord_clear(tr[_CONE2], tr[_CONE2 + 1], 0.0, tau)
+    ):
+        _drop(tr, 13)
+        return False
+    mx, my = 0.5 * (px + qx), 0.5 * (py + qy)
+    ok1, un = _ray_hit(s1, xf, True, up, uq, tr[_UN], mx, my, tx, ty, tol1)
+    ok2, vn = _ray_hit(s2, xf, False, vp, vq, tr[_VN], mx, my, tx, ty, tol2)
+    if not (ok1 and ok2):
+        _drop(tr, 14)
+        return False
+    ax, ay, _, _ = _point_tangent(s1, 0, un)
+    ax, ay = _map(xf, ax, ay)
+    bx, by, _, _ = _point_tangent(s2, 0, vn)
+    tr[_UP], tr[_VP], tr[_UQ], tr[_VQ], tr[_UN], tr[_VN] = up, vp, uq, vq, un, vn
+    tr[_LIFE] += 1.0
+    nx, ny = ty, -tx  # the chord rotated clockwise, toward particle 1 (at T)
+    if nx * xf[0] + ny * xf[1] < 0.0:
+        nx, ny = -nx, -ny
+    row[0] = 1.0
+    row[1] = size2 * np.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
+    row[2] = x2 + size2 * (c2 * mx - n2 * my)
+    row[3] = y2 + size2 * (n2 * mx + c2 * my)
+    row[4], row[5] = c2 * nx - n2 * ny, n2 * nx + c2 * ny
+    return True
+
+
+@numba.njit(cache=True)
+def _start(tr, xf, state, r):
+    """Start a track: its reference map, state and radius, no call served yet."""
+    tr[_STATE] = state
+    tr[1], tr[2], tr[3], tr[4] = xf[0], xf[1], xf[2], xf[3]
+    tr[_R] = r
+    tr[_LIFE] = 0.0
+
+
+@numba.njit(cache=True)
+def refuse(tr, why):
+    """Refuse tracking for ``RETRY_CALLS`` calls, for the reason ``WHY[why]``."""
+    tr[_STATE] = _REFUSED
+    tr[_WAIT] = RETRY_CALLS
+    tr[_WHY] = why
+
+
+@numba.njit(cache=True)
+def may_build(tr):
+    """Whether a track may be built now: none is held and a refusal's wait is over (each
+    call counts one off the wait)."""
+    state = tr[_STATE]
+    if state == _NONE:
+        return True
+    if state == _REFUSED:
+        tr[_WAIT] -= 1.0
+        return tr[_WAIT] <= 0.0
+    return False
+
+
+@numba.njit(cache=True)
+def build_apart(s1, s2, xf, scale, tr, stack):
+    """Track a pair without crossing or containment at xf: the largest radius of
+    ``R_APART`` with no leaf pair within it."""
+    boxes = np.zeros((1, 4), np.int64)
+    for r in R_APART:
+        if clear_outside(s1, s2, xf, scale, r, boxes, 0, stack):
+            _start(tr, xf, _APART, r)
+            return True
+    refuse(tr, 1)
+    return False
+
+
+@numba.njit(cache=True)
+def _box(sp, u, speed, w, half):
+    """(first leaf, leaf count, lo, hi) of the box of arc half-width ``half`` about
+    parameter u of sp (speed |dq/du| there, leaf width w); count 0 when too wide."""
+    k = int(np.ceil(half / (speed * w))) + 1
+    if k > MAX_BOX_LEAVES:
+        return 0, 0, 0.0, 0.0
+    i = int(np.floor(u / w))
+    return i - k, 2 * k + 1, (i - k) * w, (i + k + 1) * w
+
+
+@numba.njit(cache=True)
+def build_touching(s1, s2, xf, scale, tr, par, depth, stack):
+    """Track a lens pair at xf from its two crossings' parameters par = (u1, v1, u2, v2)
+    (outline 1, outline 2; ``_tree_kernels._boundary_par``) and its depth (particle 2's
+    unit frame). The radius starts at min(R_MAX, R_LENS depth) and is halved up to
+    ``R_HALVINGS`` times where a box's cones, the boxes' overlap or the clearance fail
+    (each shrinks with r). Returns True when the certificate holds (track slots
+    written), else refuses the pair for a while."""
+    n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
+    w1 = _leaf_range(s1, 0, n1)[2]
+    w2 = _leaf_range(s2, 0, n2)[2]
+    per1, per2 = w1 * n1, w2 * n2
+    up, vp, uq, vq = par[0], par[1], par[2], par[3]
+    # Q on the branch nearest P: the short lens arcs
+    uq -= per1 * np.round((uq - up) / per1)
+    vq -= per2 * np.round((vq - vp) / per2)
+    r = min(R_MAX, R_LENS * depth)
+    if not (r > 0.0) or uq == up or vq == vp:
+        refuse(tr, 2)
+        return False
+    # the lens arcs lie inside the other particle (at their midpoints)
+    ax, ay, _, _ = _point_tangent(s1, 0, 0.5 * (up + uq))
+    ax, ay = _map(xf, ax, ay)
+    bx, by, _, _ = _point_tangent(s2, 0, 0.5 * (vp + vq))
+    # particle 2's point in particle 1's unit frame: p = S^-1 (q - T)
+    s2_ = xf[2] * xf[2] + xf[3] * xf[3]
+    qx, qy = bx - xf[0], by - xf[1]
+    bx1, by1 = (xf[2] * qx + xf[3] * qy) / s2_, (-xf[3] * qx + xf[2] * qy) / s2_
+    if not (_gauge(s2, ax, ay) < 0.0 and _gauge(s1, bx1, by1) < 0.0):
+        refuse(tr, 3)
+        return False
+    why = 0
+    for _ in range(R_HALVINGS + 1):
+        why = _certify(s1, s2, xf, scale, tr, up, vp, uq, vq, r, stack)
+        if why == 0:
+            return True
+        if why != 6 and why != 7 and why != 8:
+            break
+        r *= 0.5
+    refuse(tr, why)
+    return False
+
+
+@numba.njit(cache=True)
+def _certify(s1, s2, xf, scale, tr, up, vp, uq, vq, r, stack):
+    """The certificate of radius r for crossings (up, vp), (uq, vq) (Q on P's branch):
+    writes the track and returns 0, or returns the failure's ``WHY`` index."""
+    n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
+    w1 = _leaf_range(s1, 0, n1)[2]
+    w2 = _leaf_range(s2, 0, n2)[2]
+    per1, per2 = w1 * n1, w2 * n2
+    rot = np.arctan2(xf[3], xf[2])
+    dphi = 2.0 * np.arcsin(min(1.0, r / (2.0 * scale * s1[_RB])))
+    boxes = np.zeros((2, 4), np.int64)
+    lims = np.zeros(8)
+    for c in range(2):
+        u, v = (up, vp) if c == 0 else (uq, vq)
+        _, _, dx1, dy1 = _point_tangent(s1, 0, u)
+        tx1, ty1 = xf[2] * dx1 - xf[3] * dy1, xf[3] * dx1 + xf[2] * dy1
+        _, _, tx2, ty2 = _point_tangent(s2, 0, v)
+        sp1, sp2 = np.sqrt(tx1 * tx1 + ty1 * ty1), np.sqrt(tx2 * tx2 + ty2 * ty2)
+        sin_t = abs(tx1 * ty2 - ty1 * tx2) / (sp1 * sp2)
+        if not (sin_t > 0.0):
+            return 4
+        half = BOX_FACTOR * r / sin_t
+        i0, ni, ulo, uhi = _box(s1, u, sp1, w1, half)
+        j0, nj, vlo, vhi = _box(s2, v, sp2, w2, half)
+        if ni == 0 or nj == 0:
+            return 5
+        # at most one crossing in the box: tangent cones with no line direction in common
+        a_lo, a_hi = _cone(s1, i0, ni, stack)
+        b_lo, b_hi = _cone(s2, j0, nj, stack)
+        if not (np.isfinite(a_lo) and np.isfinite(b_lo)):
+            return 6
+        gap = _wrap(0.5 * (a_lo + a_hi) + rot - 0.5 * (b_lo + b_hi))
+        gap = abs(gap - np.pi * np.round(gap / np.pi))
+        if gap - 0.5 * (a_hi - a_lo) - 0.5 * (b_hi - b_lo) <= dphi + 1e-9:
+            return 6
+        boxes[c, 0], boxes[c, 1], boxes[c, 2], boxes[c, 3] = i0 % n1, ni, j0 % n2, nj
+        lims[4 * c], lims[4 * c + 1], lims[4 * c + 2], lims[4 * c + 3] = ulo, uhi, vlo, vhi
+    # disjoint boxes, in the order of the lens on each outline, spanning less than a turn
+    lo1, hi1 = min(lims[0], lims[4]), max(lims[1], lims[5])
+    lo2, hi2 = min(lims[2], lims[6]), max(lims[3], lims[7])
+    if (
+        (lims[1] >= lims[4] and lims[5] >= lims[0])
+        or (lims[3] >= lims[6] and lims[7] >= lims[2])
+        or hi1 - lo1 >= per1
+        or hi2 - lo2 >= per2
+    ):
+        return 7
+    if not clear_outside(s1, s2, xf, scale, r, boxes, 2, stack):
+        return 8
+    # lens cones over the boxes and the lens, oriented from P to Q
+    i_lo, j_lo = int(np.round(lo1 / w1)), int(np.round(lo2 / w2))
+    c_lo, c_hi = _cone(s1, i_lo, int(np.round((hi1 - lo1) / w1)), stack)
+    if uq < up:
+        c_lo, c_hi = c_lo + np.pi, c_hi + np.pi
+    d_lo, d_hi = _cone(s2, j_lo, int(np.round((hi2 - lo2) / w2)), stack)
+    if vq < vp:
+        d_lo, d_hi = d_lo + np.pi, d_hi + np.pi
+    if not (np.isfinite(c_lo) and np.isfinite(d_lo)):  # each spans pi / 2 or more
+        return 9
+    _start(tr, xf, _TOUCHING, r)
+    tr[_UP], tr[_VP], tr[_UQ], tr[_VQ] = up, vp, uq, vq
+    tr[_UN], tr[_VN] = 0.5 * (up + uq), 0.5 * (vp + vq)
+    for k in range(8):
+        tr[_BOX_P + k] = lims[k]
+    tr[_CONE1], tr[_CONE1 + 1] = c_lo, c_hi
+    tr[_CONE2], tr[_CONE2 + 1] = d_lo, d_hi
+    return 0
+
+
+@numba.njit(cache=True, inline="always")
+def smooth_pair(s1, s2):
+    """Whether a pair of shapes may be tracked (no polygon)."""
+    return s1[_KIND] != POLYGON and s2[_KIND] != POLYGON

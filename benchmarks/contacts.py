@@ -8,8 +8,10 @@ CPU time). Generic (Fourier, polygon, mixed) kernels are timed when
 mldem.geometry._generic_kernels exists. ``time_resolver(resolver, kind, cases)``
 times any object with the Resolver methods on the same cases through the public
 API; its rows go to "resolvers" (GeometricResolver now, NetworkResolver later).
-``fourier-bed-steady``: the settled grain bed's pairs through GeoDEM's near-node cache
-(``time_steady``), as the engine resolves them step after step. Needs no shapely.
+``fourier-bed-steady``: the settled grain bed's pairs through GeoDEM's per-pair cache as
+the engine keeps it (near-node lists and tracks, ``time_steady``), as the engine resolves
+them step after step; ``fourier-bed-lists``: the same through the near-node lists alone
+(``GeometricResolver(tracking=False)``). Needs no shapely.
 """
 
 from __future__ import annotations
@@ -137,16 +139,19 @@ def _rate_row(threads: int, out: np.ndarray, wall: float, cpu: float, **extra) -
     )
 
 
-def time_steady(shapes, cases, threads: int, repeats: int, drift: float = 1e-6) -> dict:
-    """pairs/s of the exact kernel through its near-node cache (the engine's path in a bed).
+def time_steady(
+    shapes, cases, threads: int, repeats: int, drift: float = 1e-6, tracking: bool = True
+) -> dict:
+    """pairs/s of the exact kernel through its per-pair cache (the engine's path in a bed).
 
-    One untimed call builds every pair's list; each timed call then sees both particles of
-    every pair moved by a random ~``drift`` of their size and ~``drift`` rad (a bed at
-    rest moves about 1e-7 of a size per step; the lists stay valid for about skin / drift
-    calls). ``rebuilt_fraction``: the timed calls' pairs that rebuilt their list.
+    One untimed call builds every pair's list (and track, with ``tracking``); each timed
+    call then sees both particles of every pair moved by a random ~``drift`` of their size
+    and ~``drift`` rad (a bed at rest moves about 1e-7 of a size per step; the lists stay
+    valid for about skin / drift calls). ``rebuilt_fraction``: the timed calls' pairs that
+    rebuilt their list; ``tracked``: the rows held by a track after the last call.
     """
     from mldem.geometry import _generic_kernels as g
-    from mldem.geometry._coherent_kernels import CACHE_WIDTH
+    from mldem.geometry import _tracked_kernels as tk
 
     packed = [g.pack_shape(s) for s in shapes]
     size1, pose1, size2, pose2 = cases
@@ -161,7 +166,8 @@ def time_steady(shapes, cases, threads: int, repeats: int, drift: float = 1e-6) 
             q[:, 2] += rng.normal(0.0, drift, n)
             moved.append(q)
         poses.append(tuple(moved))
-    cache, rows, out = np.zeros((n, CACHE_WIDTH)), np.arange(n), np.zeros((n, FEATURE_WIDTH))
+    width = GeometricResolver(shapes, tracking=tracking).pair_cache_width
+    cache, rows, out = np.zeros((n, width)), np.arange(n), np.zeros((n, FEATURE_WIDTH))
     skin = GeometricResolver.COHERENCE_SKIN
     numba.set_num_threads(threads)
     g.pair(*packed, size1, pose1, size2, pose2, out, cache, rows, skin)
@@ -173,8 +179,23 @@ def time_steady(shapes, cases, threads: int, repeats: int, drift: float = 1e-6) 
         wall = min(wall, time.perf_counter() - t)
         cpu = min(cpu, time.process_time() - c)
         rebuilt += int(np.sum(np.any(cache[:, 1:5] != ref, axis=1)))
+    tracked = None
+    if width == tk.TRACK_WIDTH:
+        state = cache[:, tk.CACHE_WIDTH]
+        tracked = dict(
+            touching=float(np.mean(state == tk._TOUCHING)),
+            apart=float(np.mean(state == tk._APART)),
+            refused=float(np.mean(state == tk._REFUSED)),
+        )
     return _rate_row(
-        threads, out, wall, cpu, drift=drift, skin=skin, rebuilt_fraction=rebuilt / (n * repeats)
+        threads,
+        out,
+        wall,
+        cpu,
+        drift=drift,
+        skin=skin,
+        rebuilt_fraction=rebuilt / (n * repeats),
+        tracked=tracked,
     )
 
 
@@ -225,6 +246,7 @@ def benchmark_types(n_ellipse: int, n_generic: int):
             ("ellipse-polygon", "pair", (ell, poly), n_generic),
             ("fourier-bed", "bed", (grain, grain), n_generic),
             ("fourier-bed-steady", "steady", (grain, grain), n_generic),
+            ("fourier-bed-lists", "lists", (grain, grain), n_generic),
         ]
         for nv in (16, 256, 4096):
             outline = wavy_outline(nv)
@@ -246,6 +268,7 @@ def _ratios(rows: list[dict]) -> dict:
         fourier_bed_over_ellipse_bed=ratio("fourier-bed", "ellipse-bed"),
         fourier_bed_steady_over_ellipse_bed=ratio("fourier-bed-steady", "ellipse-bed"),
         fourier_bed_steady_over_fourier_bed=ratio("fourier-bed-steady", "fourier-bed"),
+        fourier_bed_steady_over_fourier_bed_lists=ratio("fourier-bed-steady", "fourier-bed-lists"),
         fourier_fourier_over_ellipse_ellipse=ratio("fourier-fourier", "ellipse-ellipse"),
         fourier_fourier_pairs_per_s=rate.get("fourier-fourier"),
         fourier_wall_pairs_per_s=rate.get("fourier-wall"),
@@ -290,8 +313,8 @@ def main() -> None:
         if args.only and name not in args.only:
             continue
         t = time.perf_counter()
-        if kind in ("bed", "steady"):
-            bed = "fourier-bed" if kind == "steady" else name
+        if kind in ("bed", "steady", "lists"):
+            bed = "fourier-bed" if kind in ("steady", "lists") else name
             cases = bed_cases(bed, shapes[0].bounding_radius, n)
             kind = "pair" if kind == "bed" else kind
         elif kind == "pair":
@@ -301,8 +324,8 @@ def main() -> None:
         sampling = time.perf_counter() - t
         for threads in thread_counts:
             row = dict(pair_type=name, shapes=[repr(s) for s in shapes])
-            if kind == "steady":
-                row.update(time_steady(shapes, cases, threads, repeats))
+            if kind in ("steady", "lists"):
+                row.update(time_steady(shapes, cases, threads, repeats, tracking=kind == "steady"))
             else:
                 row.update(time_kernel(kind, shapes, cases, threads, repeats))
             row["sampling_seconds"] = sampling

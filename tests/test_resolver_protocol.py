@@ -95,7 +95,8 @@ def scene(resolver):
 
 
 def test_the_engine_needs_only_the_protocol():
-    ra = scene(GeometricResolver(GRAIN)).run(0.01, record_every=0.002)
+    # near-node lists give the plain features bit for bit (tracks to round-off: not here)
+    ra = scene(GeometricResolver(GRAIN, tracking=False)).run(0.01, record_every=0.002)
     rb = scene(PublicOnly(GeometricResolver(GRAIN))).run(0.01, record_every=0.002)
     pp = sum(int(np.sum(c.pairs[:, 1] >= 0)) for c in ra.contacts)
     pw = sum(int(np.sum(c.pairs[:, 1] < 0)) for c in ra.contacts)

@@ -48,7 +48,10 @@ from ._shape_layout import (
 from ._support import _support_bound
 from ._threads import chunk_bounds, use_threads
 from ._tracked_kernels import (
+    APART,
     BUILD_AGREE,
+    MAX_LENSES,
+    TOUCHING,
     TRACK_SLOTS,
     TRACK_WIDTH,
     build_apart,
@@ -232,14 +235,19 @@ def _pair_one(
         row[k] = 0.0
     ox, oy = pose1[0], pose1[1]  # local origin: centroid of particle 1 (precision)
     go, c1, n1, c2, n2, x2, y2, dist = _pair_frames(s1, s2, pose1, pose2, size1, size2)
-    if not go:
-        return
-    xf = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)
     if cache is None:
         tr = scratch.roots[:0]
     else:
         tr = cache[CACHE_WIDTH:]  # the track's slots (none in a row of CACHE_WIDTH)
     track = tr.shape[0] >= TRACK_SLOTS and dist > 0.0 and smooth_pair(s1, s2)
+    if not go:
+        # hulls apart along the centre line (bounding circles overlap): tracked apart,
+        # so the next calls skip this call's separating-axis test and _pair_one
+        if track and dist < size1 * s1[_RB] + size2 * s2[_RB] and may_build(tr):
+            xf = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)
+            build_apart(s1, s2, xf, size1 / size2, tr, scratch.stack)
+        return
+    xf = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)
     f1 = np.array([0.0, 0.0, c1, n1, size1])
     f2 = np.array([x2, y2, c2, n2, size2])
     if dist == 0.0:  # coincident centroids: the containment rule with n = (1, 0)
@@ -277,19 +285,38 @@ def _pair_one(
             row[1] = ov
             row[2], row[3] = mx + ox, my + oy
             row[4], row[5] = nx, ny
-    if track and ncross == 2 and row[0] == 1.0 and may_build(tr):
-        _start_track(s1, s2, xf, size1, size2, x2, y2, c2, n2, ox, oy, cross, tr, row, scratch)
+    if track and row[0] == 1.0 and ncross <= 2 * MAX_LENSES and may_build(tr):
+        _start_track(
+            s1, s2, xf, size1, size2, x2, y2, c2, n2, ox, oy, cross, ncross, tr, row, scratch
+        )
 
 
 @numba.njit(cache=True)
-def _start_track(s1, s2, xf, size1, size2, x2, y2, c2, n2, ox, oy, cross, tr, row, scratch):
-    """Track a lens pair from its two crossings and plain features row (world): the
-    certificate of ``_tracked_kernels.build_touching``, then the tracked features at the
-    same map, kept only when they agree with the plain ones."""
-    par = np.array([cross[0, _PAR1], cross[0, _PAR2], cross[1, _PAR1], cross[1, _PAR2]])
+def _start_track(s1, s2, xf, size1, size2, x2, y2, c2, n2, ox, oy, cross, ncross, tr, row, scratch):
+    """Track a pair whose overlap regions are all lenses (two crossings each) from its
+    crossings (labelled by region) and plain features row (world): the certificate of
+    ``_tracked_kernels.build_touching``, then the tracked features at the same map, kept
+    only when they agree with the plain ones."""
+    nl = 0
+    for k in range(ncross):
+        nl += cross[k, _LABEL] == k
+    par = np.empty((nl, 4))
+    j = 0
+    for k in range(ncross):
+        if cross[k, _LABEL] != k:
+            continue
+        m = 0
+        for e in range(ncross):
+            if cross[e, _LABEL] == k:
+                if m < 2:
+                    par[j, 2 * m], par[j, 2 * m + 1] = cross[e, _PAR1], cross[e, _PAR2]
+                m += 1
+        if m != 2:
+            return  # a region of more than two crossings: not tracked
+        j += 1
     if np.isnan(par).any():
         return  # crossings from the walks: no parameters
-    if not build_touching(s1, s2, xf, size1 / size2, tr, par, row[1] / size2, scratch.stack):
+    if not build_touching(s1, s2, xf, size1 / size2, tr, par, scratch.stack):
         return
     check = np.empty(6)
     ok = tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, check)
@@ -360,15 +387,20 @@ def _tracked_row(s1, s2, size1, pose1, size2, pose2, row, cache):
     taking arrays costs about 0.1 us, as much as a tracked pair apart (measured)."""
     if cache.shape[0] < TRACK_WIDTH or not smooth_pair(s1, s2):
         return False
-    go, c1, n1, c2, n2, x2, y2, dist = _pair_frames(s1, s2, pose1, pose2, size1, size2)
-    if not go:
+    # the frames without _pair_frames' separating-axis test (the track decides)
+    x2, y2 = pose2[0] - pose1[0], pose2[1] - pose1[1]
+    dist = np.sqrt(x2 * x2 + y2 * y2)
+    if dist >= size1 * s1[_RB] + size2 * s2[_RB]:  # bounding circles apart, any state
         for k in range(6):
             row[k] = 0.0
         return True
-    if dist == 0.0:
+    tr = cache[CACHE_WIDTH:]
+    if (tr[0] != TOUCHING and tr[0] != APART) or dist == 0.0:
         return False
+    c1, n1 = np.cos(pose1[2]), np.sin(pose1[2])
+    c2, n2 = np.cos(pose2[2]), np.sin(pose2[2])
     xf = unit1_to_unit2_tuple(c1, n1, size1, x2, y2, c2, n2, size2)
-    if not tracked_features(s1, s2, xf, cache[CACHE_WIDTH:], size2, x2, y2, c2, n2, row):
+    if not tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
         return False
     if row[0] == 1.0:
         row[2] += pose1[0]

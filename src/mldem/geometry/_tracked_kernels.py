@@ -42,8 +42,18 @@ A pair apart is tracked when no leaf pair comes within r: while the motion stays
 the outlines cannot meet, so neither crossings nor containment can appear. Any failure
 (motion past r, Newton leaving a box, a chord past the cones) drops the track and the
 call takes the near-node path, which may start a new track. A track is refused where the
-certificate fails (a second contact nearby, a shallow lens, several regions) and retried
-after the pair has moved ``r``.
+certificate fails (a second contact nearby, a shallow lens) and tried again after
+``RETRY_CALLS`` calls; pairs with more than two crossings are not tracked. A build costs
+about 2-3 near-node calls (the clearance descent), so a track that dies young (before
+``MIN_LIFE`` calls) makes its pair wait 2^k calls before the next build (exponential
+back-off): in a bed at rest tracks live for hundreds of calls, under compression for two
+or three, where the back-off returns most pairs to the lists.
+
+The radius: r = min(R_MAX, R_LENS depth), halved up to R_HALVINGS times while the boxes'
+cones, their overlap or the clearance fail; the boxes' half-width BOX_FACTOR r /
+sin(angle) keeps the outlines at least about r apart at the boxes' ends (they diverge at
+the crossing angle, less the lens's curvature, which R_LENS = 0.5 keeps below a quarter
+of that).
 
 Features agree with the plain kernel's to the Newton tolerance (about 1e-15 of a size;
 tests/test_geometry_tracked.py), not bit for bit: the roots are reached from the last
@@ -54,8 +64,11 @@ Track slots (float64, ``TRACK_WIDTH`` from the row's offset ``CACHE_WIDTH``; the
 six mirror the list's so ``_coherent_kernels._motion`` reads them): [state, T0x, T0y,
 S0cos, S0sin, r, uP, vP, uQ, vQ, uN, vN, box P (u lo, u hi, v lo, v hi), box Q (the
 same), lens cone of outline 1 (lo, hi; its unit frame, oriented P to Q), lens cone of
-outline 2 (lo, hi)]; parameters unwrapped (``_tree_kernels._point_tangent`` is periodic),
-boxes whole leaves. A cache row of width ``CACHE_WIDTH`` (no extension) is never tracked.
+outline 2 (lo, hi), why (``WHY``), calls served, calls a refusal waits, young deaths in a
+row]; parameters unwrapped (``_tree_kernels._point_tangent`` is periodic), boxes whole
+leaves. A cache row of width ``CACHE_WIDTH`` (no extension) is never tracked; the engine
+zeroes rows (state none) and does not checkpoint them, so a restarted run agrees with the
+continued one to the Newton tolerance, not bit for bit.
 """
 
 from __future__ import annotations
@@ -87,13 +100,20 @@ from ._tree_kernels import (
 )
 
 _NONE, _TOUCHING, _APART, _REFUSED = 0.0, 1.0, 2.0, 3.0
-_STATE, _R = 0, 5
-_UP, _VP, _UQ, _VQ, _UN, _VN = 6, 7, 8, 9, 10, 11
-_BOX_P, _BOX_Q = 12, 16  # (u lo, u hi, v lo, v hi)
-_CONE1, _CONE2 = 20, 22
-_WHY = 24  # why the last build was refused (``WHY``)
-_LIFE, _WAIT, _BACKOFF = 25, 26, 27  # calls served; calls a refusal waits; young deaths
-TRACK_SLOTS = 28
+TOUCHING, APART = _TOUCHING, _APART  # the states a call can be served from
+_STATE, _R = 0, 5  # [state, T0x, T0y, S0cos, S0sin, r] as the near-node list's header
+_NLENS, _WHY, _LIFE, _WAIT, _BACKOFF = 6, 7, 8, 9, 10  # lenses; why refused or dropped
+# (``WHY``); calls served; calls a refusal waits; young deaths in a row
+_LENS0, _LW = 11, 22  # lens blocks: offset of the first, width
+MAX_LENSES = 3
+# within a lens block: crossings P, Q and ray hits N (parameters of outline 1, 2), the
+# boxes (u lo, u hi, v lo, v hi) of P and Q, the lens cones (lo, hi) of outline 1 (its
+# unit frame) and 2, oriented P to Q; then this call's M (x, y), ray reach and radius
+_UP, _VP, _UQ, _VQ, _UN, _VN = 0, 1, 2, 3, 4, 5
+_BOX_P, _BOX_Q = 6, 10
+_CONE1, _CONE2 = 14, 16
+_MX, _MY, _REACH, _RHO = 18, 19, 20, 21
+TRACK_SLOTS = _LENS0 + MAX_LENSES * _LW
 #: the reasons a track was last refused or dropped (slot ``_WHY``)
 WHY = (
     "",
@@ -111,6 +131,7 @@ WHY = (
     "dropped: a crossing's Newton left its box",
     "dropped: a lens arc no longer a graph over the chord",
     "dropped: a ray's Newton failed",
+    "dropped: a lens's rays reach another lens",
 )
 TRACK_WIDTH = CACHE_WIDTH + TRACK_SLOTS
 
@@ -258,11 +279,59 @@ def _ray_hit(sp, xf, mapped, neg, pos, start, mx, my, tx, ty, tol):
     return False, u
 
 
-@numba.njit(cache=True)
-def _chord_clear(lo, hi, rot, tau):
-    """True when every angle of [lo, hi] + rot is within pi / 2 - _CHORD_MARGIN of tau."""
-    c = _wrap(0.5 * (lo + hi) + rot - tau)
-    return abs(c) + 0.5 * (hi - lo) < 0.5 * np.pi - _CHORD_MARGIN
+@numba.njit(cache=True, inline="always")
+def _chord_angle(lo, hi, rot, tau):
+    """The largest angle between a direction of [lo, hi] + rot and tau (rad)."""
+    return abs(_wrap(0.5 * (lo + hi) + rot - tau)) + 0.5 * (hi - lo)
+
+
+@numba.njit(cache=True, inline="always")
+def _lens(s1, s2, xf, tr, o, rot, tol1, tol2):
+    """The features of the lens block at tr[o:] at xf, in particle 2's unit frame:
+    (why, overlap, mx, my, nx, ny); warm starts, M, the rays' squared reach and the lens's
+    radius updated in the block. why (``WHY``) is 0, or 12 where a Newton root leaves its
+    box, 13 where a lens arc is not a graph over the chord (``_CHORD_MARGIN``), 14 where a
+    ray search fails."""
+    okp, up, vp, px, py = _newton_crossing(s1, s2, xf, 0, tr[o + _UP], 0, tr[o + _VP], tol1, tol2)
+    okq, uq, vq, qx, qy = _newton_crossing(s1, s2, xf, 0, tr[o + _UQ], 0, tr[o + _VQ], tol1, tol2)
+    b, c = o + _BOX_P, o + _BOX_Q
+    if not (
+        okp
+        and okq
+        and tr[b] <= up <= tr[b + 1]
+        and tr[b + 2] <= vp <= tr[b + 3]
+        and tr[c] <= uq <= tr[c + 1]
+        and tr[c + 2] <= vq <= tr[c + 3]
+    ):
+        return 12, 0.0, 0.0, 0.0, 0.0, 0.0
+    dx, dy = qx - px, qy - py
+    d = np.sqrt(dx * dx + dy * dy)
+    tx, ty = dx / d, dy / d
+    tau = np.arctan2(ty, tx)
+    alpha = max(
+        _chord_angle(tr[o + _CONE1], tr[o + _CONE1 + 1], rot, tau),
+        _chord_angle(tr[o + _CONE2], tr[o + _CONE2 + 1], 0.0, tau),
+    )
+    if not alpha < 0.5 * np.pi - _CHORD_MARGIN:
+        return 13, 0.0, 0.0, 0.0, 0.0, 0.0
+    mx, my = 0.5 * (px + qx), 0.5 * (py + qy)
+    ok1, un = _ray_hit(s1, xf, True, up, uq, tr[o + _UN], mx, my, tx, ty, tol1)
+    ok2, vn = _ray_hit(s2, xf, False, vp, vq, tr[o + _VN], mx, my, tx, ty, tol2)
+    if not (ok1 and ok2):
+        return 14, 0.0, 0.0, 0.0, 0.0, 0.0
+    ax, ay, _, _ = _point_tangent(s1, 0, un)
+    ax, ay = _map(xf, ax, ay)
+    bx, by, _, _ = _point_tangent(s2, 0, vn)
+    tr[o + _UP], tr[o + _VP], tr[o + _UQ], tr[o + _VQ] = up, vp, uq, vq
+    tr[o + _UN], tr[o + _VN] = un, vn
+    # the lens arcs lie within (|PQ| / 2) / cos(alpha) of M (graphs over the chord)
+    tr[o + _MX], tr[o + _MY] = mx, my
+    tr[o + _REACH] = max((ax - mx) ** 2 + (ay - my) ** 2, (bx - mx) ** 2 + (by - my) ** 2)
+    tr[o + _RHO] = 0.5 * d / np.cos(alpha)
+    nx, ny = ty, -tx  # the chord rotated clockwise, toward particle 1 (at T)
+    if nx * xf[0] + ny * xf[1] < 0.0:
+        nx, ny = -nx, -ny
+    return 0, np.sqrt((ax - bx) ** 2 + (ay - by) ** 2), mx, my, nx, ny
 
 
 @numba.njit(cache=True, inline="always")
@@ -283,8 +352,9 @@ def _drop(tr, why):
 def tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
     """Features of a tracked pair into row (6,) (point world-local, origin O1), from the
     track slots tr (updated); xf = (Tx, Ty, S cos, S sin) maps particle 1's unit frame
-    into particle 2's, (x2, y2, c2, n2, size2) particle 2's frame. Returns False (row
-    untouched, track dropped) when the certificate does not hold at xf."""
+    into particle 2's, (x2, y2, c2, n2, size2) particle 2's frame. Of several lenses, the
+    deepest (as the plain kernel's regions). Returns False (row untouched, track dropped)
+    when the certificate does not hold at xf."""
     state = tr[_STATE]
     if state != _TOUCHING and state != _APART:
         return False
@@ -299,49 +369,35 @@ def tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
     w1 = _leaf_range(s1, 0, int(s1[_NLEAF]))[2]
     w2 = _leaf_range(s2, 0, int(s2[_NLEAF]))[2]
     tol1, tol2 = _NEWTON_TOL * w1, _NEWTON_TOL * w2
-    okp, up, vp, px, py = _newton_crossing(s1, s2, xf, 0, tr[_UP], 0, tr[_VP], tol1, tol2)
-    okq, uq, vq, qx, qy = _newton_crossing(s1, s2, xf, 0, tr[_UQ], 0, tr[_VQ], tol1, tol2)
-    b, c = _BOX_P, _BOX_Q
-    if not (
-        okp
-        and okq
-        and tr[b] <= up <= tr[b + 1]
-        and tr[b + 2] <= vp <= tr[b + 3]
-        and tr[c] <= uq <= tr[c + 1]
-        and tr[c + 2] <= vq <= tr[c + 3]
-    ):
-        _drop(tr, 12)
-        return False
-    dx, dy = qx - px, qy - py
-    d = np.sqrt(dx * dx + dy * dy)
-    tx, ty = dx / d, dy / d
-    tau = np.arctan2(ty, tx)
     rot = np.arctan2(xf[3], xf[2])
-    if not (
-        _chord_clear(tr[_CONE1], tr[_CONE1 + 1], rot, tau)
-        and _chord_clear(tr[_CONE2], tr[_CONE2 + 1], 0.0, tau)
-    ):
-        _drop(tr, 13)
-        return False
-    mx, my = 0.5 * (px + qx), 0.5 * (py + qy)
-    ok1, un = _ray_hit(s1, xf, True, up, uq, tr[_UN], mx, my, tx, ty, tol1)
-    ok2, vn = _ray_hit(s2, xf, False, vp, vq, tr[_VN], mx, my, tx, ty, tol2)
-    if not (ok1 and ok2):
-        _drop(tr, 14)
-        return False
-    ax, ay, _, _ = _point_tangent(s1, 0, un)
-    ax, ay = _map(xf, ax, ay)
-    bx, by, _, _ = _point_tangent(s2, 0, vn)
-    tr[_UP], tr[_VP], tr[_UQ], tr[_VQ], tr[_UN], tr[_VN] = up, vp, uq, vq, un, vn
-    tr[_LIFE] += 1.0
-    nx, ny = ty, -tx  # the chord rotated clockwise, toward particle 1 (at T)
-    if nx * xf[0] + ny * xf[1] < 0.0:
-        nx, ny = -nx, -ny
+    nl = int(tr[_NLENS])
+    best = -1.0
+    bx = by = bnx = bny = 0.0
+    for j in range(nl):
+        why, ov, mx, my, nx, ny = _lens(s1, s2, xf, tr, _LENS0 + j * _LW, rot, tol1, tol2)
+        if why:
+            _drop(tr, why)
+            return False
+        if ov > best:
+            best, bx, by, bnx, bny = ov, mx, my, nx, ny
+    # each lens's rays meet its own arcs before any other lens's (the plain rays take the
+    # nearest hit inside the other particle)
+    for j in range(nl):
+        o = _LENS0 + j * _LW
+        for k in range(nl):
+            if k == j:
+                continue
+            q = _LENS0 + k * _LW
+            sep = np.sqrt((tr[o + _MX] - tr[q + _MX]) ** 2 + (tr[o + _MY] - tr[q + _MY]) ** 2)
+            if not np.sqrt(tr[o + _REACH]) < sep - tr[q + _RHO]:
+                _drop(tr, 15)
+                return False
     row[0] = 1.0
-    row[1] = size2 * np.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
-    row[2] = x2 + size2 * (c2 * mx - n2 * my)
-    row[3] = y2 + size2 * (n2 * mx + c2 * my)
-    row[4], row[5] = c2 * nx - n2 * ny, n2 * nx + c2 * ny
+    row[1] = size2 * best
+    row[2] = x2 + size2 * (c2 * bx - n2 * by)
+    row[3] = y2 + size2 * (n2 * bx + c2 * by)
+    row[4], row[5] = c2 * bnx - n2 * bny, n2 * bnx + c2 * bny
+    tr[_LIFE] += 1.0
     return True
 
 
@@ -390,49 +446,60 @@ def build_apart(s1, s2, xf, scale, tr, stack):
 
 @numba.njit(cache=True)
 def _box(sp, u, speed, w, half):
-    """(first leaf, leaf count, lo, hi) of the box of arc half-width ``half`` about
-    parameter u of sp (speed |dq/du| there, leaf width w); count 0 when too wide."""
-    k = int(np.ceil(half / (speed * w))) + 1
-    if k > MAX_BOX_LEAVES:
+    """(first leaf, leaf count, lo, hi) of the box of whole leaves covering the parameters
+    within half / speed of u on sp (speed |dq/du| at u, leaf width w): about ``half`` of arc
+    on either side (the clearance check, not this estimate, makes the certificate); count 0
+    when wider than 2 ``MAX_BOX_LEAVES`` + 1 leaves."""
+    h = half / speed
+    i_lo, i_hi = int(np.floor((u - h) / w)), int(np.floor((u + h) / w))
+    if i_hi - i_lo > 2 * MAX_BOX_LEAVES:
         return 0, 0, 0.0, 0.0
-    i = int(np.floor(u / w))
-    return i - k, 2 * k + 1, (i - k) * w, (i + k + 1) * w
+    return i_lo, i_hi - i_lo + 1, i_lo * w, (i_hi + 1) * w
 
 
 @numba.njit(cache=True)
-def build_touching(s1, s2, xf, scale, tr, par, depth, stack):
-    """Track a lens pair at xf from its two crossings' parameters par = (u1, v1, u2, v2)
-    (outline 1, outline 2; ``_tree_kernels._boundary_par``) and its depth (particle 2's
-    unit frame). The radius starts at min(R_MAX, R_LENS depth) and is halved up to
-    ``R_HALVINGS`` times where a box's cones, the boxes' overlap or the clearance fail
-    (each shrinks with r). Returns True when the certificate holds (track slots
-    written), else refuses the pair for a while."""
+def build_touching(s1, s2, xf, scale, tr, par, stack):
+    """Track a pair of one to ``MAX_LENSES`` lenses at xf from their crossings'
+    parameters par (nl, 4) = (u1, v1, u2, v2) per lens (outline 1, outline 2;
+    ``_tree_kernels._boundary_par``). The radius starts at min(R_MAX, R_LENS depth) (the
+    shallowest lens's depth, estimated between the arcs' parameter midpoints) and is
+    halved up to ``R_HALVINGS`` times where a box's cones, the boxes' overlap or the
+    clearance fail (each shrinks with r). Returns True when the certificate holds (track
+    slots written), else refuses the pair for a while."""
+    nl = par.shape[0]
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
-    w1 = _leaf_range(s1, 0, n1)[2]
-    w2 = _leaf_range(s2, 0, n2)[2]
-    per1, per2 = w1 * n1, w2 * n2
-    up, vp, uq, vq = par[0], par[1], par[2], par[3]
-    # Q on the branch nearest P: the short lens arcs
-    uq -= per1 * np.round((uq - up) / per1)
-    vq -= per2 * np.round((vq - vp) / per2)
+    per1 = _leaf_range(s1, 0, n1)[2] * n1
+    per2 = _leaf_range(s2, 0, n2)[2] * n2
+    lens = np.empty((nl, 4))
+    depth = np.inf
+    for j in range(nl):
+        up, vp, uq, vq = par[j, 0], par[j, 1], par[j, 2], par[j, 3]
+        # Q on the branch nearest P: the short lens arcs
+        uq -= per1 * np.round((uq - up) / per1)
+        vq -= per2 * np.round((vq - vp) / per2)
+        if uq == up or vq == vp:
+            refuse(tr, 2)
+            return False
+        lens[j, 0], lens[j, 1], lens[j, 2], lens[j, 3] = up, vp, uq, vq
+        # the lens arcs lie inside the other particle (at their midpoints)
+        ax, ay, _, _ = _point_tangent(s1, 0, 0.5 * (up + uq))
+        ax, ay = _map(xf, ax, ay)
+        bx, by, _, _ = _point_tangent(s2, 0, 0.5 * (vp + vq))
+        # particle 2's point in particle 1's unit frame: p = S^-1 (q - T)
+        s2_ = xf[2] * xf[2] + xf[3] * xf[3]
+        qx, qy = bx - xf[0], by - xf[1]
+        bx1, by1 = (xf[2] * qx + xf[3] * qy) / s2_, (-xf[3] * qx + xf[2] * qy) / s2_
+        if not (_gauge(s2, ax, ay) < 0.0 and _gauge(s1, bx1, by1) < 0.0):
+            refuse(tr, 3)
+            return False
+        depth = min(depth, np.sqrt((ax - bx) ** 2 + (ay - by) ** 2))
     r = min(R_MAX, R_LENS * depth)
-    if not (r > 0.0) or uq == up or vq == vp:
+    if not r > 0.0:
         refuse(tr, 2)
-        return False
-    # the lens arcs lie inside the other particle (at their midpoints)
-    ax, ay, _, _ = _point_tangent(s1, 0, 0.5 * (up + uq))
-    ax, ay = _map(xf, ax, ay)
-    bx, by, _, _ = _point_tangent(s2, 0, 0.5 * (vp + vq))
-    # particle 2's point in particle 1's unit frame: p = S^-1 (q - T)
-    s2_ = xf[2] * xf[2] + xf[3] * xf[3]
-    qx, qy = bx - xf[0], by - xf[1]
-    bx1, by1 = (xf[2] * qx + xf[3] * qy) / s2_, (-xf[3] * qx + xf[2] * qy) / s2_
-    if not (_gauge(s2, ax, ay) < 0.0 and _gauge(s1, bx1, by1) < 0.0):
-        refuse(tr, 3)
         return False
     why = 0
     for _ in range(R_HALVINGS + 1):
-        why = _certify(s1, s2, xf, scale, tr, up, vp, uq, vq, r, stack)
+        why = _certify(s1, s2, xf, scale, tr, lens, r, stack)
         if why == 0:
             return True
         if why != 6 and why != 7 and why != 8:
@@ -442,20 +509,30 @@ def build_touching(s1, s2, xf, scale, tr, par, depth, stack):
     return False
 
 
+@numba.njit(cache=True, inline="always")
+def _overlap_mod(a, b, c, d, per):
+    """Whether the intervals [a, b] and [c, d] (each shorter than per) meet on a circle of
+    circumference per."""
+    shift = per * np.floor((c - a) / per)
+    c, d = c - shift, d - shift  # a <= c < a + per
+    return c <= b or d >= a + per
+
+
 @numba.njit(cache=True)
-def _certify(s1, s2, xf, scale, tr, up, vp, uq, vq, r, stack):
-    """The certificate of radius r for crossings (up, vp), (uq, vq) (Q on P's branch):
-    writes the track and returns 0, or returns the failure's ``WHY`` index."""
+def _certify(s1, s2, xf, scale, tr, lens, r, stack):
+    """The certificate of radius r for the lenses (nl, 4) = (uP, vP, uQ, vQ) (Q on P's
+    branch): writes the track and returns 0, or returns the failure's ``WHY`` index."""
+    nl = lens.shape[0]
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
     w1 = _leaf_range(s1, 0, n1)[2]
     w2 = _leaf_range(s2, 0, n2)[2]
     per1, per2 = w1 * n1, w2 * n2
     rot = np.arctan2(xf[3], xf[2])
     dphi = 2.0 * np.arcsin(min(1.0, r / (2.0 * scale * s1[_RB])))
-    boxes = np.zeros((2, 4), np.int64)
-    lims = np.zeros(8)
-    for c in range(2):
-        u, v = (up, vp) if c == 0 else (uq, vq)
+    boxes = np.zeros((2 * nl, 4), np.int64)
+    lims = np.zeros((2 * nl, 4))  # (u lo, u hi, v lo, v hi) per box
+    for c in range(2 * nl):
+        u, v = lens[c // 2, 2 * (c % 2)], lens[c // 2, 2 * (c % 2) + 1]
         _, _, dx1, dy1 = _point_tangent(s1, 0, u)
         tx1, ty1 = xf[2] * dx1 - xf[3] * dy1, xf[3] * dx1 + xf[2] * dy1
         _, _, tx2, ty2 = _point_tangent(s2, 0, v)
@@ -478,36 +555,49 @@ def _certify(s1, s2, xf, scale, tr, up, vp, uq, vq, r, stack):
         if gap - 0.5 * (a_hi - a_lo) - 0.5 * (b_hi - b_lo) <= dphi + 1e-9:
             return 6
         boxes[c, 0], boxes[c, 1], boxes[c, 2], boxes[c, 3] = i0 % n1, ni, j0 % n2, nj
-        lims[4 * c], lims[4 * c + 1], lims[4 * c + 2], lims[4 * c + 3] = ulo, uhi, vlo, vhi
-    # disjoint boxes, in the order of the lens on each outline, spanning less than a turn
-    lo1, hi1 = min(lims[0], lims[4]), max(lims[1], lims[5])
-    lo2, hi2 = min(lims[2], lims[6]), max(lims[3], lims[7])
-    if (
-        (lims[1] >= lims[4] and lims[5] >= lims[0])
-        or (lims[3] >= lims[6] and lims[7] >= lims[2])
-        or hi1 - lo1 >= per1
-        or hi2 - lo2 >= per2
-    ):
-        return 7
-    if not clear_outside(s1, s2, xf, scale, r, boxes, 2, stack):
+        lims[c, 0], lims[c, 1], lims[c, 2], lims[c, 3] = ulo, uhi, vlo, vhi
+    # disjoint boxes on each outline; each lens's boxes and lens span less than a turn
+    for c in range(2 * nl):
+        for e in range(c + 1, 2 * nl):
+            if _overlap_mod(lims[c, 0], lims[c, 1], lims[e, 0], lims[e, 1], per1):
+                return 7
+            if _overlap_mod(lims[c, 2], lims[c, 3], lims[e, 2], lims[e, 3], per2):
+                return 7
+    for j in range(nl):
+        p, q = 2 * j, 2 * j + 1
+        if max(lims[p, 1], lims[q, 1]) - min(lims[p, 0], lims[q, 0]) >= per1:
+            return 7
+        if max(lims[p, 3], lims[q, 3]) - min(lims[p, 2], lims[q, 2]) >= per2:
+            return 7
+    if not clear_outside(s1, s2, xf, scale, r, boxes, 2 * nl, stack):
         return 8
-    # lens cones over the boxes and the lens, oriented from P to Q
-    i_lo, j_lo = int(np.round(lo1 / w1)), int(np.round(lo2 / w2))
-    c_lo, c_hi = _cone(s1, i_lo, int(np.round((hi1 - lo1) / w1)), stack)
-    if uq < up:
-        c_lo, c_hi = c_lo + np.pi, c_hi + np.pi
-    d_lo, d_hi = _cone(s2, j_lo, int(np.round((hi2 - lo2) / w2)), stack)
-    if vq < vp:
-        d_lo, d_hi = d_lo + np.pi, d_hi + np.pi
-    if not (np.isfinite(c_lo) and np.isfinite(d_lo)):  # each spans pi / 2 or more
-        return 9
     _start(tr, xf, _TOUCHING, r)
-    tr[_UP], tr[_VP], tr[_UQ], tr[_VQ] = up, vp, uq, vq
-    tr[_UN], tr[_VN] = 0.5 * (up + uq), 0.5 * (vp + vq)
-    for k in range(8):
-        tr[_BOX_P + k] = lims[k]
-    tr[_CONE1], tr[_CONE1 + 1] = c_lo, c_hi
-    tr[_CONE2], tr[_CONE2 + 1] = d_lo, d_hi
+    tr[_NLENS] = nl
+    for j in range(nl):
+        o = _LENS0 + j * _LW
+        p, q = 2 * j, 2 * j + 1
+        up, vp, uq, vq = lens[j, 0], lens[j, 1], lens[j, 2], lens[j, 3]
+        # lens cones over the boxes and the lens, oriented from P to Q
+        lo1, hi1 = min(lims[p, 0], lims[q, 0]), max(lims[p, 1], lims[q, 1])
+        lo2, hi2 = min(lims[p, 2], lims[q, 2]), max(lims[p, 3], lims[q, 3])
+        i_lo, j_lo = int(np.round(lo1 / w1)), int(np.round(lo2 / w2))
+        c_lo, c_hi = _cone(s1, i_lo, int(np.round((hi1 - lo1) / w1)), stack)
+        d_lo, d_hi = _cone(s2, j_lo, int(np.round((hi2 - lo2) / w2)), stack)
+        if not (np.isfinite(c_lo) and np.isfinite(d_lo)):  # each spans pi / 2 or more
+            tr[_STATE] = _NONE
+            return 9
+        if uq < up:
+            c_lo, c_hi = c_lo + np.pi, c_hi + np.pi
+        if vq < vp:
+            d_lo, d_hi = d_lo + np.pi, d_hi + np.pi
+        tr[o + _UP], tr[o + _VP], tr[o + _UQ], tr[o + _VQ] = up, vp, uq, vq
+        tr[o + _UN], tr[o + _VN] = 0.5 * (up + uq), 0.5 * (vp + vq)
+        tr[o + _BOX_P], tr[o + _BOX_P + 1] = lims[p, 0], lims[p, 1]
+        tr[o + _BOX_P + 2], tr[o + _BOX_P + 3] = lims[p, 2], lims[p, 3]
+        tr[o + _BOX_Q], tr[o + _BOX_Q + 1] = lims[q, 0], lims[q, 1]
+        tr[o + _BOX_Q + 2], tr[o + _BOX_Q + 3] = lims[q, 2], lims[q, 3]
+        tr[o + _CONE1], tr[o + _CONE1 + 1] = c_lo, c_hi
+        tr[o + _CONE2], tr[o + _CONE2 + 1] = d_lo, d_hi
     return 0
 
 

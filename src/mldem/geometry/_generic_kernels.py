@@ -315,7 +315,8 @@ def _start_track(s1, s2, xf, size1, size2, x2, y2, c2, n2, ox, oy, cross, ncross
             return  # a region of more than two crossings: not tracked
         j += 1
     if np.isnan(par).any():
-        return  # crossings from the walks: no parameters
+        refuse(tr, 16)  # a crossing from a leaf walk: no parameter on outline 2
+        return
     if not build_touching(s1, s2, xf, size1 / size2, tr, par, scratch.stack):
         return
     check = np.empty(6)

@@ -132,6 +132,7 @@ WHY = (
     "dropped: a lens arc no longer a graph over the chord",
     "dropped: a ray's Newton failed",
     "dropped: a lens's rays reach another lens",
+    "lens: a crossing found by a leaf walk (no parameter on outline 2)",
 )
 TRACK_WIDTH = CACHE_WIDTH + TRACK_SLOTS
 

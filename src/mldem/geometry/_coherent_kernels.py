@@ -55,10 +55,9 @@ import numpy as np
 from ._shape_layout import _HI, _LO, _NLEAF, _RB, _node_off
 from ._tree_kernels import (
     _SAME_CROSSING,
-    _capsules_meet_within,
     _walk_leaf,
     descend_from,
-    node_circles,
+    nodes_within,
     push_split,
     tree_crossings,
 )
@@ -97,10 +96,8 @@ def near_node_pairs(s1, s2, xf, scale, skin, row, stack):
         top -= 1
         a, b = stack[top, 0], stack[top, 1]
         oa, ob = _node_off(s1, a), _node_off(s2, b)
-        d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)
-        if d2 > (ha + hb + skin) ** 2:
-            continue
-        if not _capsules_meet_within(s1, s2, xf, scale, oa, ob, skin):
+        within, ha, hb = nodes_within(s1, s2, xf, scale, oa, ob, skin)
+        if not within:
             continue
         wa = s1[oa + _HI] - s1[oa + _LO]
         wb = s2[ob + _HI] - s2[ob + _LO]

@@ -90,11 +90,10 @@ from ._shape_layout import (
     _node_off,
 )
 from ._tree_kernels import (
-    _capsules_meet_within,
     _leaf_range,
     _newton_crossing,
     _point_tangent,
-    node_circles,
+    nodes_within,
     push_split,
     tangent_cone_union,
 )
@@ -219,10 +218,8 @@ def clear_outside(s1, s2, xf, scale, r, boxes, nbox, stack):
         top -= 1
         a, b = stack[top, 0], stack[top, 1]
         oa, ob = _node_off(s1, a), _node_off(s2, b)
-        d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)
-        if d2 > (ha + hb + r) ** 2:
-            continue
-        if not _capsules_meet_within(s1, s2, xf, scale, oa, ob, r):
+        within, ha, hb = nodes_within(s1, s2, xf, scale, oa, ob, r)
+        if not within:
             continue
         lo_a, lo_b = int(s1[oa + _LO]), int(s2[ob + _LO])
         wa, wb = int(s1[oa + _HI]) - lo_a, int(s2[ob + _HI]) - lo_b

@@ -360,6 +360,17 @@ def descend_from(s1, s2, xf, scale, a0, b0, cross, ncross, stack, pending, npend
 
 
 @numba.njit(cache=True, inline="always")
+def nodes_within(s1, s2, xf, scale, oa, ob, skin):
+    """(within, radius 1, radius 2): whether the bounding circles and then the capsules of
+    node oa (tree 1, mapped by xf and scaled) and ob come within skin of each other (the
+    widened descents of ``_coherent_kernels`` and ``_tracked_kernels``)."""
+    d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)
+    if d2 > (ha + hb + skin) ** 2:
+        return False, ha, hb
+    return _capsules_meet_within(s1, s2, xf, scale, oa, ob, skin), ha, hb
+
+
+@numba.njit(cache=True, inline="always")
 def _capsules_meet(s1, s2, xf, scale, oa, ob):
     """True when the capsules of node oa (boundary 1, mapped by xf) and ob meet."""
     return _capsules_meet_within(s1, s2, xf, scale, oa, ob, 0.0)

@@ -1,22 +1,23 @@
 """Tracked contacts: a touching or apart pair of smooth outlines followed from step to
 step with a certificate that nothing else changed, numba.
 
-A pair of smooth outlines (Fourier grains, ellipses) that touches in one lens has two
-boundary crossings P, Q and the features of Appendix A: the chord P Q, its midpoint M,
-the normal n, and the two points where the line through M along n meets the lens arcs.
+A pair of smooth outlines (Fourier grains, ellipses) whose overlap regions are lenses
+(up to ``MAX_LENSES``) has two boundary crossings P, Q per lens and, per lens, the
+features of Appendix A: the chord P Q, its midpoint M, the normal n, and the two points
+where the line through M along n meets the lens arcs; the deepest lens is reported.
 In a bed these move by a small fraction of a leaf per step, yet the near-node lists
 (``_coherent_kernels``) still re-test every leaf pair near the lens and search the two
 rays from scratch. A tracked pair instead keeps, in the extension of its cache row, the
-boundary parameters of P, Q and the two ray hits, and each call runs Newton's method
-from them: four small solves in place of the descent below the listed node pairs and two
-ray walks.
+boundary parameters of each lens's P, Q and ray hits, and each call runs Newton's
+method from them: four small solves per lens in place of the descent below the listed
+node pairs and two ray walks.
 
 The certificate, built at a reference map (T0, S0) of particle 1's unit frame into
 particle 2's (radius r, particle 2's unit frame; the motion bound of
 ``_coherent_kernels``):
 
 1. Boxes. Around each crossing, a run of leaves on each outline (``BOX_FACTOR`` r /
-   sin(crossing angle) of arc on either side); the two boxes are disjoint on each outline.
+   sin(crossing angle) of arc on either side); all boxes are disjoint on each outline.
 2. Clearance. Every leaf pair whose capsules come within r of each other at the reference
    lies in a box (a descent of both trees with every test widened by r). While the
    motion bound stays below r, every crossing of the current outlines was within r at the
@@ -27,8 +28,8 @@ particle 2's (radius r, particle 2's unit frame; the motion bound of
    crossings would be a direction of both). The cones' gap exceeds the largest relative
    rotation the motion bound allows, 2 asin(r / (2 |S| RB1)).
 4. Each call: Newton's method from the last crossing in each box; a root inside the box
-   is then the only crossing there, so the pair has exactly these two crossings, which
-   bound one lens. At the build, the midpoint of each lens arc is checked to lie inside
+   is then the only crossing there, so the pair has exactly the tracked crossings, two
+   per lens. At the build, the midpoint of each lens arc is checked to lie inside
    the other particle; the lens arcs cannot change sides while no other crossing
    appears.
 5. Rays. The line through M along n meets each lens arc exactly once when the arc is a
@@ -36,14 +37,18 @@ particle 2's (radius r, particle 2's unit frame; the motion bound of
    with P Q. The tangent cones over the union of the boxes and the lens are kept and
    checked against the current chord at each call; then a bracketed Newton search on the
    arc gives the hit, and it is the plain kernel's (``_features._line_hit``: the nearest
-   hit inside the other particle, which on a lens pair is this one).
+   hit inside the other particle, which on a one-lens pair is this one). With several
+   lenses, each lens's arcs lie within (|PQ| / 2) / cos(alpha) of its M (alpha the
+   largest angle between its tangents and its chord), and each lens's ray reach must stay
+   inside its distance to every other lens's disc, checked at each call.
 
 A pair apart is tracked when no leaf pair comes within r: while the motion stays below r
 the outlines cannot meet, so neither crossings nor containment can appear. Any failure
 (motion past r, Newton leaving a box, a chord past the cones) drops the track and the
 call takes the near-node path, which may start a new track. A track is refused where the
 certificate fails (a second contact nearby, a shallow lens) and tried again after
-``RETRY_CALLS`` calls; pairs with more than two crossings are not tracked. A build costs
+``RETRY_CALLS`` calls; a region of more than two crossings, more than ``MAX_LENSES``
+lenses, or a crossing found by a leaf walk (no parameter on outline 2) is not tracked. A build costs
 about 2-3 near-node calls (the clearance descent), so a track that dies young (before
 ``MIN_LIFE`` calls) makes its pair wait 2^k calls before the next build (exponential
 back-off): in a bed at rest tracks live for hundreds of calls, under compression for two
@@ -60,15 +65,17 @@ tests/test_geometry_tracked.py), not bit for bit: the roots are reached from the
 step's instead of from the leaves' chords. At the build the tracked features are
 compared with the plain ones and the track is refused beyond ``BUILD_AGREE``.
 
-Track slots (float64, ``TRACK_WIDTH`` from the row's offset ``CACHE_WIDTH``; the first
+Track slots (float64, ``TRACK_SLOTS`` from the row's offset ``CACHE_WIDTH``; the first
 six mirror the list's so ``_coherent_kernels._motion`` reads them): [state, T0x, T0y,
-S0cos, S0sin, r, uP, vP, uQ, vQ, uN, vN, box P (u lo, u hi, v lo, v hi), box Q (the
-same), lens cone of outline 1 (lo, hi; its unit frame, oriented P to Q), lens cone of
-outline 2 (lo, hi), why (``WHY``), calls served, calls a refusal waits, young deaths in a
-row]; parameters unwrapped (``_tree_kernels._point_tangent`` is periodic), boxes whole
-leaves. A cache row of width ``CACHE_WIDTH`` (no extension) is never tracked; the engine
-zeroes rows (state none) and does not checkpoint them, so a restarted run agrees with the
-continued one to the Newton tolerance, not bit for bit.
+S0cos, S0sin, r, lens count, why (``WHY``), calls served, calls a refusal waits, young
+deaths in a row], then ``MAX_LENSES`` lens blocks of ``_LW`` (the offsets ``_UP`` ..
+``_RHO``): uP, vP, uQ, vQ, uN, vN, box P (u lo, u hi, v lo, v hi), box Q (the same), lens
+cone of outline 1 (lo, hi; its unit frame, oriented P to Q), lens cone of outline 2
+(lo, hi), and this call's M, squared ray reach and disc radius; parameters unwrapped
+(``_tree_kernels._point_tangent`` is periodic), boxes whole leaves. A cache row of width
+``CACHE_WIDTH`` (no extension) is never tracked; the engine zeroes rows (state none)
+and does not checkpoint them, so a restarted run agrees with the continued one to the
+Newton tolerance, not bit for bit.
 """
 
 from __future__ import annotations

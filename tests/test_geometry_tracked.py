@@ -40,15 +40,16 @@ PAIRS = {
 }
 
 
-def _follow(shape1, shape2, cases, walk):
+def _follow(shape1, shape2, cases, walk, renewals=False):
     """Plain and tracked features over the poses of walk: (largest |difference| / smaller
-    size, status mismatches, fraction of the touching calls served by a track)."""
+    size, status mismatches, fraction of the touching calls served by a track), and with
+    ``renewals`` the fraction of the touching calls served by a stale track renewed."""
     a, b = g.pack_shape(shape1), g.pack_shape(shape2)
     size1, _, size2, _ = cases
     n = len(size1)
     cache, rows = np.zeros((n, tk.TRACK_WIDTH)), np.arange(n)
     plain, tracked = np.zeros((n, 6)), np.zeros((n, 6))
-    worst, mismatches, served, touching = 0.0, 0, 0, 0
+    worst, mismatches, served, touching, renewed = 0.0, 0, 0, 0, 0
     small = np.minimum(size1, size2)
     for k, (p1, p2) in enumerate(walk):
         g.pair(a, b, size1, p1, size2, p2, plain)
@@ -60,12 +61,22 @@ def _follow(shape1, shape2, cases, walk):
             & (tr[:, 0] == tk._TOUCHING)
             & np.all(tr[:, 1:5] == before_ref, axis=1)
         )
+        # renewed in the call: a new reference where the radius was moved (``WHY`` 11)
+        renew = (
+            (before_state == tk._TOUCHING)
+            & (tr[:, 0] == tk._TOUCHING)
+            & np.any(tr[:, 1:5] != before_ref, axis=1)
+            & (tr[:, tk._WHY] == 11)
+        )
         touch = plain[:, 0] > 0.5
         mismatches += int(np.sum(touch != (tracked[:, 0] > 0.5)))
         worst = max(worst, float(np.max(np.abs(plain - tracked).max(axis=1) / small)))
         if k:
             served += int(np.sum(hit & touch))
+            renewed += int(np.sum(renew & touch))
             touching += int(np.sum(touch))
+    if renewals:
+        return worst, mismatches, served / max(touching, 1), renewed / max(touching, 1)
     return worst, mismatches, served / max(touching, 1)
 
 
@@ -90,6 +101,23 @@ def test_tracked_path_across_drops():
     worst, mismatches, served = _follow(GRAIN, GRAIN, cases, walk)
     assert mismatches == 0 and worst < TOL
     assert served < 0.05
+
+
+def test_stale_tracks_renewed():
+    """The bed's contacts moved by 3e-4 of a size per call, past most tracks' radii (about
+    half a lens depth): stale tracks certified afresh at the new poses (``renew_touching``)
+    serve most touching calls, every status and feature the plain kernel's; so do random
+    pairs moved by 5e-3, where new lenses and separations appear between calls."""
+    cases = bed_pairs("irregular_packing_state_geo.npz", GRAIN.bounding_radius)
+    walk = random_walk(cases, 8, 3e-4, np.random.default_rng(9))
+    worst, mismatches, _, renewed = _follow(GRAIN, GRAIN, cases, walk, renewals=True)
+    assert mismatches == 0 and worst < TOL
+    assert renewed > 0.3, f"only {renewed:.0%} of the touching calls came from renewals"
+    cases = sample_pairs(GRAIN, GRAIN, 1000, np.random.default_rng(15))
+    walk = random_walk(cases, 6, 5 * SKIN, np.random.default_rng(16))
+    worst, mismatches, _, renewed = _follow(GRAIN, GRAIN, cases, walk, renewals=True)
+    assert mismatches == 0 and worst < TOL
+    assert renewed > 0.0
 
 
 def test_settled_grain_bed():

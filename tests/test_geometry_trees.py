@@ -193,3 +193,48 @@ def test_fourier_support_point_is_the_curves():
         uk = _shape_layout._pseudo_angle(px, py)
         _, _, tx, ty = _shape_layout._fourier_point_tangent(sp, uk)
         assert abs(tx * d[0] + ty * d[1]) / np.hypot(tx, ty) <= 1e-9
+
+
+@pytest.mark.parametrize("shape", [GRAIN, ELLIPSE], ids=["grain", "ellipse"])
+def test_curvature_ranges_bound_the_outline(shape):
+    """Every leaf's and node's curvature range (``_KLO``, ``_KHI``; the one-box tracks'
+    certificate) holds the outline's signed curvature, here by central differences of the
+    tangent at 50 points inside each leaf (the Hermite pieces are C1 only at their ends),
+    and a node's range is its children's hull."""
+    from mldem.geometry._outline_tree import leaf_count
+    from mldem.geometry._tree_kernels import _point_tangent
+
+    sp = g.pack_shape(shape)
+    n = leaf_count(sp)
+    period = 4.0 if sp[_shape_layout._KIND] == _shape_layout.FOURIER else 2.0 * np.pi
+    w = period / n
+    h = 1e-4 * w
+    u = ((np.arange(n)[:, None] + (np.arange(50) + 0.5)[None, :] / 50) * w).ravel()
+
+    def tangent(v):
+        return np.array([_point_tangent(sp, 0, x)[2:] for x in v])
+
+    t, dt = tangent(u), (tangent(u + h) - tangent(u - h)) / (2.0 * h)
+    kappa = (t[:, 0] * dt[:, 1] - t[:, 1] * dt[:, 0]) / np.hypot(t[:, 0], t[:, 1]) ** 3
+    kappa = kappa.reshape(n, 50)
+    lo, hi = np.full(n, np.nan), np.full(n, np.nan)
+    k = 0
+    while np.isnan(lo).any():
+        o = _shape_layout._node_off(sp, k)
+        first, last = int(sp[o + _shape_layout._LO]), int(sp[o + _shape_layout._HI])
+        if last - first == 1:
+            lo[first], hi[first] = sp[o + _shape_layout._KLO], sp[o + _shape_layout._KHI]
+        elif last - first > 1:
+            left, right = (
+                _shape_layout._node_off(sp, 2 * k + 1),
+                _shape_layout._node_off(sp, 2 * k + 2),
+            )
+            assert sp[o + _shape_layout._KLO] == min(
+                sp[left + _shape_layout._KLO], sp[right + _shape_layout._KLO]
+            )
+            assert sp[o + _shape_layout._KHI] == max(
+                sp[left + _shape_layout._KHI], sp[right + _shape_layout._KHI]
+            )
+        k += 1
+    assert np.all(kappa >= lo[:, None]) and np.all(kappa <= hi[:, None])
+    assert np.median(hi - lo) < 0.2 * np.ptp(kappa)  # ranges tight enough to certify

@@ -48,9 +48,11 @@ from ._shape_layout import (
 from ._support import _support_bound
 from ._threads import chunk_bounds, use_threads
 from ._tracked_kernels import (
+    _NLENS,
     APART,
     BUILD_AGREE,
     MAX_LENSES,
+    STALE,
     TOUCHING,
     TRACK_SLOTS,
     TRACK_WIDTH,
@@ -58,6 +60,7 @@ from ._tracked_kernels import (
     build_touching,
     may_build,
     refuse,
+    renew_touching,
     smooth_pair,
     tracked_features,
 )
@@ -376,8 +379,47 @@ def _row_through_cache(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cach
 
 @numba.njit(cache=True)
 def _cached_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache, skin):
-    """Row i through its near-node row ``cache`` (``_pair_one``)."""
+    """Row i through its near-node row ``cache`` (``_pair_one``), from a stale track
+    renewed first where the row holds one (``_renewed_row``)."""
+    if cache.shape[0] >= TRACK_WIDTH and cache[CACHE_WIDTH] == STALE:
+        if _renewed_row(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch, cache):
+            return
     _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch, False, cache, skin)
+
+
+@numba.njit(cache=True)
+def _renewed_row(s1, s2, size1, pose1, size2, pose2, row, scratch, cache):
+    """The features of a pair from its stale track certified afresh at this pose
+    (``_tracked_kernels.renew_touching``; a pair apart: ``build_apart`` and no containment
+    either way), or False (the track dropped or refused, row undefined)."""
+    tr = cache[CACHE_WIDTH:]
+    c1, n1 = np.cos(pose1[2]), np.sin(pose1[2])
+    c2, n2 = np.cos(pose2[2]), np.sin(pose2[2])
+    x2, y2 = pose2[0] - pose1[0], pose2[1] - pose1[1]
+    if x2 == 0.0 and y2 == 0.0:
+        tr[0] = 0.0
+        return False
+    xf = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)
+    if tr[_NLENS] == 0.0:  # a pair apart
+        if not build_apart(s1, s2, xf, size1 / size2, tr, scratch.stack):
+            tr[0] = 0.0  # not refused: touching now, the near-node path may track it
+            return False
+        f1 = np.array([0.0, 0.0, c1, n1, size1])
+        f2 = np.array([x2, y2, c2, n2, size2])
+        inside12, inside21 = _one_inside(s1, s2, f1, f2)
+        if inside12 or inside21:
+            tr[0] = 0.0
+            return False
+        for k in range(6):
+            row[k] = 0.0
+        return True
+    if not renew_touching(s1, s2, xf, size1 / size2, tr, scratch.stack):
+        return False
+    if not tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
+        return False
+    row[2] += pose1[0]
+    row[3] += pose1[1]
+    return True
 
 
 @numba.njit(cache=True, inline="always")

@@ -12,7 +12,11 @@ chords cross at an angle larger than the sum of their turns are both graphs
 over either chord, so they cross at most once (``_tree_kernels``). Every node stores
 the cone of its arc's tangent directions (``_ALO``, ``_AHI``: a leaf's chord angle
 +- its turn, a node's the union of its children's), so the cone over any run of
-leaves takes O(log n) nodes (``_tracked_kernels``).
+leaves takes O(log n) nodes (``_tracked_kernels``), and the range of its signed
+curvature (``_KLO``, ``_KHI``: over a leaf, the curvatures of its sample intervals (turn
+over length) widened by the largest change between neighbouring intervals; a node's the
+hull of its children's), which bounds how many times two arcs can cross (at most twice
+where the difference of their curvatures as graphs keeps one sign).
 
 Nodes are stored heap-wise (root 0, children 2k + 1 and 2k + 2 halving the leaf
 range) as rows of ``_NW`` values, appended to the packed shape; the header
@@ -27,7 +31,9 @@ from ._shape_layout import (
     _AHI,
     _ALO,
     _HI,
+    _KHI,
     _KIND,
+    _KLO,
     _LO,
     _NTAB,
     _NW,
@@ -67,7 +73,7 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray
 
 def build_tree(sp: np.ndarray) -> np.ndarray:
     """(n_nodes, _NW) rows [cx, cy, rad, lo, hi, eps, x0, y0, x1, y1, turn, cone lo, cone hi,
-    0...] of the tree of sp (unit frame).
+    curvature lo, curvature hi, 0] of the tree of sp (unit frame).
 
     eps: the arc of leaves lo..hi-1 lies within eps of the chord (x0, y0)-(x1, y1), so within
     the circle (cx, cy, rad) about the chord's midpoint;
@@ -83,6 +89,7 @@ def build_tree(sp: np.ndarray) -> np.ndarray:
     dturn = np.abs(np.angle(np.exp(1j * np.diff(ang, axis=1))))
     kappa = dturn / np.maximum(seg, 1e-300)
     margin = 2.0 * (seg**2 * kappa).max(axis=1) / 8.0 + 1e-13  # (n,) per leaf
+    curvature = _leaf_curvature(sp, ang, seg)
     size = 1
     while size < n:
         size *= 2
@@ -106,6 +113,7 @@ def build_tree(sp: np.ndarray) -> np.ndarray:
         centre = 0.5 * (a + b)
         rad = 0.5 * np.hypot(*(b - a)) * (1.0 + 1e-12) + eps
         rows[k, :11] = (centre[0], centre[1], rad, lo, hi, eps, a[0], a[1], b[0], b[1], turn)
+        rows[k, _KLO], rows[k, _KHI] = curvature[lo:hi, 0].min(), curvature[lo:hi, 1].max()
         used[k] = True
         if hi - lo > 1:
             mid = (lo + hi) // 2
@@ -115,6 +123,21 @@ def build_tree(sp: np.ndarray) -> np.ndarray:
     rows = rows[:last]
     _tangent_cones(rows, used[:last])
     return rows
+
+
+def _leaf_curvature(sp: np.ndarray, ang: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """(n, 2) signed curvature bounds [lo, hi] per leaf (unit frame): the mean curvature of
+    each sample interval (its signed turn over its length; ang (n, S + 1) the sampled
+    tangents' angles, seg (n, S) the intervals' lengths), widened by the largest change
+    between neighbouring intervals (the curve between samples) and by 1e-9 of the largest
+    |curvature|. Polygons (corners between leaves): (-inf, inf)."""
+    n = len(seg)
+    if int(sp[_KIND]) == POLYGON:
+        return np.tile([-np.inf, np.inf], (n, 1))
+    k = np.angle(np.exp(1j * np.diff(ang, axis=1))) / np.maximum(seg, 1e-300)  # (n, S)
+    change = np.abs(np.diff(k, axis=1)).max(axis=1)
+    pad = change + 1e-9 * np.abs(k).max(axis=1) + 1e-12
+    return np.stack([k.min(axis=1) - pad, k.max(axis=1) + pad], axis=1)
 
 
 def _tangent_cones(rows: np.ndarray, used: np.ndarray) -> None:

@@ -40,7 +40,8 @@ _VX, _VY, _EX, _EY, _LEN = range(5)
 # chord + thickness) and the leaf range [lo, hi) first (what the descent reads at every node),
 # then the thickness, the chord's ends, the tangent turn (leaves) and the tangent cone: the
 # range [lo, hi] (rad) of the direction of the arc's tangent toward increasing parameter
-# (-inf, inf where it spans pi / 2 or more)
+# (-inf, inf where it spans pi / 2 or more), then the range [lo, hi] of the signed curvature
+# (d angle / d arc length of that tangent, unit frame; -inf, inf for polygons)
 _NLEAF, _OFF_TREE = 13, 14
 # enclosed area of the unit-frame outline (header slot 15; ``_area_kernels``)
 _AREA = 15
@@ -48,7 +49,7 @@ _AREA = 15
 # along the boundary from parameter 0 to the row's first parameter (unit frame)
 _SEC = 7
 _NW = 16
-_CX, _CY, _RAD, _LO, _HI, _EPS, _X0, _Y0, _X1, _Y1, _TURN, _ALO, _AHI = range(13)
+_CX, _CY, _RAD, _LO, _HI, _EPS, _X0, _Y0, _X1, _Y1, _TURN, _ALO, _AHI, _KLO, _KHI = range(15)
 
 
 @numba.njit(cache=True, inline="always")

@@ -32,7 +32,16 @@ particle 2's (radius r, particle 2's unit frame; the motion bound of
    per lens. At the build, the midpoint of each lens arc is checked to lie inside
    the other particle; the lens arcs cannot change sides while no other crossing
    appears.
-5. Rays. The line through M along n meets each lens arc exactly once when the arc is a
+5. One box per lens (shallow lenses). Separate boxes need r below about half the lens's
+   depth (the arcs between the crossings are that close). Instead one box may hold both
+   crossings of a lens: its arcs are graphs y1(x), y2(x) over the chord P Q (their tangent
+   cones within pi / 2 of it, as for the rays below), and where y1'' - y2'' keeps one sign
+   (``_bent_apart``: y'' = curvature / cos^3 of the tangent's angle, from the curvature
+   ranges each tree node stores) y1 - y2 has at most two zeros: the box holds at most
+   two crossings, checked at each call with the current chord. Two distinct Newton roots
+   in the box, in their order, are then exactly its crossings; where they merge (the lens
+   is closing) the track is dropped.
+6. Rays. The line through M along n meets each lens arc exactly once when the arc is a
    graph over the chord: its tangents, oriented from P to Q, make an angle below pi / 2
    with P Q. The tangent cones over the union of the boxes and the lens are kept and
    checked against the current chord at each call; then a bracketed Newton search on the
@@ -43,22 +52,24 @@ particle 2's (radius r, particle 2's unit frame; the motion bound of
    inside its distance to every other lens's disc, checked at each call.
 
 A pair apart is tracked when no leaf pair comes within r: while the motion stays below r
-the outlines cannot meet, so neither crossings nor containment can appear. Any failure
-(motion past r, Newton leaving a box, a chord past the cones) drops the track and the
-call takes the near-node path, which may start a new track. A track is refused where the
-certificate fails (a second contact nearby, a shallow lens) and tried again after
-``RETRY_CALLS`` calls; a region of more than two crossings, more than ``MAX_LENSES``
-lenses, or a crossing found by a leaf walk (no parameter on outline 2) is not tracked. A build costs
-about 2-3 near-node calls (the clearance descent), so a track that dies young (before
-``MIN_LIFE`` calls) makes its pair wait 2^k calls before the next build (exponential
-back-off): in a bed at rest tracks live for hundreds of calls, under compression for two
-or three, where the back-off returns most pairs to the lists.
+the outlines cannot meet, so neither crossings nor containment can appear. A track whose
+motion passes r turns stale (``_STALE``) and is renewed in the same call: Newton's method
+from its crossings, then the whole certificate afresh at the new pose (``renew_touching``;
+a pair apart: ``build_apart`` and the containment test), which alone proves the crossings
+complete; that skips the near-node list, stale by then, and the plain kernel. Any other
+failure (Newton leaving a box, a chord past the cones) drops the track and the call takes
+the near-node path, which may start a new track. A track is refused where the
+certificate fails (a second contact nearby) and tried again after ``RETRY_CALLS`` calls; a
+region of more than two crossings, more than ``MAX_LENSES`` lenses, or a crossing found by
+a leaf walk (no parameter on outline 2) is not tracked.
 
-The radius: r = min(R_MAX, R_LENS depth), halved up to R_HALVINGS times while the boxes'
-cones, their overlap or the clearance fail; the boxes' half-width BOX_FACTOR r /
-sin(angle) keeps the outlines at least about r apart at the boxes' ends (they diverge at
-the crossing angle, less the lens's curvature, which R_LENS = 0.5 keeps below a quarter
-of that).
+The radius: with one box per lens, r = R_MAX, halved up to R_HALVINGS times (while still
+above the two-box radius) where the box grows too wide, its arcs stop being graphs or
+bent apart, or the clearance fails; else, with a box per crossing, r = min(R_MAX, R_LENS
+depth), halved up to R_HALVINGS times while the boxes' cones, their overlap or the
+clearance fail. The boxes' half-width BOX_FACTOR r / sin(angle) keeps the outlines at
+least about r apart at the boxes' ends (they diverge at the crossing angle, less the
+lens's curvature, which R_LENS = 0.5 keeps below a quarter of that).
 
 Features agree with the plain kernel's to the Newton tolerance (about 1e-15 of a size;
 tests/test_geometry_tracked.py), not bit for bit: the roots are reached from the last
@@ -67,11 +78,13 @@ compared with the plain ones and the track is refused beyond ``BUILD_AGREE``.
 
 Track slots (float64, ``TRACK_SLOTS`` from the row's offset ``CACHE_WIDTH``; the first
 six mirror the list's so ``_coherent_kernels._motion`` reads them): [state, T0x, T0y,
-S0cos, S0sin, r, lens count, why (``WHY``), calls served, calls a refusal waits, young
-deaths in a row], then ``MAX_LENSES`` lens blocks of ``_LW`` (the offsets ``_UP`` ..
-``_RHO``): uP, vP, uQ, vQ, uN, vN, box P (u lo, u hi, v lo, v hi), box Q (the same), lens
-cone of outline 1 (lo, hi; its unit frame, oriented P to Q), lens cone of outline 2
-(lo, hi), and this call's M, squared ray reach and disc radius; parameters unwrapped
+S0cos, S0sin, r, lens count (0: apart), why (``WHY``), calls served, calls a refusal
+waits], then ``MAX_LENSES`` lens blocks of ``_LW`` (the offsets ``_UP`` .. ``_K2``): uP,
+vP, uQ, vQ, uN, vN, box P (u lo, u hi, v lo, v hi), box Q (the same; with one box, both
+the lens's box), lens cone of outline 1 (lo, hi; its unit frame, oriented P to Q), lens
+cone of outline 2 (lo, hi), this call's M, squared ray reach and disc radius, whether the
+lens has one box, and its arcs' curvature ranges oriented along P Q (outline 1 in
+particle 2's frame, outline 2); parameters unwrapped
 (``_tree_kernels._point_tangent`` is periodic), boxes whole leaves. A cache row of width
 ``CACHE_WIDTH`` (no extension) is never tracked; the engine zeroes rows (state none)
 and does not checkpoint them, so a restarted run agrees with the continued one to the
@@ -88,7 +101,9 @@ from ._shape_layout import (
     _AHI,
     _ALO,
     _HI,
+    _KHI,
     _KIND,
+    _KLO,
     _LO,
     _NLEAF,
     _RB,
@@ -105,20 +120,23 @@ from ._tree_kernels import (
     tangent_cone_union,
 )
 
-_NONE, _TOUCHING, _APART, _REFUSED = 0.0, 1.0, 2.0, 3.0
-TOUCHING, APART = _TOUCHING, _APART  # the states a call can be served from
+_NONE, _TOUCHING, _APART, _REFUSED, _STALE = 0.0, 1.0, 2.0, 3.0, 4.0
+TOUCHING, APART, STALE = _TOUCHING, _APART, _STALE  # served from; renewed (``renew``)
 _STATE, _R = 0, 5  # [state, T0x, T0y, S0cos, S0sin, r] as the near-node list's header
-_NLENS, _WHY, _LIFE, _WAIT, _BACKOFF = 6, 7, 8, 9, 10  # lenses; why refused or dropped
-# (``WHY``); calls served; calls a refusal waits; young deaths in a row
-_LENS0, _LW = 11, 22  # lens blocks: offset of the first, width
+_NLENS, _WHY, _LIFE, _WAIT = 6, 7, 8, 9  # lenses; why refused or dropped (``WHY``);
+# calls served; calls a refusal waits
+_LENS0, _LW = 10, 27  # lens blocks: offset of the first, width
 MAX_LENSES = 3
 # within a lens block: crossings P, Q and ray hits N (parameters of outline 1, 2), the
 # boxes (u lo, u hi, v lo, v hi) of P and Q, the lens cones (lo, hi) of outline 1 (its
-# unit frame) and 2, oriented P to Q; then this call's M (x, y), ray reach and radius
+# unit frame) and 2, oriented P to Q; then this call's M (x, y), ray reach and radius; then
+# whether the lens has one box (both crossings) and the curvature bounds of its arcs as
+# graphs over P Q (outline 1, outline 2; particle 2's unit frame)
 _UP, _VP, _UQ, _VQ, _UN, _VN = 0, 1, 2, 3, 4, 5
 _BOX_P, _BOX_Q = 6, 10
 _CONE1, _CONE2 = 14, 16
 _MX, _MY, _REACH, _RHO = 18, 19, 20, 21
+_ONE_BOX, _K1, _K2 = 22, 23, 25
 TRACK_SLOTS = _LENS0 + MAX_LENSES * _LW
 #: the reasons a track was last refused or dropped (slot ``_WHY``)
 WHY = (
@@ -139,6 +157,8 @@ WHY = (
     "dropped: a ray's Newton failed",
     "dropped: a lens's rays reach another lens",
     "lens: a crossing found by a leaf walk (no parameter on outline 2)",
+    "lens: one box, its arcs' curvatures as graphs not apart",
+    "dropped: one box's arcs' curvatures no longer apart, or its crossings merged",
 )
 TRACK_WIDTH = CACHE_WIDTH + TRACK_SLOTS
 
@@ -148,13 +168,6 @@ R_MAX = 1e-3  # largest certificate radius (particle 2's unit frame)
 R_LENS = 0.5  # r <= R_LENS * the lens depth
 R_HALVINGS = 4  # halvings of r tried where the certificate fails
 RETRY_CALLS = 8  # a refused pair is tried again after this many calls (a try: ~5-10 us)
-# A track dropped for its motion after fewer than MIN_LIFE calls cost more to build than
-# it saved (a build costs 2-3 list-path calls): the pair then waits 2^k calls before the
-# next build, k counting such young deaths in a row (at most MAX_BACKOFF), so that a
-# moving bed (compression: tracks of 1e-4 outlive 2 steps) falls back to the lists alone
-# and a bed at rest tracks every pair it can
-MIN_LIFE = 4
-MAX_BACKOFF = 8
 R_APART = (1e-3, 1e-4, 1e-5)  # radii tried for a pair apart
 # Newton (crossings and rays) stops after a step shorter than this fraction of a leaf
 # (1e-9 of the parameter): converging quadratically from last step's root, the error
@@ -173,10 +186,11 @@ def _wrap(a):
 
 
 @numba.njit(cache=True)
-def _range_cone(sp, lo, hi, acc_lo, acc_hi, stack):
-    """The tangent cone over leaves lo .. hi - 1 (0 <= lo < hi <= nleaf) of sp merged into
-    (acc_lo, acc_hi) (NaN: none yet), from the O(log n) tree nodes that tile the range, left
-    to right (``_outline_tree``: cones of the tangent toward increasing parameter, unit frame)."""
+def _range_cone(sp, lo, hi, acc_lo, acc_hi, k_lo, k_hi, stack):
+    """The tangent cone and the curvature range over leaves lo .. hi - 1 (0 <= lo < hi <=
+    nleaf) of sp merged into (acc_lo, acc_hi) (NaN: none yet) and (k_lo, k_hi), from the
+    O(log n) tree nodes that tile the range, left to right (``_outline_tree``: cones of the
+    tangent toward increasing parameter, unit frame)."""
     stack[0, 0] = 0
     top = 1
     while top > 0:
@@ -187,6 +201,7 @@ def _range_cone(sp, lo, hi, acc_lo, acc_hi, stack):
         if nhi <= lo or nlo >= hi:
             continue
         if lo <= nlo and nhi <= hi:
+            k_lo, k_hi = min(k_lo, sp[o + _KLO]), max(k_hi, sp[o + _KHI])
             if np.isnan(acc_lo):
                 acc_lo, acc_hi = sp[o + _ALO], sp[o + _AHI]
             else:
@@ -195,21 +210,22 @@ def _range_cone(sp, lo, hi, acc_lo, acc_hi, stack):
         stack[top, 0] = 2 * k + 2  # the right child after the left one
         stack[top + 1, 0] = 2 * k + 1
         top += 2
-    return acc_lo, acc_hi
+    return acc_lo, acc_hi, k_lo, k_hi
 
 
 @numba.njit(cache=True)
 def _cone(sp, i0, count, stack):
-    """(lo, hi): angles (rad) bounding the tangent direction, oriented toward increasing
-    parameter, over leaves i0 .. i0 + count - 1 (mod nleaf; count <= nleaf) of sp in its unit
-    frame; (-inf, inf) where that spans pi / 2 or more."""
+    """(lo, hi, k_lo, k_hi): angles (rad) bounding the tangent direction, oriented toward
+    increasing parameter, over leaves i0 .. i0 + count - 1 (mod nleaf; count <= nleaf) of sp
+    in its unit frame ((-inf, inf) where that spans pi / 2 or more), and the range of the
+    signed curvature there."""
     n = int(sp[_NLEAF])
     i0 = i0 % n
     stop = i0 + count
-    lo, hi = _range_cone(sp, i0, min(stop, n), np.nan, np.nan, stack)
+    lo, hi, klo, khi = _range_cone(sp, i0, min(stop, n), np.nan, np.nan, np.inf, -np.inf, stack)
     if stop > n:  # across leaf 0: the run goes on from leaf 0
-        lo, hi = _range_cone(sp, 0, stop - n, lo, hi, stack)
-    return lo, hi
+        lo, hi, klo, khi = _range_cone(sp, 0, stop - n, lo, hi, klo, khi, stack)
+    return lo, hi, klo, khi
 
 
 @numba.njit(cache=True)
@@ -296,7 +312,8 @@ def _lens(s1, s2, xf, tr, o, rot, tol1, tol2):
     (why, overlap, mx, my, nx, ny); warm starts, M, the rays' squared reach and the lens's
     radius updated in the block. why (``WHY``) is 0, or 12 where a Newton root leaves its
     box, 13 where a lens arc is not a graph over the chord (``_CHORD_MARGIN``), 14 where a
-    ray search fails."""
+    ray search fails, 18 where a one-box lens's roots merged or swapped or its arcs'
+    curvatures are no longer apart (``_bent_apart``)."""
     okp, up, vp, px, py = _newton_crossing(s1, s2, xf, 0, tr[o + _UP], 0, tr[o + _VP], tol1, tol2)
     okq, uq, vq, qx, qy = _newton_crossing(s1, s2, xf, 0, tr[o + _UQ], 0, tr[o + _VQ], tol1, tol2)
     b, c = o + _BOX_P, o + _BOX_Q
@@ -309,6 +326,14 @@ def _lens(s1, s2, xf, tr, o, rot, tol1, tol2):
         and tr[c + 2] <= vq <= tr[c + 3]
     ):
         return 12, 0.0, 0.0, 0.0, 0.0, 0.0
+    one_box = tr[o + _ONE_BOX] != 0.0
+    if one_box and not (
+        (uq - up) * (tr[o + _UQ] - tr[o + _UP]) > 0.0
+        and (vq - vp) * (tr[o + _VQ] - tr[o + _VP]) > 0.0
+        and abs(uq - up) > 4.0 * tol1
+        and abs(vq - vp) > 4.0 * tol2
+    ):
+        return 18, 0.0, 0.0, 0.0, 0.0, 0.0
     dx, dy = qx - px, qy - py
     d = np.sqrt(dx * dx + dy * dy)
     tx, ty = dx / d, dy / d
@@ -319,6 +344,10 @@ def _lens(s1, s2, xf, tr, o, rot, tol1, tol2):
     )
     if not alpha < 0.5 * np.pi - _CHORD_MARGIN:
         return 13, 0.0, 0.0, 0.0, 0.0, 0.0
+    if one_box and not _bent_apart(
+        tr[o + _K1], tr[o + _K1 + 1], tr[o + _K2], tr[o + _K2 + 1], alpha
+    ):
+        return 18, 0.0, 0.0, 0.0, 0.0, 0.0
     mx, my = 0.5 * (px + qx), 0.5 * (py + qy)
     ok1, un = _ray_hit(s1, xf, True, up, uq, tr[o + _UN], mx, my, tx, ty, tol1)
     ok2, vn = _ray_hit(s2, xf, False, vp, vq, tr[o + _VN], mx, my, tx, ty, tol2)
@@ -341,16 +370,10 @@ def _lens(s1, s2, xf, tr, o, rot, tol1, tol2):
 
 @numba.njit(cache=True, inline="always")
 def _drop(tr, why):
-    """Drop the track, for the reason ``WHY[why]``; after a young death (``MIN_LIFE``) the
-    pair waits 2^k calls before the next build."""
-    tr[_STATE] = _NONE
+    """Drop the track, for the reason ``WHY[why]``; one that moved its radius turns stale
+    (its crossings start the next call's ``renew_touching``, or ``build_apart``)."""
+    tr[_STATE] = _STALE if why == 11 else _NONE
     tr[_WHY] = why
-    if tr[_LIFE] >= MIN_LIFE:
-        tr[_BACKOFF] = 0.0
-    elif why == 11:
-        tr[_BACKOFF] = min(tr[_BACKOFF] + 1.0, MAX_BACKOFF)
-        tr[_STATE] = _REFUSED
-        tr[_WAIT] = 2.0 ** tr[_BACKOFF]
 
 
 @numba.njit(cache=True, inline="always")
@@ -444,6 +467,7 @@ def build_apart(s1, s2, xf, scale, tr, stack):
     for r in R_APART:
         if clear_outside(s1, s2, xf, scale, r, boxes, 0, stack):
             _start(tr, xf, _APART, r)
+            tr[_NLENS] = 0.0
             return True
     refuse(tr, 1)
     return False
@@ -466,11 +490,11 @@ def _box(sp, u, speed, w, half):
 def build_touching(s1, s2, xf, scale, tr, par, stack):
     """Track a pair of one to ``MAX_LENSES`` lenses at xf from their crossings'
     parameters par (nl, 4) = (u1, v1, u2, v2) per lens (outline 1, outline 2;
-    ``_tree_kernels._boundary_par``). The radius starts at min(R_MAX, R_LENS depth) (the
-    shallowest lens's depth, estimated between the arcs' parameter midpoints) and is
-    halved up to ``R_HALVINGS`` times where a box's cones, the boxes' overlap or the
-    clearance fail (each shrinks with r). Returns True when the certificate holds (track
-    slots written), else refuses the pair for a while."""
+    ``_tree_kernels._boundary_par``). One box per lens first, from R_MAX down to the
+    two-box radius; then a box per crossing from min(R_MAX, R_LENS depth) (the shallowest
+    lens's depth, estimated between the arcs' parameter midpoints), each halved up to
+    ``R_HALVINGS`` times where a failure shrinks with r (module docstring). Returns True
+    when the certificate holds (track slots written), else refuses the pair for a while."""
     nl = par.shape[0]
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
     per1 = _leaf_range(s1, 0, n1)[2] * n1
@@ -498,13 +522,25 @@ def build_touching(s1, s2, xf, scale, tr, par, stack):
             refuse(tr, 3)
             return False
         depth = min(depth, np.sqrt((ax - bx) ** 2 + (ay - by) ** 2))
-    r = min(R_MAX, R_LENS * depth)
-    if not r > 0.0:
+    r_two = min(R_MAX, R_LENS * depth)
+    if not r_two > 0.0:
         refuse(tr, 2)
         return False
+    # one box per lens where that allows a larger radius than the crossings' boxes
+    r = R_MAX
+    for _ in range(R_HALVINGS + 1):
+        if not r > r_two:
+            break
+        why = _certify(s1, s2, xf, scale, tr, lens, r, True, stack)
+        if why == 0:
+            return True
+        if why != 5 and why != 7 and why != 8 and why != 9 and why != 17:
+            break
+        r *= 0.5
+    r = r_two
     why = 0
     for _ in range(R_HALVINGS + 1):
-        why = _certify(s1, s2, xf, scale, tr, lens, r, stack)
+        why = _certify(s1, s2, xf, scale, tr, lens, r, False, stack)
         if why == 0:
             return True
         if why != 6 and why != 7 and why != 8:
@@ -512,6 +548,38 @@ def build_touching(s1, s2, xf, scale, tr, par, stack):
         r *= 0.5
     refuse(tr, why)
     return False
+
+
+@numba.njit(cache=True)
+def renew_touching(s1, s2, xf, scale, tr, stack):
+    """A stale touching track (``_STALE``, lenses kept) certified afresh at xf: each lens's
+    crossings by Newton's method from the stale ones, then ``build_touching``'s certificate
+    at xf, which alone proves they are all the crossings (the stale certificate says
+    nothing past its radius); the rays' warm starts are kept. Replaces a list-path call and
+    a build (measured: about 1/3 of their cost on a settling bed). Returns False (track
+    refused or dropped) where a Newton solve fails or the certificate does not hold."""
+    nl = int(tr[_NLENS])
+    n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
+    tol1 = _NEWTON_TOL * _leaf_range(s1, 0, n1)[2]
+    tol2 = _NEWTON_TOL * _leaf_range(s2, 0, n2)[2]
+    par = np.empty((nl, 4))
+    rays = np.empty((nl, 2))
+    for j in range(nl):
+        o = _LENS0 + j * _LW
+        okp, up, vp, _, _ = _newton_crossing(s1, s2, xf, 0, tr[o + _UP], 0, tr[o + _VP], tol1, tol2)
+        okq, uq, vq, _, _ = _newton_crossing(s1, s2, xf, 0, tr[o + _UQ], 0, tr[o + _VQ], tol1, tol2)
+        if not (okp and okq):
+            tr[_STATE] = _NONE
+            tr[_WHY] = 12
+            return False
+        par[j, 0], par[j, 1], par[j, 2], par[j, 3] = up, vp, uq, vq
+        rays[j, 0], rays[j, 1] = tr[o + _UN], tr[o + _VN]
+    if not build_touching(s1, s2, xf, scale, tr, par, stack):
+        return False
+    for j in range(nl):
+        o = _LENS0 + j * _LW
+        tr[o + _UN], tr[o + _VN] = rays[j, 0], rays[j, 1]
+    return True
 
 
 @numba.njit(cache=True, inline="always")
@@ -524,9 +592,11 @@ def _overlap_mod(a, b, c, d, per):
 
 
 @numba.njit(cache=True)
-def _certify(s1, s2, xf, scale, tr, lens, r, stack):
+def _certify(s1, s2, xf, scale, tr, lens, r, one_box, stack):
     """The certificate of radius r for the lenses (nl, 4) = (uP, vP, uQ, vQ) (Q on P's
-    branch): writes the track and returns 0, or returns the failure's ``WHY`` index."""
+    branch), with a box around each crossing, or with ``one_box`` one box per lens holding
+    both crossings (the arcs' curvatures as graphs over P Q apart, ``_bent_apart``):
+    writes the track and returns 0, or returns the failure's ``WHY`` index."""
     nl = lens.shape[0]
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
     w1 = _leaf_range(s1, 0, n1)[2]
@@ -534,8 +604,7 @@ def _certify(s1, s2, xf, scale, tr, lens, r, stack):
     per1, per2 = w1 * n1, w2 * n2
     rot = np.arctan2(xf[3], xf[2])
     dphi = 2.0 * np.arcsin(min(1.0, r / (2.0 * scale * s1[_RB])))
-    boxes = np.zeros((2 * nl, 4), np.int64)
-    lims = np.zeros((2 * nl, 4))  # (u lo, u hi, v lo, v hi) per box
+    lims = np.zeros((2 * nl, 4))  # (u lo, u hi, v lo, v hi) per crossing's box
     for c in range(2 * nl):
         u, v = lens[c // 2, 2 * (c % 2)], lens[c // 2, 2 * (c % 2) + 1]
         _, _, dx1, dy1 = _point_tangent(s1, 0, u)
@@ -550,20 +619,36 @@ def _certify(s1, s2, xf, scale, tr, lens, r, stack):
         j0, nj, vlo, vhi = _box(s2, v, sp2, w2, half)
         if ni == 0 or nj == 0:
             return 5
-        # at most one crossing in the box: tangent cones with no line direction in common
-        a_lo, a_hi = _cone(s1, i0, ni, stack)
-        b_lo, b_hi = _cone(s2, j0, nj, stack)
-        if not (np.isfinite(a_lo) and np.isfinite(b_lo)):
-            return 6
-        gap = _wrap(0.5 * (a_lo + a_hi) + rot - 0.5 * (b_lo + b_hi))
-        gap = abs(gap - np.pi * np.round(gap / np.pi))
-        if gap - 0.5 * (a_hi - a_lo) - 0.5 * (b_hi - b_lo) <= dphi + 1e-9:
-            return 6
-        boxes[c, 0], boxes[c, 1], boxes[c, 2], boxes[c, 3] = i0 % n1, ni, j0 % n2, nj
+        if not one_box:
+            # at most one crossing in the box: tangent cones with no line direction in common
+            a_lo, a_hi, _, _ = _cone(s1, i0, ni, stack)
+            b_lo, b_hi, _, _ = _cone(s2, j0, nj, stack)
+            if not (np.isfinite(a_lo) and np.isfinite(b_lo)):
+                return 6
+            gap = _wrap(0.5 * (a_lo + a_hi) + rot - 0.5 * (b_lo + b_hi))
+            gap = abs(gap - np.pi * np.round(gap / np.pi))
+            if gap - 0.5 * (a_hi - a_lo) - 0.5 * (b_hi - b_lo) <= dphi + 1e-9:
+                return 6
         lims[c, 0], lims[c, 1], lims[c, 2], lims[c, 3] = ulo, uhi, vlo, vhi
+    if one_box:  # a lens's box: from the first crossing's box to the other's
+        for j in range(nl):
+            p, q = 2 * j, 2 * j + 1
+            for k in (0, 2):  # (lo, hi) on outline 1, then on outline 2
+                lims[p, k] = min(lims[p, k], lims[q, k])
+                lims[p, k + 1] = max(lims[p, k + 1], lims[q, k + 1])
+            lims[q] = lims[p]
+    nb = nl if one_box else 2 * nl
+    boxes = np.zeros((nb, 4), np.int64)
+    for b in range(nb):
+        c = 2 * b if one_box else b
+        i0, j0 = int(np.round(lims[c, 0] / w1)), int(np.round(lims[c, 2] / w2))
+        boxes[b, 0], boxes[b, 1] = i0 % n1, int(np.round(lims[c, 1] / w1)) - i0
+        boxes[b, 2], boxes[b, 3] = j0 % n2, int(np.round(lims[c, 3] / w2)) - j0
     # disjoint boxes on each outline; each lens's boxes and lens span less than a turn
     for c in range(2 * nl):
         for e in range(c + 1, 2 * nl):
+            if one_box and e == c + 1 and c % 2 == 0:
+                continue  # a lens's two crossings share its box
             if _overlap_mod(lims[c, 0], lims[c, 1], lims[e, 0], lims[e, 1], per1):
                 return 7
             if _overlap_mod(lims[c, 2], lims[c, 3], lims[e, 2], lims[e, 3], per2):
@@ -574,7 +659,38 @@ def _certify(s1, s2, xf, scale, tr, lens, r, stack):
             return 7
         if max(lims[p, 3], lims[q, 3]) - min(lims[p, 2], lims[q, 2]) >= per2:
             return 7
-    if not clear_outside(s1, s2, xf, scale, r, boxes, 2 * nl, stack):
+    # lens cones over the boxes and the lens, oriented from P to Q; with one box, the
+    # oriented curvature bounds of its arcs (outline 1's in particle 2's frame)
+    cones = np.empty((nl, 8))
+    for j in range(nl):
+        p, q = 2 * j, 2 * j + 1
+        up, vp, uq, vq = lens[j, 0], lens[j, 1], lens[j, 2], lens[j, 3]
+        lo1, hi1 = min(lims[p, 0], lims[q, 0]), max(lims[p, 1], lims[q, 1])
+        lo2, hi2 = min(lims[p, 2], lims[q, 2]), max(lims[p, 3], lims[q, 3])
+        i_lo, j_lo = int(np.round(lo1 / w1)), int(np.round(lo2 / w2))
+        c_lo, c_hi, k1lo, k1hi = _cone(s1, i_lo, int(np.round((hi1 - lo1) / w1)), stack)
+        d_lo, d_hi, k2lo, k2hi = _cone(s2, j_lo, int(np.round((hi2 - lo2) / w2)), stack)
+        if not (np.isfinite(c_lo) and np.isfinite(d_lo)):  # each spans pi / 2 or more
+            return 9
+        k1lo, k1hi = k1lo / scale, k1hi / scale
+        if uq < up:
+            c_lo, c_hi = c_lo + np.pi, c_hi + np.pi
+            k1lo, k1hi = -k1hi, -k1lo
+        if vq < vp:
+            d_lo, d_hi = d_lo + np.pi, d_hi + np.pi
+            k2lo, k2hi = -k2hi, -k2lo
+        cones[j, 0], cones[j, 1], cones[j, 2], cones[j, 3] = c_lo, c_hi, d_lo, d_hi
+        cones[j, 4], cones[j, 5], cones[j, 6], cones[j, 7] = k1lo, k1hi, k2lo, k2hi
+        if one_box:
+            px, py, _, _ = _point_tangent(s2, 0, vp)
+            qx, qy, _, _ = _point_tangent(s2, 0, vq)
+            tau = np.arctan2(qy - py, qx - px)
+            alpha = max(_chord_angle(c_lo, c_hi, rot, tau), _chord_angle(d_lo, d_hi, 0.0, tau))
+            if not alpha < 0.5 * np.pi - _CHORD_MARGIN:
+                return 9
+            if not _bent_apart(k1lo, k1hi, k2lo, k2hi, alpha):
+                return 17
+    if not clear_outside(s1, s2, xf, scale, r, boxes, nb, stack):
         return 8
     _start(tr, xf, _TOUCHING, r)
     tr[_NLENS] = nl
@@ -582,28 +698,31 @@ def _certify(s1, s2, xf, scale, tr, lens, r, stack):
         o = _LENS0 + j * _LW
         p, q = 2 * j, 2 * j + 1
         up, vp, uq, vq = lens[j, 0], lens[j, 1], lens[j, 2], lens[j, 3]
-        # lens cones over the boxes and the lens, oriented from P to Q
-        lo1, hi1 = min(lims[p, 0], lims[q, 0]), max(lims[p, 1], lims[q, 1])
-        lo2, hi2 = min(lims[p, 2], lims[q, 2]), max(lims[p, 3], lims[q, 3])
-        i_lo, j_lo = int(np.round(lo1 / w1)), int(np.round(lo2 / w2))
-        c_lo, c_hi = _cone(s1, i_lo, int(np.round((hi1 - lo1) / w1)), stack)
-        d_lo, d_hi = _cone(s2, j_lo, int(np.round((hi2 - lo2) / w2)), stack)
-        if not (np.isfinite(c_lo) and np.isfinite(d_lo)):  # each spans pi / 2 or more
-            tr[_STATE] = _NONE
-            return 9
-        if uq < up:
-            c_lo, c_hi = c_lo + np.pi, c_hi + np.pi
-        if vq < vp:
-            d_lo, d_hi = d_lo + np.pi, d_hi + np.pi
         tr[o + _UP], tr[o + _VP], tr[o + _UQ], tr[o + _VQ] = up, vp, uq, vq
         tr[o + _UN], tr[o + _VN] = 0.5 * (up + uq), 0.5 * (vp + vq)
         tr[o + _BOX_P], tr[o + _BOX_P + 1] = lims[p, 0], lims[p, 1]
         tr[o + _BOX_P + 2], tr[o + _BOX_P + 3] = lims[p, 2], lims[p, 3]
         tr[o + _BOX_Q], tr[o + _BOX_Q + 1] = lims[q, 0], lims[q, 1]
         tr[o + _BOX_Q + 2], tr[o + _BOX_Q + 3] = lims[q, 2], lims[q, 3]
-        tr[o + _CONE1], tr[o + _CONE1 + 1] = c_lo, c_hi
-        tr[o + _CONE2], tr[o + _CONE2 + 1] = d_lo, d_hi
+        tr[o + _CONE1], tr[o + _CONE1 + 1] = cones[j, 0], cones[j, 1]
+        tr[o + _CONE2], tr[o + _CONE2 + 1] = cones[j, 2], cones[j, 3]
+        tr[o + _ONE_BOX] = 1.0 if one_box else 0.0
+        tr[o + _K1], tr[o + _K1 + 1] = cones[j, 4], cones[j, 5]
+        tr[o + _K2], tr[o + _K2 + 1] = cones[j, 6], cones[j, 7]
     return 0
+
+
+@numba.njit(cache=True, inline="always")
+def _bent_apart(k1lo, k1hi, k2lo, k2hi, alpha):
+    """Whether two arcs that are graphs y1(x), y2(x) over a chord, with tangents within
+    alpha (< pi / 2) of it and signed curvatures (oriented along the chord) in [k1lo, k1hi]
+    and [k2lo, k2hi], have y1'' - y2'' of one sign: then y1 - y2 has at most two zeros, so
+    the arcs cross at most twice. y'' = curvature / cos^3(tangent angle), the factor in
+    [1, 1 / cos^3 alpha]."""
+    m = 1.0 / np.cos(alpha) ** 3
+    lo1, hi1 = min(k1lo, k1lo * m), max(k1hi, k1hi * m)
+    lo2, hi2 = min(k2lo, k2lo * m), max(k2hi, k2hi * m)
+    return lo1 - hi2 > 0.0 or hi1 - lo2 < 0.0
 
 
 @numba.njit(cache=True, inline="always")

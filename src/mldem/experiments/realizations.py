@@ -22,6 +22,7 @@ from typing import Any
 from ..deck import parse_deck
 from ..deck.state_file import save_state
 from ..errors import InputError
+from ..geometry import GeometricResolver
 from . import common, compression, dense, irregular, packing, repose
 from .sweep import Task, run_id, run_tasks
 
@@ -74,8 +75,9 @@ def _keep(stage: str, measured: dict) -> dict[str, Any]:
 
 def realization(payload: dict, folder: Path) -> dict[str, Any]:
     """One realization (on a worker): the packing of ``payload["seed"]`` on resolver
-    ``payload["resolver"]`` ("geo" / "net") and contact law ``payload["contact"]`` (absent:
-    "depth"), then the later stages; their numbers."""
+    ``payload["resolver"]`` ("geo" / "net"; GeoDEM built with ``payload["geo_options"]``
+    where given, keyword arguments of GeometricResolver) and contact law
+    ``payload["contact"]`` (absent: "depth"), then the later stages; their numbers."""
     with common.contact_law(payload.get("contact", "depth")):  # a worker has its own context
         return _realization(payload, folder)
 
@@ -88,7 +90,10 @@ def _realization(payload: dict, folder: Path) -> dict[str, Any]:
     raw["run"]["seed"] = seed
     deck = parse_deck(raw)
     shape = deck.shapes[deck.blocks[0].shape].build()
-    res_obj = common.select_resolvers(key, shape, model)[0][key]
+    if key == "geo" and payload.get("geo_options"):  # e.g. {"tracking": False}
+        res_obj = GeometricResolver(shape, **payload["geo_options"])
+    else:
+        res_obj = common.select_resolvers(key, shape, model)[0][key]
     sim, kw = common.build(deck, res_obj)
     res = common.timed_run(sim, kw["duration"], kw["record_every"])
     out = _keep(stages[0], {**packing.measure_packing(res.record, res_obj, deck.blocks[0].box),

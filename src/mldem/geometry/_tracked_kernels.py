@@ -555,9 +555,10 @@ def renew_touching(s1, s2, xf, scale, tr, stack):
     """A stale touching track (``_STALE``, lenses kept) certified afresh at xf: each lens's
     crossings by Newton's method from the stale ones, then ``build_touching``'s certificate
     at xf, which alone proves they are all the crossings (the stale certificate says
-    nothing past its radius); the rays' warm starts are kept. Replaces a list-path call and
-    a build (measured: about 1/3 of their cost on a settling bed). Returns False (track
-    refused or dropped) where a Newton solve fails or the certificate does not hold."""
+    nothing past its radius); the rays' warm starts are kept. Replaces a list-path call on
+    a list gone stale under the track, plus a build (measured on the packing's bed at
+    3.5 s: 16 us against 29 us per touching pair). Returns False (track refused or
+    dropped) where a Newton solve fails or the certificate does not hold."""
     nl = int(tr[_NLENS])
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
     tol1 = _NEWTON_TOL * _leaf_range(s1, 0, n1)[2]

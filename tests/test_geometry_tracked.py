@@ -147,39 +147,68 @@ def _outline(sp, per_leaf=24):
 
 
 def test_clearance_bounds_the_outlines_distance():
-    """clear_outside(r) True means no two outline points (8 per leaf) outside the boxes
-    are within r; and two outlines farther apart than r plus the capsules' thickness are
-    found clear."""
+    """clearance(r) = rho: no two outline points (8 per leaf) outside the boxes are within
+    rho (1 + |p - c| / MOTION_LENGTH) of each other (p on outline 1), and rho is the
+    points' own bound to within the leaves' capsule thickness; the plain test at r
+    (floor = r) says clear exactly where the largest radius is r."""
     sp = g.pack_shape(GRAIN)
     pts, leaf = _outline(sp, per_leaf=8)
     tree2 = cKDTree(pts)
     stack = np.zeros((512, 2), np.int64)
     rng = np.random.default_rng(8)
     n = int(sp[_NLEAF])
-    checked = clear = 0
-    for _ in range(60):
+    r_max = 1e-2
+    widen_max = 1.0 + 2.0 * GRAIN.bounding_radius / tk.MOTION_LENGTH
+    clear = limited = 0
+    for _ in range(80):
         ang = rng.uniform(-np.pi, np.pi)
         s = rng.uniform(0.7, 1.4)
         d = rng.uniform(0.0, 2.0 * np.pi)
         dist = rng.uniform(0.75, 1.1) * (1.0 + s) * 0.5
         xf = np.array([dist * np.cos(d), dist * np.sin(d), s * np.cos(ang), s * np.sin(ang)])
         q = xf[:2] + pts @ np.array([[xf[2], xf[3]], [-xf[3], xf[2]]])
-        r = 10.0 ** rng.uniform(-5, -2.5)
+        c = pts[rng.integers(len(pts))]
         i0 = rng.integers(n)
         boxes = np.array([[i0, rng.integers(1, 64), rng.integers(n), rng.integers(1, 64)]])
         nbox = int(rng.integers(0, 2))
-        ok = tk.clear_outside(sp, sp, xf, s, r, boxes, nbox, stack)
-        near = cKDTree(q).sparse_distance_matrix(tree2, r, output_type="ndarray")
+        rho = tk.clearance(sp, sp, xf, s, r_max, 0.0, boxes, nbox, c[0], c[1], stack)
+        near = cKDTree(q).sparse_distance_matrix(tree2, r_max * widen_max, output_type="ndarray")
         li, lj = leaf[near["i"]], leaf[near["j"]]
-        boxed = nbox and ((li - boxes[0, 0]) % n < boxes[0, 1]) & (
-            (lj - boxes[0, 2]) % n < boxes[0, 3]
-        )
-        near = near[~boxed] if nbox else near
-        if ok:
-            clear += 1
-            assert len(near) == 0, f"clear_outside missed {len(near)} point pairs within r={r:.2g}"
-        checked += 1
-    assert 5 < clear < checked  # both outcomes seen
+        if nbox:
+            boxed = ((li - boxes[0, 0]) % n < boxes[0, 1]) & ((lj - boxes[0, 2]) % n < boxes[0, 3])
+            near = near[~boxed]
+        widen = 1.0 + np.hypot(*(pts[near["i"]] - c).T) / tk.MOTION_LENGTH
+        points_bound = min(r_max, np.min(near["v"] / widen)) if len(near) else r_max
+        assert rho <= points_bound, f"clearance {rho:.3g} above the points' bound {points_bound:.3g}"
+        # capsules are the leaves' chords thickened by their sagitta (< 1e-4 of a size here)
+        assert rho >= points_bound - 2e-4, (rho, points_bound)
+        r = 10.0 ** rng.uniform(-5, -2.5)
+        ok = tk.clear_outside(sp, sp, xf, s, r, boxes, nbox, c[0], c[1], stack)
+        assert ok == (min(rho, r_max) >= r) or abs(rho - r) < 1e-12
+        clear += ok
+        limited += rho < r_max
+    assert 5 < clear < 75 and limited > 10  # both outcomes seen
+
+
+def test_track_motion_bounds_every_point():
+    """A point p of outline 1 moves by at most m (1 + |p - c| / MOTION_LENGTH), m the
+    track's motion bound, for random reference maps, motions and centres."""
+    sp = g.pack_shape(GRAIN)
+    pts, _ = _outline(sp, per_leaf=2)
+    rng = np.random.default_rng(3)
+    tr = np.zeros(tk.TRACK_SLOTS)
+    for _ in range(200):
+        s = rng.uniform(0.7, 1.4)
+        a0, da = rng.uniform(-np.pi, np.pi), rng.normal(0.0, 10.0 ** rng.uniform(-6, -1))
+        t0, dt = rng.normal(size=2), rng.normal(size=2) * 10.0 ** rng.uniform(-6, -1)
+        tr[1:5] = *t0, s * np.cos(a0), s * np.sin(a0)
+        tr[tk._CENTRE : tk._CENTRE + 2] = pts[rng.integers(len(pts))]
+        xf = np.array([*(t0 + dt), s * np.cos(a0 + da), s * np.sin(a0 + da)])
+        m = tk._track_motion(xf, tr)
+        dsc, dss = xf[2] - tr[3], xf[3] - tr[4]
+        moved = dt + pts @ np.array([[dsc, dss], [-dss, dsc]])
+        bound = m * (1.0 + np.hypot(*(pts - tr[tk._CENTRE : tk._CENTRE + 2]).T) / tk.MOTION_LENGTH)
+        assert np.all(np.hypot(*moved.T) <= bound * (1.0 + 1e-12) + 1e-15)
 
 
 def test_refusals_and_drops_have_reasons():

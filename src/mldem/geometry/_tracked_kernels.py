@@ -13,20 +13,24 @@ method from them: four small solves per lens in place of the descent below the l
 node pairs and two ray walks.
 
 The certificate, built at a reference map (T0, S0) of particle 1's unit frame into
-particle 2's (radius r, particle 2's unit frame; the motion bound of
-``_coherent_kernels``):
+particle 2's, has a radius r (particle 2's unit frame) and a centre c on outline 1 (its
+unit frame: the lens arcs' midpoint; for a pair apart, where the line of centres leaves
+it). The motion bound (``_track_motion``) is m = max(|dT + dS c|, |dS| L) with L =
+``MOTION_LENGTH``: a point p of outline 1 then moved by at most m (1 + |p - c| / L). It
+follows the contact, not the centroid: a grain rolling on another barely moves its
+contact point, which the lists' bound |dT| + |dS| RB charges in full.
 
 1. Boxes. Around each crossing, a run of leaves on each outline (``BOX_FACTOR`` r /
    sin(crossing angle) of arc on either side); all boxes are disjoint on each outline.
-2. Clearance. Every leaf pair whose capsules come within r of each other at the reference
-   lies in a box (a descent of both trees with every test widened by r). While the
-   motion bound stays below r, every crossing of the current outlines was within r at the
-   reference, so lies in a box.
+2. Clearance. Every leaf pair whose capsules come within r (1 + |p - c| / L) of each
+   other at the reference, p over the leaf of outline 1, lies in a box (``clearance``: a
+   descent of both trees with every test so widened). While m stays below r, every
+   crossing of the current outlines was that close at the reference, so lies in a box.
 3. At most one crossing per box. The tangent directions of each outline over its part of
    the box lie in a cone (leaf chords +- their turns); two arcs whose tangents lie in
    cones with no line direction in common cross at most once (the chord between two
    crossings would be a direction of both). The cones' gap exceeds the largest relative
-   rotation the motion bound allows, 2 asin(r / (2 |S| RB1)).
+   rotation the motion bound allows, 2 asin(r / (2 |S| L)).
 4. Each call: Newton's method from the last crossing in each box; a root inside the box
    is then the only crossing there, so the pair has exactly the tracked crossings, two
    per lens. At the build, the midpoint of each lens arc is checked to lie inside
@@ -67,7 +71,10 @@ The radius: with one box per lens, r = R_MAX, halved up to R_HALVINGS times (whi
 above the two-box radius) where the box grows too wide, its arcs stop being graphs or
 bent apart, or the clearance fails; else, with a box per crossing, r = min(R_MAX, R_LENS
 depth), halved up to R_HALVINGS times while the boxes' cones, their overlap or the
-clearance fail. The boxes' half-width BOX_FACTOR r / sin(angle) keeps the outlines at
+clearance fail. The clearance returns the largest radius its boxes allow: a try at r is
+kept with that radius where it is at least r / 2, and where it is less the next try
+starts from it. A pair apart gets the largest radius up to R_MAX (at least ``R_APART``),
+in one descent. The boxes' half-width BOX_FACTOR r / sin(angle) keeps the outlines at
 least about r apart at the boxes' ends (they diverge at the crossing angle, less the
 lens's curvature, which R_LENS = 0.5 keeps below a quarter of that).
 
@@ -77,9 +84,8 @@ step's instead of from the leaves' chords. At the build the tracked features are
 compared with the plain ones and the track is refused beyond ``BUILD_AGREE``.
 
 Track slots (float64, ``TRACK_SLOTS`` from the row's offset ``CACHE_WIDTH``; the first
-six mirror the list's so ``_coherent_kernels._motion`` reads them): [state, T0x, T0y,
-S0cos, S0sin, r, lens count (0: apart), why (``WHY``), calls served, calls a refusal
-waits], then ``MAX_LENSES`` lens blocks of ``_LW`` (the offsets ``_UP`` .. ``_K2``): uP,
+six as the list's header): [state, T0x, T0y, S0cos, S0sin, r, lens count (0: apart), why
+(``WHY``), calls served, calls a refusal waits, cx, cy], then ``MAX_LENSES`` lens blocks of ``_LW`` (the offsets ``_UP`` .. ``_K2``): uP,
 vP, uQ, vQ, uN, vN, box P (u lo, u hi, v lo, v hi), box Q (the same; with one box, both
 the lens's box), lens cone of outline 1 (lo, hi; its unit frame, oriented P to Q), lens
 cone of outline 2 (lo, hi), this call's M, squared ray reach and disc radius, whether the
@@ -96,17 +102,24 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._coherent_kernels import CACHE_WIDTH, _motion
+from ._coherent_kernels import CACHE_WIDTH
 from ._shape_layout import (
     _AHI,
     _ALO,
+    _CX,
+    _CY,
+    _EPS,
     _HI,
     _KHI,
     _KIND,
     _KLO,
     _LO,
     _NLEAF,
-    _RB,
+    _RAD,
+    _X0,
+    _X1,
+    _Y0,
+    _Y1,
     POLYGON,
     _gauge,
     _node_off,
@@ -115,7 +128,8 @@ from ._tree_kernels import (
     _leaf_range,
     _newton_crossing,
     _point_tangent,
-    nodes_within,
+    _seg_point_d2,
+    node_circles,
     push_split,
     tangent_cone_union,
 )
@@ -125,7 +139,8 @@ TOUCHING, APART, STALE = _TOUCHING, _APART, _STALE  # served from; renewed (``re
 _STATE, _R = 0, 5  # [state, T0x, T0y, S0cos, S0sin, r] as the near-node list's header
 _NLENS, _WHY, _LIFE, _WAIT = 6, 7, 8, 9  # lenses; why refused or dropped (``WHY``);
 # calls served; calls a refusal waits
-_LENS0, _LW = 10, 27  # lens blocks: offset of the first, width
+_CENTRE = 10  # (x, y): the motion bound's centre c, outline 1's unit frame
+_LENS0, _LW = 12, 27  # lens blocks: offset of the first, width
 MAX_LENSES = 3
 # within a lens block: crossings P, Q and ray hits N (parameters of outline 1, 2), the
 # boxes (u lo, u hi, v lo, v hi) of P and Q, the lens cones (lo, hi) of outline 1 (its
@@ -168,7 +183,14 @@ R_MAX = 1e-3  # largest certificate radius (particle 2's unit frame)
 R_LENS = 0.5  # r <= R_LENS * the lens depth
 R_HALVINGS = 4  # halvings of r tried where the certificate fails
 RETRY_CALLS = 8  # a refused pair is tried again after this many calls (a try: ~5-10 us)
-R_APART = (1e-3, 1e-4, 1e-5)  # radii tried for a pair apart
+R_APART = 1e-5  # the smallest radius of a pair apart (at most R_MAX)
+# the motion bound's length L (unit frame of outline 1): points within L of the centre c
+# may move up to twice the radius (``_track_motion``). At renewals in the irregular
+# packing (2.2e4 of them, 2.0 s and 3.5 s into it) the bound max(|dT + dS c|, |dS| L)
+# with c the lens's centre was 0.42-0.43x the bound |dT| + |dS| RB of the near-node
+# lists (harmonic mean; L = RB: 0.58-0.60x, L = 0.1: 0.38-0.40x), so tracks live about
+# 2.3x as long; a shorter L widens the clearance test far from c
+MOTION_LENGTH = 0.25
 # Newton (crossings and rays) stops after a step shorter than this fraction of a leaf
 # (1e-9 of the parameter): converging quadratically from last step's root, the error
 # after it is about (|F''| / 2 |F'|) step^2 < 1e-15 (measured against the plain
@@ -228,39 +250,105 @@ def _cone(sp, i0, count, stack):
     return lo, hi, klo, khi
 
 
+@numba.njit(cache=True, inline="always")
+def _segments_distance(ax, ay, bx, by, cx, cy, dx, dy):
+    """Distance between the segments a b and c d (0 where they cross)."""
+    ux, uy = bx - ax, by - ay
+    vx, vy = dx - cx, dy - cy
+    den = ux * vy - uy * vx
+    if den != 0.0:
+        wx, wy = cx - ax, cy - ay
+        s = (wx * vy - wy * vx) / den
+        t = (wx * uy - wy * ux) / den
+        if 0.0 <= s <= 1.0 and 0.0 <= t <= 1.0:
+            return 0.0
+    d2 = min(
+        _seg_point_d2(ax, ay, cx, cy, dx, dy),
+        _seg_point_d2(bx, by, cx, cy, dx, dy),
+        _seg_point_d2(cx, cy, ax, ay, bx, by),
+        _seg_point_d2(dx, dy, ax, ay, bx, by),
+    )
+    return np.sqrt(d2)
+
+
 @numba.njit(cache=True)
-def clear_outside(s1, s2, xf, scale, r, boxes, nbox, stack):
-    """True when every leaf pair whose capsules come within r of each other (particle 2's
-    unit frame, outline 1 mapped by xf) lies in one of the first nbox boxes: rows
-    (i0, ni, j0, nj), leaves i0 .. i0 + ni - 1 of outline 1 and j0 .. j0 + nj - 1 of
-    outline 2 (mod nleaf). False also when the stack (k, 2) overflows."""
+def clearance(s1, s2, xf, scale, r, floor, boxes, nbox, cx, cy, stack):
+    """The largest radius rho <= r (particle 2's unit frame) such that every point pair
+    (p on outline 1 mapped by xf, q on outline 2) outside the first nbox boxes is farther
+    apart than rho (1 + |p - c| / MOTION_LENGTH), c = (cx, cy) in outline 1's unit frame:
+    the widening of ``_track_motion``, so while that stays below rho no crossing appears
+    outside the boxes. Boxes are rows (i0, ni, j0, nj): leaves i0 .. i0 + ni - 1 of
+    outline 1 and j0 .. j0 + nj - 1 of outline 2 (mod nleaf).
+
+    A descent of both trees with every test widened by the current radius at the node
+    (bounding circles, then capsules): each leaf pair outside the boxes within it lowers
+    it to that pair's capsule distance over its widening. Returns as soon as it falls
+    below floor (then a value < floor: no radius of at least floor holds, and none above
+    the value returned), 0.0 when the stack (k, 2) overflows; floor = r gives the plain
+    test at r (r returned, or a value below it)."""
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
+    best = r
     stack[0, 0], stack[0, 1] = 0, 0
     top = 1
     while top > 0:
         top -= 1
         a, b = stack[top, 0], stack[top, 1]
         oa, ob = _node_off(s1, a), _node_off(s2, b)
-        within, ha, hb = nodes_within(s1, s2, xf, scale, oa, ob, r)
-        if not within:
+        # the widening over node a: 1 + (largest |p - c| there) / MOTION_LENGTH
+        ex, ey = s1[oa + _CX] - cx, s1[oa + _CY] - cy
+        k = 1.0 + (np.sqrt(ex * ex + ey * ey) + s1[oa + _RAD]) / MOTION_LENGTH
+        skin = best * k
+        d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)
+        if d2 > (ha + hb + skin) ** 2:
+            continue
+        ax0 = xf[0] + xf[2] * s1[oa + _X0] - xf[3] * s1[oa + _Y0]
+        ay0 = xf[1] + xf[3] * s1[oa + _X0] + xf[2] * s1[oa + _Y0]
+        ax1 = xf[0] + xf[2] * s1[oa + _X1] - xf[3] * s1[oa + _Y1]
+        ay1 = xf[1] + xf[3] * s1[oa + _X1] + xf[2] * s1[oa + _Y1]
+        gap = _segments_distance(
+            ax0, ay0, ax1, ay1, s2[ob + _X0], s2[ob + _Y0], s2[ob + _X1], s2[ob + _Y1]
+        ) - (scale * s1[oa + _EPS] + s2[ob + _EPS])
+        if gap > skin:
             continue
         lo_a, lo_b = int(s1[oa + _LO]), int(s2[ob + _LO])
         wa, wb = int(s1[oa + _HI]) - lo_a, int(s2[ob + _HI]) - lo_b
         boxed = False
-        for k in range(nbox):
-            if (lo_a - boxes[k, 0]) % n1 + wa <= boxes[k, 1] and (
-                lo_b - boxes[k, 2]
-            ) % n2 + wb <= boxes[k, 3]:
+        for j in range(nbox):
+            if (lo_a - boxes[j, 0]) % n1 + wa <= boxes[j, 1] and (
+                lo_b - boxes[j, 2]
+            ) % n2 + wb <= boxes[j, 3]:
                 boxed = True
                 break
         if boxed:
             continue
         if wa == 1 and wb == 1:
-            return False
+            best = max(gap, 0.0) / k
+            if best < floor:
+                return best
+            continue
         if top + 2 > stack.shape[0]:
-            return False
+            return 0.0
         top = push_split(stack, top, a, b, wa == 1, wb == 1, ha, hb)
-    return True
+    return best
+
+
+@numba.njit(cache=True)
+def clear_outside(s1, s2, xf, scale, r, boxes, nbox, cx, cy, stack):
+    """True when ``clearance`` holds at radius r (the certificate's clearance test)."""
+    return clearance(s1, s2, xf, scale, r, r, boxes, nbox, cx, cy, stack) >= r
+
+
+@numba.njit(cache=True, inline="always")
+def _track_motion(xf, tr):
+    """max(|dT + dS c|, |dS| MOTION_LENGTH) between the track's reference map and xf
+    (particle 2's unit frame; c its centre in outline 1's unit frame): a point p of
+    outline 1 then moved by at most rho (1 + |p - c| / MOTION_LENGTH) where this is at
+    most rho, since dT + dS p = (dT + dS c) + dS (p - c) and |dS (p - c)| = |dS| |p - c|."""
+    dtx, dty = xf[0] - tr[1], xf[1] - tr[2]
+    dsc, dss = xf[2] - tr[3], xf[3] - tr[4]
+    cx, cy = tr[_CENTRE], tr[_CENTRE + 1]
+    mx, my = dtx + dsc * cx - dss * cy, dty + dss * cx + dsc * cy
+    return max(np.sqrt(mx * mx + my * my), np.sqrt(dsc * dsc + dss * dss) * MOTION_LENGTH)
 
 
 @numba.njit(cache=True, inline="always")
@@ -386,7 +474,7 @@ def tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
     state = tr[_STATE]
     if state != _TOUCHING and state != _APART:
         return False
-    if _motion(s1, xf, tr) * (1.0 + 1e-12) + 1e-15 >= tr[_R]:
+    if _track_motion(xf, tr) * (1.0 + 1e-12) + 1e-15 >= tr[_R]:
         _drop(tr, 11)
         return False
     if state == _APART:
@@ -430,11 +518,13 @@ def tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
 
 
 @numba.njit(cache=True)
-def _start(tr, xf, state, r):
-    """Start a track: its reference map, state and radius, no call served yet."""
+def _start(tr, xf, state, r, cx, cy):
+    """Start a track: its reference map, state, radius and motion centre (outline 1's
+    unit frame), no call served yet."""
     tr[_STATE] = state
     tr[1], tr[2], tr[3], tr[4] = xf[0], xf[1], xf[2], xf[3]
     tr[_R] = r
+    tr[_CENTRE], tr[_CENTRE + 1] = cx, cy
     tr[_LIFE] = 0.0
 
 
@@ -461,14 +551,19 @@ def may_build(tr):
 
 @numba.njit(cache=True)
 def build_apart(s1, s2, xf, scale, tr, stack):
-    """Track a pair without crossing or containment at xf: the largest radius of
-    ``R_APART`` with no leaf pair within it."""
+    """Track a pair without crossing or containment at xf: the largest radius up to
+    R_MAX (at least ``R_APART``) with no point pair within it (``clearance``), about the
+    point c of outline 1 where the line of centres leaves it for a pair of equal sizes
+    (the line's point a fraction scale / (1 + scale) of the way to particle 2's centre)."""
     boxes = np.zeros((1, 4), np.int64)
-    for r in R_APART:
-        if clear_outside(s1, s2, xf, scale, r, boxes, 0, stack):
-            _start(tr, xf, _APART, r)
-            tr[_NLENS] = 0.0
-            return True
+    s2_ = xf[2] * xf[2] + xf[3] * xf[3]
+    f = -scale / ((1.0 + scale) * s2_)  # particle 2's centre in outline 1's frame: S^-1 (-T)
+    cx, cy = f * (xf[2] * xf[0] + xf[3] * xf[1]), f * (-xf[3] * xf[0] + xf[2] * xf[1])
+    r = clearance(s1, s2, xf, scale, R_MAX, R_APART, boxes, 0, cx, cy, stack)
+    if r >= R_APART:
+        _start(tr, xf, _APART, r, cx, cy)
+        tr[_NLENS] = 0.0
+        return True
     refuse(tr, 1)
     return False
 
@@ -501,6 +596,7 @@ def build_touching(s1, s2, xf, scale, tr, par, stack):
     per2 = _leaf_range(s2, 0, n2)[2] * n2
     lens = np.empty((nl, 4))
     depth = np.inf
+    cx = cy = 0.0  # the motion bound's centre: the mean of the lens arcs' midpoints
     for j in range(nl):
         up, vp, uq, vq = par[j, 0], par[j, 1], par[j, 2], par[j, 3]
         # Q on the branch nearest P: the short lens arcs
@@ -512,6 +608,7 @@ def build_touching(s1, s2, xf, scale, tr, par, stack):
         lens[j, 0], lens[j, 1], lens[j, 2], lens[j, 3] = up, vp, uq, vq
         # the lens arcs lie inside the other particle (at their midpoints)
         ax, ay, _, _ = _point_tangent(s1, 0, 0.5 * (up + uq))
+        cx, cy = cx + ax / nl, cy + ay / nl
         ax, ay = _map(xf, ax, ay)
         bx, by, _, _ = _point_tangent(s2, 0, 0.5 * (vp + vq))
         # particle 2's point in particle 1's unit frame: p = S^-1 (q - T)
@@ -526,26 +623,29 @@ def build_touching(s1, s2, xf, scale, tr, par, stack):
     if not r_two > 0.0:
         refuse(tr, 2)
         return False
-    # one box per lens where that allows a larger radius than the crossings' boxes
+    # one box per lens where that allows a larger radius than the crossings' boxes; where
+    # the clearance fails, the next radius is at most the one it found
     r = R_MAX
     for _ in range(R_HALVINGS + 1):
         if not r > r_two:
             break
-        why = _certify(s1, s2, xf, scale, tr, lens, r, True, stack)
+        why, rho = _certify(s1, s2, xf, scale, tr, lens, r, True, cx, cy, stack)
         if why == 0:
             return True
         if why != 5 and why != 7 and why != 8 and why != 9 and why != 17:
             break
-        r *= 0.5
+        r = min(0.5 * r, rho)
     r = r_two
     why = 0
     for _ in range(R_HALVINGS + 1):
-        why = _certify(s1, s2, xf, scale, tr, lens, r, False, stack)
+        if not r >= r_two * 0.5**R_HALVINGS:
+            break
+        why, rho = _certify(s1, s2, xf, scale, tr, lens, r, False, cx, cy, stack)
         if why == 0:
             return True
         if why != 6 and why != 7 and why != 8:
             break
-        r *= 0.5
+        r = min(0.5 * r, rho)
     refuse(tr, why)
     return False
 
@@ -593,18 +693,23 @@ def _overlap_mod(a, b, c, d, per):
 
 
 @numba.njit(cache=True)
-def _certify(s1, s2, xf, scale, tr, lens, r, one_box, stack):
+def _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack):
     """The certificate of radius r for the lenses (nl, 4) = (uP, vP, uQ, vQ) (Q on P's
     branch), with a box around each crossing, or with ``one_box`` one box per lens holding
-    both crossings (the arcs' curvatures as graphs over P Q apart, ``_bent_apart``):
-    writes the track and returns 0, or returns the failure's ``WHY`` index."""
+    both crossings (the arcs' curvatures as graphs over P Q apart, ``_bent_apart``), the
+    motion bound about c = (cx, cy) (outline 1's unit frame): (why, rho). why 0: the track
+    is written, with the radius rho in [r / 2, r] that the clearance found for these boxes
+    (every other test holds for any radius below r); else the failure's ``WHY`` index,
+    and where the clearance failed (8) rho bounds every radius it could pass with these
+    boxes (else rho = r)."""
     nl = lens.shape[0]
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
     w1 = _leaf_range(s1, 0, n1)[2]
     w2 = _leaf_range(s2, 0, n2)[2]
     per1, per2 = w1 * n1, w2 * n2
     rot = np.arctan2(xf[3], xf[2])
-    dphi = 2.0 * np.arcsin(min(1.0, r / (2.0 * scale * s1[_RB])))
+    # the largest relative rotation: |dS| = 2 scale sin(dphi / 2) <= r / MOTION_LENGTH
+    dphi = 2.0 * np.arcsin(min(1.0, r / (2.0 * scale * MOTION_LENGTH)))
     lims = np.zeros((2 * nl, 4))  # (u lo, u hi, v lo, v hi) per crossing's box
     for c in range(2 * nl):
         u, v = lens[c // 2, 2 * (c % 2)], lens[c // 2, 2 * (c % 2) + 1]
@@ -614,22 +719,22 @@ def _certify(s1, s2, xf, scale, tr, lens, r, one_box, stack):
         sp1, sp2 = np.sqrt(tx1 * tx1 + ty1 * ty1), np.sqrt(tx2 * tx2 + ty2 * ty2)
         sin_t = abs(tx1 * ty2 - ty1 * tx2) / (sp1 * sp2)
         if not (sin_t > 0.0):
-            return 4
+            return 4, r
         half = BOX_FACTOR * r / sin_t
         i0, ni, ulo, uhi = _box(s1, u, sp1, w1, half)
         j0, nj, vlo, vhi = _box(s2, v, sp2, w2, half)
         if ni == 0 or nj == 0:
-            return 5
+            return 5, r
         if not one_box:
             # at most one crossing in the box: tangent cones with no line direction in common
             a_lo, a_hi, _, _ = _cone(s1, i0, ni, stack)
             b_lo, b_hi, _, _ = _cone(s2, j0, nj, stack)
             if not (np.isfinite(a_lo) and np.isfinite(b_lo)):
-                return 6
+                return 6, r
             gap = _wrap(0.5 * (a_lo + a_hi) + rot - 0.5 * (b_lo + b_hi))
             gap = abs(gap - np.pi * np.round(gap / np.pi))
             if gap - 0.5 * (a_hi - a_lo) - 0.5 * (b_hi - b_lo) <= dphi + 1e-9:
-                return 6
+                return 6, r
         lims[c, 0], lims[c, 1], lims[c, 2], lims[c, 3] = ulo, uhi, vlo, vhi
     if one_box:  # a lens's box: from the first crossing's box to the other's
         for j in range(nl):
@@ -651,15 +756,15 @@ def _certify(s1, s2, xf, scale, tr, lens, r, one_box, stack):
             if one_box and e == c + 1 and c % 2 == 0:
                 continue  # a lens's two crossings share its box
             if _overlap_mod(lims[c, 0], lims[c, 1], lims[e, 0], lims[e, 1], per1):
-                return 7
+                return 7, r
             if _overlap_mod(lims[c, 2], lims[c, 3], lims[e, 2], lims[e, 3], per2):
-                return 7
+                return 7, r
     for j in range(nl):
         p, q = 2 * j, 2 * j + 1
         if max(lims[p, 1], lims[q, 1]) - min(lims[p, 0], lims[q, 0]) >= per1:
-            return 7
+            return 7, r
         if max(lims[p, 3], lims[q, 3]) - min(lims[p, 2], lims[q, 2]) >= per2:
-            return 7
+            return 7, r
     # lens cones over the boxes and the lens, oriented from P to Q; with one box, the
     # oriented curvature bounds of its arcs (outline 1's in particle 2's frame)
     cones = np.empty((nl, 8))
@@ -672,7 +777,7 @@ def _certify(s1, s2, xf, scale, tr, lens, r, one_box, stack):
         c_lo, c_hi, k1lo, k1hi = _cone(s1, i_lo, int(np.round((hi1 - lo1) / w1)), stack)
         d_lo, d_hi, k2lo, k2hi = _cone(s2, j_lo, int(np.round((hi2 - lo2) / w2)), stack)
         if not (np.isfinite(c_lo) and np.isfinite(d_lo)):  # each spans pi / 2 or more
-            return 9
+            return 9, r
         k1lo, k1hi = k1lo / scale, k1hi / scale
         if uq < up:
             c_lo, c_hi = c_lo + np.pi, c_hi + np.pi
@@ -688,12 +793,13 @@ def _certify(s1, s2, xf, scale, tr, lens, r, one_box, stack):
             tau = np.arctan2(qy - py, qx - px)
             alpha = max(_chord_angle(c_lo, c_hi, rot, tau), _chord_angle(d_lo, d_hi, 0.0, tau))
             if not alpha < 0.5 * np.pi - _CHORD_MARGIN:
-                return 9
+                return 9, r
             if not _bent_apart(k1lo, k1hi, k2lo, k2hi, alpha):
-                return 17
-    if not clear_outside(s1, s2, xf, scale, r, boxes, nb, stack):
-        return 8
-    _start(tr, xf, _TOUCHING, r)
+                return 17, r
+    rho = clearance(s1, s2, xf, scale, r, 0.5 * r, boxes, nb, cx, cy, stack)
+    if not rho >= 0.5 * r:
+        return 8, rho
+    _start(tr, xf, _TOUCHING, rho, cx, cy)
     tr[_NLENS] = nl
     for j in range(nl):
         o = _LENS0 + j * _LW
@@ -710,7 +816,7 @@ def _certify(s1, s2, xf, scale, tr, lens, r, one_box, stack):
         tr[o + _ONE_BOX] = 1.0 if one_box else 0.0
         tr[o + _K1], tr[o + _K1 + 1] = cones[j, 4], cones[j, 5]
         tr[o + _K2], tr[o + _K2 + 1] = cones[j, 6], cones[j, 7]
-    return 0
+    return 0, rho
 
 
 @numba.njit(cache=True, inline="always")

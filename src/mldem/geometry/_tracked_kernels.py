@@ -140,7 +140,7 @@ _STATE, _R = 0, 5  # [state, T0x, T0y, S0cos, S0sin, r] as the near-node list's 
 _NLENS, _WHY, _LIFE, _WAIT = 6, 7, 8, 9  # lenses; why refused or dropped (``WHY``);
 # calls served; calls a refusal waits
 _CENTRE = 10  # (x, y): the motion bound's centre c, outline 1's unit frame
-_LENS0, _LW = 12, 27  # lens blocks: offset of the first, width
+_LENS0, _LW = 12, 31  # lens blocks: offset of the first, width
 MAX_LENSES = 3
 # within a lens block: crossings P, Q and ray hits N (parameters of outline 1, 2), the
 # boxes (u lo, u hi, v lo, v hi) of P and Q, the lens cones (lo, hi) of outline 1 (its
@@ -149,9 +149,9 @@ MAX_LENSES = 3
 # graphs over P Q (outline 1, outline 2; particle 2's unit frame)
 _UP, _VP, _UQ, _VQ, _UN, _VN = 0, 1, 2, 3, 4, 5
 _BOX_P, _BOX_Q = 6, 10
-_CONE1, _CONE2 = 14, 16
-_MX, _MY, _REACH, _RHO = 18, 19, 20, 21
-_ONE_BOX, _K1, _K2 = 22, 23, 25
+_CONE1, _CONE2 = 14, 18  # each (cos, sin) of its middle direction, (cos, sin) of its half-width
+_MX, _MY, _REACH, _RHO = 22, 23, 24, 25
+_ONE_BOX, _K1, _K2 = 26, 27, 29
 TRACK_SLOTS = _LENS0 + MAX_LENSES * _LW
 #: the reasons a track was last refused or dropped (slot ``_WHY``)
 WHY = (
@@ -198,6 +198,7 @@ MOTION_LENGTH = 0.25
 # one more dependent iteration per root (0.3 us per tracked pair in all)
 _NEWTON_TOL = 1e-6
 _CHORD_MARGIN = 1e-3  # rad kept below pi / 2 between a lens arc's tangents and the chord
+_SIN_MARGIN = np.sin(_CHORD_MARGIN)
 BUILD_AGREE = 1e-9  # tracked against plain features at the build (particle 2's size)
 
 
@@ -395,7 +396,26 @@ def _chord_angle(lo, hi, rot, tau):
 
 
 @numba.njit(cache=True, inline="always")
-def _lens(s1, s2, xf, tr, o, rot, tol1, tol2):
+def _store_cone(tr, c, lo, hi):
+    """The cone [lo, hi] (rad) into tr[c:c + 4] as ``_cos_chord_angle`` reads it."""
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    tr[c], tr[c + 1], tr[c + 2], tr[c + 3] = np.cos(mid), np.sin(mid), np.cos(half), np.sin(half)
+
+
+@numba.njit(cache=True, inline="always")
+def _cos_chord_angle(tr, c, ca, sa, tx, ty):
+    """cos of the largest angle between the chord direction (tx, ty) and a direction of
+    the cone stored at tr[c:c + 4] (``_CONE1``) turned by (ca, sa): the angle is the
+    middle's angle theta plus the half-width w, cos(theta + w) = cos theta cos w -
+    sin theta sin w (theta + w < 3 pi / 2: a cone is under pi / 2 wide). In place of two
+    atan2 and a cos per call: a served touching row 0.85 against 0.93 us (means of six
+    alternating replays of a packing step at 3.5 s, within the machine's noise)."""
+    mx, my = ca * tr[c] - sa * tr[c + 1], sa * tr[c] + ca * tr[c + 1]
+    return (mx * tx + my * ty) * tr[c + 2] - abs(mx * ty - my * tx) * tr[c + 3]
+
+
+@numba.njit(cache=True, inline="always")
+def _lens(s1, s2, xf, tr, o, ca, sa, tol1, tol2):
     """The features of the lens block at tr[o:] at xf, in particle 2's unit frame:
     (why, overlap, mx, my, nx, ny); warm starts, M, the rays' squared reach and the lens's
     radius updated in the block. why (``WHY``) is 0, or 12 where a Newton root leaves its
@@ -425,15 +445,14 @@ def _lens(s1, s2, xf, tr, o, rot, tol1, tol2):
     dx, dy = qx - px, qy - py
     d = np.sqrt(dx * dx + dy * dy)
     tx, ty = dx / d, dy / d
-    tau = np.arctan2(ty, tx)
-    alpha = max(
-        _chord_angle(tr[o + _CONE1], tr[o + _CONE1 + 1], rot, tau),
-        _chord_angle(tr[o + _CONE2], tr[o + _CONE2 + 1], 0.0, tau),
+    cos_alpha = min(
+        _cos_chord_angle(tr, o + _CONE1, ca, sa, tx, ty),
+        _cos_chord_angle(tr, o + _CONE2, 1.0, 0.0, tx, ty),
     )
-    if not alpha < 0.5 * np.pi - _CHORD_MARGIN:
+    if not cos_alpha > _SIN_MARGIN:  # alpha < pi / 2 - _CHORD_MARGIN
         return 13, 0.0, 0.0, 0.0, 0.0, 0.0
     if one_box and not _bent_apart(
-        tr[o + _K1], tr[o + _K1 + 1], tr[o + _K2], tr[o + _K2 + 1], alpha
+        tr[o + _K1], tr[o + _K1 + 1], tr[o + _K2], tr[o + _K2 + 1], cos_alpha
     ):
         return 18, 0.0, 0.0, 0.0, 0.0, 0.0
     mx, my = 0.5 * (px + qx), 0.5 * (py + qy)
@@ -449,7 +468,7 @@ def _lens(s1, s2, xf, tr, o, rot, tol1, tol2):
     # the lens arcs lie within (|PQ| / 2) / cos(alpha) of M (graphs over the chord)
     tr[o + _MX], tr[o + _MY] = mx, my
     tr[o + _REACH] = max((ax - mx) ** 2 + (ay - my) ** 2, (bx - mx) ** 2 + (by - my) ** 2)
-    tr[o + _RHO] = 0.5 * d / np.cos(alpha)
+    tr[o + _RHO] = 0.5 * d / cos_alpha
     nx, ny = ty, -tx  # the chord rotated clockwise, toward particle 1 (at T)
     if nx * xf[0] + ny * xf[1] < 0.0:
         nx, ny = -nx, -ny
@@ -485,12 +504,13 @@ def tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
     w1 = _leaf_range(s1, 0, int(s1[_NLEAF]))[2]
     w2 = _leaf_range(s2, 0, int(s2[_NLEAF]))[2]
     tol1, tol2 = _NEWTON_TOL * w1, _NEWTON_TOL * w2
-    rot = np.arctan2(xf[3], xf[2])
+    inv = 1.0 / np.sqrt(xf[2] * xf[2] + xf[3] * xf[3])
+    ca, sa = xf[2] * inv, xf[3] * inv  # outline 1's rotation in particle 2's frame
     nl = int(tr[_NLENS])
     best = -1.0
     bx = by = bnx = bny = 0.0
     for j in range(nl):
-        why, ov, mx, my, nx, ny = _lens(s1, s2, xf, tr, _LENS0 + j * _LW, rot, tol1, tol2)
+        why, ov, mx, my, nx, ny = _lens(s1, s2, xf, tr, _LENS0 + j * _LW, ca, sa, tol1, tol2)
         if why:
             _drop(tr, why)
             return False
@@ -794,7 +814,7 @@ def _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack):
             alpha = max(_chord_angle(c_lo, c_hi, rot, tau), _chord_angle(d_lo, d_hi, 0.0, tau))
             if not alpha < 0.5 * np.pi - _CHORD_MARGIN:
                 return 9, r
-            if not _bent_apart(k1lo, k1hi, k2lo, k2hi, alpha):
+            if not _bent_apart(k1lo, k1hi, k2lo, k2hi, np.cos(alpha)):
                 return 17, r
     rho = clearance(s1, s2, xf, scale, r, 0.5 * r, boxes, nb, cx, cy, stack)
     if not rho >= 0.5 * r:
@@ -811,8 +831,8 @@ def _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack):
         tr[o + _BOX_P + 2], tr[o + _BOX_P + 3] = lims[p, 2], lims[p, 3]
         tr[o + _BOX_Q], tr[o + _BOX_Q + 1] = lims[q, 0], lims[q, 1]
         tr[o + _BOX_Q + 2], tr[o + _BOX_Q + 3] = lims[q, 2], lims[q, 3]
-        tr[o + _CONE1], tr[o + _CONE1 + 1] = cones[j, 0], cones[j, 1]
-        tr[o + _CONE2], tr[o + _CONE2 + 1] = cones[j, 2], cones[j, 3]
+        _store_cone(tr, o + _CONE1, cones[j, 0], cones[j, 1])
+        _store_cone(tr, o + _CONE2, cones[j, 2], cones[j, 3])
         tr[o + _ONE_BOX] = 1.0 if one_box else 0.0
         tr[o + _K1], tr[o + _K1 + 1] = cones[j, 4], cones[j, 5]
         tr[o + _K2], tr[o + _K2 + 1] = cones[j, 6], cones[j, 7]
@@ -820,13 +840,13 @@ def _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack):
 
 
 @numba.njit(cache=True, inline="always")
-def _bent_apart(k1lo, k1hi, k2lo, k2hi, alpha):
+def _bent_apart(k1lo, k1hi, k2lo, k2hi, cos_alpha):
     """Whether two arcs that are graphs y1(x), y2(x) over a chord, with tangents within
     alpha (< pi / 2) of it and signed curvatures (oriented along the chord) in [k1lo, k1hi]
     and [k2lo, k2hi], have y1'' - y2'' of one sign: then y1 - y2 has at most two zeros, so
     the arcs cross at most twice. y'' = curvature / cos^3(tangent angle), the factor in
     [1, 1 / cos^3 alpha]."""
-    m = 1.0 / np.cos(alpha) ** 3
+    m = 1.0 / cos_alpha**3
     lo1, hi1 = min(k1lo, k1lo * m), max(k1hi, k1hi * m)
     lo2, hi2 = min(k2lo, k2lo * m), max(k2hi, k2hi * m)
     return lo1 - hi2 > 0.0 or hi1 - lo2 < 0.0

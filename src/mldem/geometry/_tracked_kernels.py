@@ -192,11 +192,14 @@ R_APART = 1e-5  # the smallest radius of a pair apart (at most R_MAX)
 # 2.3x as long; a shorter L widens the clearance test far from c
 MOTION_LENGTH = 0.25
 # Newton (crossings and rays) stops after a step shorter than this fraction of a leaf
-# (1e-9 of the parameter): converging quadratically from last step's root, the error
-# after it is about (|F''| / 2 |F'|) step^2 < 1e-15 (measured against the plain
-# kernel's 1e-11 tolerance: tests/test_geometry_tracked.py); a tighter tolerance costs
-# one more dependent iteration per root (0.3 us per tracked pair in all)
-_NEWTON_TOL = 1e-6
+# (1e-7 of the parameter): converging quadratically from last step's root, the error
+# after it is about (|F''| / 2 |F'|) step^2. Measured against the plain kernel on the
+# settled bed's pairs (tests/test_geometry_tracked.py, 12 calls of 1e-6 and of 3e-4):
+# largest feature difference 6.3e-12 of a size (2.2e-12 at 1e-6 of a leaf), the issue's
+# bound 1e-9. 1e-6 of a leaf cost one more dependent iteration on many roots: a served
+# touching row of the packing at 3.5 s took 0.75 against 0.68 us (three alternating
+# replays each)
+_NEWTON_TOL = 1e-5
 _CHORD_MARGIN = 1e-3  # rad kept below pi / 2 between a lens arc's tangents and the chord
 _SIN_MARGIN = np.sin(_CHORD_MARGIN)
 BUILD_AGREE = 1e-9  # tracked against plain features at the build (particle 2's size)

@@ -183,7 +183,10 @@ R_MAX = 1e-3  # largest certificate radius (particle 2's unit frame)
 R_LENS = 0.5  # r <= R_LENS * the lens depth
 R_HALVINGS = 4  # halvings of r tried where the certificate fails
 RETRY_CALLS = 8  # a refused pair is tried again after this many calls (a try: ~5-10 us)
-R_APART = 1e-5  # the smallest radius of a pair apart (at most R_MAX)
+R_APART = 1e-6  # the smallest radius of a pair apart (at most R_MAX): a pair nearly
+# touching is tracked and renewed (a clearance descent) rather than refused and sent down
+# the list path for RETRY_CALLS calls; at 1e-5 the packing at 3.5 s refused 5.4 pairs a
+# step for it, at 1e-6 2.8
 # the motion bound's length L (unit frame of outline 1): points within L of the centre c
 # may move up to twice the radius (``_track_motion``). At renewals in the irregular
 # packing (2.2e4 of them, 2.0 s and 3.5 s into it) the bound max(|dT + dS c|, |dS| L)
@@ -669,6 +672,17 @@ def build_touching(s1, s2, xf, scale, tr, par, stack):
         if why != 6 and why != 7 and why != 8:
             break
         r = min(0.5 * r, rho)
+    if r_two >= R_MAX and (why == 6 or why == 7):
+        # a deep lens whose arcs stay close to parallel (a bump in a pocket): the crossings'
+        # boxes share a tangent direction, one box for both may still certify
+        r = R_MAX
+        for _ in range(R_HALVINGS + 1):
+            w, rho = _certify(s1, s2, xf, scale, tr, lens, r, True, cx, cy, stack)
+            if w == 0:
+                return True
+            if w != 5 and w != 7 and w != 8 and w != 9 and w != 17:
+                break
+            r = min(0.5 * r, rho)
     refuse(tr, why)
     return False
 

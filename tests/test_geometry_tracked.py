@@ -179,7 +179,9 @@ def test_clearance_bounds_the_outlines_distance():
             near = near[~boxed]
         widen = 1.0 + np.hypot(*(pts[near["i"]] - c).T) / tk.MOTION_LENGTH
         points_bound = min(r_max, np.min(near["v"] / widen)) if len(near) else r_max
-        assert rho <= points_bound, f"clearance {rho:.3g} above the points' bound {points_bound:.3g}"
+        assert rho <= points_bound, (
+            f"clearance {rho:.3g} above the points' bound {points_bound:.3g}"
+        )
         # capsules are the leaves' chords thickened by their sagitta (< 1e-4 of a size here)
         assert rho >= points_bound - 2e-4, (rho, points_bound)
         r = 10.0 ** rng.uniform(-5, -2.5)

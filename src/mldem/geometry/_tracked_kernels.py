@@ -85,12 +85,13 @@ compared with the plain ones and the track is refused beyond ``BUILD_AGREE``.
 
 Track slots (float64, ``TRACK_SLOTS`` from the row's offset ``CACHE_WIDTH``; the first
 six as the list's header): [state, T0x, T0y, S0cos, S0sin, r, lens count (0: apart), why
-(``WHY``), calls served, calls a refusal waits, cx, cy], then ``MAX_LENSES`` lens blocks of ``_LW`` (the offsets ``_UP`` .. ``_K2``): uP,
-vP, uQ, vQ, uN, vN, box P (u lo, u hi, v lo, v hi), box Q (the same; with one box, both
-the lens's box), lens cone of outline 1 (lo, hi; its unit frame, oriented P to Q), lens
-cone of outline 2 (lo, hi), this call's M, squared ray reach and disc radius, whether the
-lens has one box, and its arcs' curvature ranges oriented along P Q (outline 1 in
-particle 2's frame, outline 2); parameters unwrapped
+(``WHY``), calls served, calls a refusal waits, cx, cy], then ``MAX_LENSES`` lens blocks
+of ``_LW`` (the offsets ``_UP`` .. ``_K2``): uP, vP, uQ, vQ, uN, vN, box P (u lo, u hi,
+v lo, v hi), box Q (the same; with one box, both the lens's box), lens cone of outline 1
+(its unit frame, oriented P to Q) and of outline 2, each as (cos, sin) of its middle
+direction and of its half-width, this call's M, squared ray reach and disc radius,
+whether the lens has one box, and its arcs' curvature ranges oriented along P Q (outline
+1 in particle 2's frame, outline 2); parameters unwrapped
 (``_tree_kernels._point_tangent`` is periodic), boxes whole leaves. A cache row of width
 ``CACHE_WIDTH`` (no extension) is never tracked; the engine zeroes rows (state none)
 and does not checkpoint them, so a restarted run agrees with the continued one to the
@@ -649,42 +650,47 @@ def build_touching(s1, s2, xf, scale, tr, par, stack):
     if not r_two > 0.0:
         refuse(tr, 2)
         return False
-    # one box per lens where that allows a larger radius than the crossings' boxes; where
-    # the clearance fails, the next radius is at most the one it found
-    r = R_MAX
-    for _ in range(R_HALVINGS + 1):
-        if not r > r_two:
-            break
-        why, rho = _certify(s1, s2, xf, scale, tr, lens, r, True, cx, cy, stack)
-        if why == 0:
-            return True
-        if why != 5 and why != 7 and why != 8 and why != 9 and why != 17:
-            break
-        r = min(0.5 * r, rho)
-    r = r_two
-    why = 0
-    for _ in range(R_HALVINGS + 1):
-        if not r >= r_two * 0.5**R_HALVINGS:
-            break
-        why, rho = _certify(s1, s2, xf, scale, tr, lens, r, False, cx, cy, stack)
-        if why == 0:
-            return True
-        if why != 6 and why != 7 and why != 8:
-            break
-        r = min(0.5 * r, rho)
+    # one box per lens where that allows a larger radius than the crossings' boxes
+    if (
+        R_MAX > r_two
+        and _halvings(s1, s2, xf, scale, tr, lens, R_MAX, r_two, True, cx, cy, stack) == 0
+    ):
+        return True
+    r_stop = r_two * 0.5 ** (R_HALVINGS + 1)
+    why = _halvings(s1, s2, xf, scale, tr, lens, r_two, r_stop, False, cx, cy, stack)
+    if why == 0:
+        return True
     if r_two >= R_MAX and (why == 6 or why == 7):
         # a deep lens whose arcs stay close to parallel (a bump in a pocket): the crossings'
         # boxes share a tangent direction, one box for both may still certify
-        r = R_MAX
-        for _ in range(R_HALVINGS + 1):
-            w, rho = _certify(s1, s2, xf, scale, tr, lens, r, True, cx, cy, stack)
-            if w == 0:
-                return True
-            if w != 5 and w != 7 and w != 8 and w != 9 and w != 17:
-                break
-            r = min(0.5 * r, rho)
+        if _halvings(s1, s2, xf, scale, tr, lens, R_MAX, 0.0, True, cx, cy, stack) == 0:
+            return True
     refuse(tr, why)
     return False
+
+
+@numba.njit(cache=True)
+def _halvings(s1, s2, xf, scale, tr, lens, r, r_stop, one_box, cx, cy, stack):
+    """``_certify`` from r, up to R_HALVINGS + 1 tries while r > r_stop, each next r at
+    most half the last and at most the radius its clearance found, on the failures that
+    shrink with r (with one box: a box too wide, boxes overlapping, the clearance, arcs
+    not graphs or not bent apart; with a box per crossing: the boxes' cones, their
+    overlap, the clearance). Returns 0 (track written) or the last failure's ``WHY``."""
+    why = 0
+    for _ in range(R_HALVINGS + 1):
+        if not r > r_stop:
+            break
+        why, rho = _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack)
+        if why == 0:
+            return 0
+        if one_box:
+            retry = why == 5 or why == 7 or why == 8 or why == 9 or why == 17
+        else:
+            retry = why == 6 or why == 7 or why == 8
+        if not retry:
+            break
+        r = min(0.5 * r, rho)
+    return why
 
 
 @numba.njit(cache=True)

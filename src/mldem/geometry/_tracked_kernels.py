@@ -78,8 +78,8 @@ in one descent. The boxes' half-width BOX_FACTOR r / sin(angle) keeps the outlin
 least about r apart at the boxes' ends (they diverge at the crossing angle, less the
 lens's curvature, which R_LENS = 0.5 keeps below a quarter of that).
 
-Features agree with the plain kernel's to the Newton tolerance (about 1e-15 of a size;
-tests/test_geometry_tracked.py), not bit for bit: the roots are reached from the last
+Features agree with the plain kernel's to the Newton tolerance (about 1e-14 to 1e-11 of a
+size; tests/test_geometry_tracked.py), not bit for bit: the roots are reached from the last
 step's instead of from the leaves' chords. At the build the tracked features are
 compared with the plain ones and the track is refused beyond ``BUILD_AGREE``.
 

@@ -88,7 +88,7 @@ class GeometricResolver:
         #: runs the full descent at every step (the same features, for comparisons)
         self.coherent = bool(coherent)
         #: with coherent, also track smooth pairs' crossings from step to step
-        #: (``_tracked_kernels``: the same features to about 1e-15 of a size, not bit for
+        #: (``_tracked_kernels``: the same features to about 1e-11 of a size, not bit for
         #: bit); False keeps the lists alone, which give the plain features bit for bit
         self.tracking = bool(tracking)
         self._pairs: dict[tuple[str, str], GeometricResolver] = {}

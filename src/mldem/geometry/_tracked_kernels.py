@@ -129,9 +129,10 @@ from ._tree_kernels import (
     _leaf_range,
     _newton_crossing,
     _point_tangent,
-    _seg_point_d2,
+    mapped_chord,
     node_circles,
     push_split,
+    segments_distance,
     tangent_cone_union,
 )
 
@@ -258,27 +259,6 @@ def _cone(sp, i0, count, stack):
     return lo, hi, klo, khi
 
 
-@numba.njit(cache=True, inline="always")
-def _segments_distance(ax, ay, bx, by, cx, cy, dx, dy):
-    """Distance between the segments a b and c d (0 where they cross)."""
-    ux, uy = bx - ax, by - ay
-    vx, vy = dx - cx, dy - cy
-    den = ux * vy - uy * vx
-    if den != 0.0:
-        wx, wy = cx - ax, cy - ay
-        s = (wx * vy - wy * vx) / den
-        t = (wx * uy - wy * ux) / den
-        if 0.0 <= s <= 1.0 and 0.0 <= t <= 1.0:
-            return 0.0
-    d2 = min(
-        _seg_point_d2(ax, ay, cx, cy, dx, dy),
-        _seg_point_d2(bx, by, cx, cy, dx, dy),
-        _seg_point_d2(cx, cy, ax, ay, bx, by),
-        _seg_point_d2(dx, dy, ax, ay, bx, by),
-    )
-    return np.sqrt(d2)
-
-
 @numba.njit(cache=True)
 def clearance(s1, s2, xf, scale, r, floor, boxes, nbox, cx, cy, stack):
     """The largest radius rho <= r (particle 2's unit frame) such that every point pair
@@ -309,11 +289,8 @@ def clearance(s1, s2, xf, scale, r, floor, boxes, nbox, cx, cy, stack):
         d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)
         if d2 > (ha + hb + skin) ** 2:
             continue
-        ax0 = xf[0] + xf[2] * s1[oa + _X0] - xf[3] * s1[oa + _Y0]
-        ay0 = xf[1] + xf[3] * s1[oa + _X0] + xf[2] * s1[oa + _Y0]
-        ax1 = xf[0] + xf[2] * s1[oa + _X1] - xf[3] * s1[oa + _Y1]
-        ay1 = xf[1] + xf[3] * s1[oa + _X1] + xf[2] * s1[oa + _Y1]
-        gap = _segments_distance(
+        ax0, ay0, ax1, ay1 = mapped_chord(s1, xf, oa)
+        gap = segments_distance(
             ax0, ay0, ax1, ay1, s2[ob + _X0], s2[ob + _Y0], s2[ob + _X1], s2[ob + _Y1]
         ) - (scale * s1[oa + _EPS] + s2[ob + _EPS])
         if gap > skin:

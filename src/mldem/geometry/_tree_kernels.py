@@ -151,17 +151,49 @@ def _seg_point_d2(px, py, ax, ay, bx, by):
 
 
 @numba.njit(cache=True, inline="always")
-def _segments_within(ax, ay, bx, by, cx, cy, dx, dy, r):
-    """True when the segments a b and c d come within distance r of each other."""
+def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+    """True when the segments a b and c d properly intersect (distance 0)."""
     ux, uy = bx - ax, by - ay
     vx, vy = dx - cx, dy - cy
     den = ux * vy - uy * vx
-    if den != 0.0:  # proper intersection: distance 0
+    if den != 0.0:
         wx, wy = cx - ax, cy - ay
         s = (wx * vy - wy * vx) / den
         t = (wx * uy - wy * ux) / den
         if 0.0 <= s <= 1.0 and 0.0 <= t <= 1.0:
             return True
+    return False
+
+
+@numba.njit(cache=True, inline="always")
+def segments_distance(ax, ay, bx, by, cx, cy, dx, dy):
+    """Distance between the segments a b and c d (0 where they cross)."""
+    if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+        return 0.0
+    d2 = min(
+        _seg_point_d2(ax, ay, cx, cy, dx, dy),
+        _seg_point_d2(bx, by, cx, cy, dx, dy),
+        _seg_point_d2(cx, cy, ax, ay, bx, by),
+        _seg_point_d2(dx, dy, ax, ay, bx, by),
+    )
+    return np.sqrt(d2)
+
+
+@numba.njit(cache=True, inline="always")
+def mapped_chord(s1, xf, oa):
+    """The chord ends (ax0, ay0, ax1, ay1) of node oa of tree 1 mapped by xf."""
+    ax0 = xf[0] + xf[2] * s1[oa + _X0] - xf[3] * s1[oa + _Y0]
+    ay0 = xf[1] + xf[3] * s1[oa + _X0] + xf[2] * s1[oa + _Y0]
+    ax1 = xf[0] + xf[2] * s1[oa + _X1] - xf[3] * s1[oa + _Y1]
+    ay1 = xf[1] + xf[3] * s1[oa + _X1] + xf[2] * s1[oa + _Y1]
+    return ax0, ay0, ax1, ay1
+
+
+@numba.njit(cache=True, inline="always")
+def _segments_within(ax, ay, bx, by, cx, cy, dx, dy, r):
+    """True when the segments a b and c d come within distance r of each other."""
+    if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+        return True
     r2 = r * r
     if _seg_point_d2(ax, ay, cx, cy, dx, dy) <= r2 or _seg_point_d2(bx, by, cx, cy, dx, dy) <= r2:
         return True
@@ -380,10 +412,7 @@ def _capsules_meet(s1, s2, xf, scale, oa, ob):
 def _capsules_meet_within(s1, s2, xf, scale, oa, ob, skin):
     """True when the capsules of node oa (boundary 1, mapped by xf) and ob come within
     skin (particle 2's unit frame) of each other."""
-    ax0 = xf[0] + xf[2] * s1[oa + _X0] - xf[3] * s1[oa + _Y0]
-    ay0 = xf[1] + xf[3] * s1[oa + _X0] + xf[2] * s1[oa + _Y0]
-    ax1 = xf[0] + xf[2] * s1[oa + _X1] - xf[3] * s1[oa + _Y1]
-    ay1 = xf[1] + xf[3] * s1[oa + _X1] + xf[2] * s1[oa + _Y1]
+    ax0, ay0, ax1, ay1 = mapped_chord(s1, xf, oa)
     r = scale * s1[oa + _EPS] + s2[ob + _EPS] + skin
     return _segments_within(
         ax0, ay0, ax1, ay1, s2[ob + _X0], s2[ob + _Y0], s2[ob + _X1], s2[ob + _Y1], r

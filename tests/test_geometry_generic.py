@@ -9,6 +9,7 @@ error converges like h^2, so this checks the kernel to well inside it).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pytest
 from reference.all_crossings_rule import pair_all_crossings
@@ -535,6 +536,41 @@ def test_fourier_support_matches_dense_boundary():
         assert _support._support_bound(sp, d[0], d[1]) >= h
     chord = 2.0 * np.pi * GRAIN.bounding_radius / (1 << 16)
     assert worst < 1e-9 + chord**2 * 10.0, worst  # Hermite error + sagitta of the dense reference
+
+
+@numba.njit(cache=True)
+def _seeded_against_search(sp, directions):
+    """Per direction: (|h - h_search|, |p - p_search|, bound - h_search, found by the seeds)."""
+    out = np.empty((len(directions), 4))
+    for i in range(len(directions)):
+        dx, dy = directions[i, 0], directions[i, 1]
+        h, px, py = _support._support(sp, dx, dy)
+        hs, u = _support._fourier_support_search(sp, dx, dy)
+        qx, qy = _shape_layout._point(sp, 0, u)
+        found = _support._seeded_support_point(sp, dx, dy)[0]
+        out[i, 0], out[i, 1] = abs(h - hs), np.hypot(px - qx, py - qy)
+        out[i, 2] = _support._support_bound(sp, dx, dy) - hs
+        out[i, 3] = 1.0 if found else 0.0
+    return out
+
+
+def test_seeded_support_is_the_search():
+    """The support seeds' Newton start (and its one-step acceptance) against the hull search
+    it replaces, on 1e5 random directions plus every bin's edges, middle and the directions
+    1e-12 either side of each edge; and the seeds' bound is above h and tight."""
+    sp = _packing.pack_shape(GRAIN)
+    bins = _shape_layout._SEED_BINS
+    a = np.r_[np.random.default_rng(5).uniform(0.0, 4.0, 100_000), np.arange(bins) * 4.0 / bins]
+    a = np.r_[a, (np.arange(bins) + 0.5) * 4.0 / bins, a[-bins:] + 1e-12, a[-bins:] + 4.0 - 1e-12] % 4.0
+    directions = np.array([_shape_layout._direction(x) for x in a])
+    got = _seeded_against_search(sp, directions)
+    assert got[:, 0].max() <= 1e-15  # support values
+    assert got[:, 1].max() <= 1e-13, got[:, 1].max()  # support points (unit frame)
+    assert got[:, 2].min() >= 0.0  # the bound is an upper bound
+    assert np.quantile(got[:, 2], 0.99) <= 1e-6  # and tight enough to reject
+    seeds = sp[int(sp[_shape_layout._OFF_SEED]) :][: _shape_layout._SEED_W * bins]
+    nan_bins = np.isnan(seeds[:: _shape_layout._SEED_W]).mean()
+    assert got[:, 3].mean() >= 0.97 and nan_bins <= 0.02  # the seeds serve nearly all of them
 
 
 def test_fourier_speed_blocks_bound_the_walked_curve():

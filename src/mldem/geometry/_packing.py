@@ -50,12 +50,15 @@ from ._shape_layout import (
     _NTAB,
     _OFF_BLK,
     _OFF_HULL,
+    _OFF_SEED,
     _OFF_TREE,
     _PX,
     _PY,
     _RB,
     _RIN,
     _SEC,
+    _SEED_BINS,
+    _SEED_W,
     _SPEED,
     _STEP,
     _TW,
@@ -66,7 +69,7 @@ from ._shape_layout import (
     POLYGON,
     _pseudo_angle,
 )
-from ._support import _fill_support_column
+from ._support import _fill_support_seeds
 
 
 def _fourier_table(shape: FourierShape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -210,8 +213,10 @@ def _pack_tables(shape: Shape) -> np.ndarray:
         hdr[_OFF_BLK] = _HDR + tab.size
         hdr[_NHULL] = len(ang)
         hdr[_OFF_HULL] = hdr[_OFF_BLK] + len(blocks)
-        sp = np.concatenate([hdr, tab.ravel(), blocks, ang, hull_idx])
-        _fill_support_column(sp)
+        hdr[_OFF_SEED] = hdr[_OFF_HULL] + len(ang) + len(hull_idx)
+        seeds = np.full(_SEED_W * _SEED_BINS, np.nan)
+        sp = np.concatenate([hdr, tab.ravel(), blocks, ang, hull_idx, seeds])
+        _fill_support_seeds(sp)
         return sp
     if isinstance(shape, Polygon):
         hdr = _header(POLYGON, shape)

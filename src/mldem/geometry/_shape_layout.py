@@ -24,15 +24,19 @@ ELLIPSE, FOURIER, POLYGON = 0, 1, 2
 (_KIND, _RB, _RIN, _LIP, _SPEED, _A, _B, _NTAB, _STEP, _NBLK, _OFF_BLK, _NHULL, _OFF_HULL) = range(
     13
 )
-_HDR = 16  # header length; the table of rows of width _TW starts here
+# offset of the Fourier support seeds (``_support``; header slot 16; ellipses and polygons 0)
+_OFF_SEED = 16
+_HDR = 24  # header length; the table of rows of width _TW starts here (rows 64-byte aligned)
 _TW = 8  # table row width
 _N_TABLE = 4096  # Fourier table nodes over the pseudo-angle u in [0, 4); a power of two
 _BLOCK = 32  # table intervals per block of the local speed bound
 _HULL_BINS = 1024  # bins of the hull's normal pseudo-angles (support points in O(1))
+_SEED_BINS = 4096  # bins of a direction's pseudo-angle holding a Fourier support's bracket
+_SEED_W = 6  # values per support seed bin: [lo, hi, m_lo, m_hi, qx, qy] (``_support``)
 _N_STEPS = 1024  # walk step h: 1/_N_STEPS of a full turn of the boundary parameter
-# Fourier row: cubic coefficients of R on the interval (t in [0, 1]), node point, support
-# of the curve in the node direction (rounded up), unused
-_C0, _C1, _C2, _C3, _PX, _PY, _HS = range(7)
+# Fourier row: cubic coefficients of R on the interval (t in [0, 1]), node point, unused,
+# sector prefix (_SEC below)
+_C0, _C1, _C2, _C3, _PX, _PY = range(6)
 # polygon row: vertex, unit edge vector, edge length
 _VX, _VY, _EX, _EY, _LEN = range(5)
 # outline tree (``_outline_tree``): header slots (free slots of the _HDR header) and the node

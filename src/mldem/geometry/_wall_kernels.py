@@ -14,46 +14,49 @@ import numpy as np
 from numba import prange
 
 from ._shape_layout import _RB
+from ._sincos import sincos
 from ._support import _support, _support_bound
 from ._threads import chunk_bounds, use_threads
 
 
-@numba.njit(cache=True)
-def _wall_one(sp, size, pose, alpha, d_o, row):
-    """Particle-wall features (Appendix A.2) into row (6,)."""
-    for k in range(6):
-        row[k] = 0.0
-    wx, wy = np.sin(alpha), -np.cos(alpha)
-    fc = pose[0] * wx + pose[1] * wy - d_o
+@numba.njit(cache=True, inline="always")
+def _wall_one(sp, size, x, y, theta, alpha, d_o):
+    """Particle-wall features (Appendix A.2) of a particle of size at pose (x, y, theta):
+    (touching, overlap, Mx, My, nx, ny), all zero when apart.
+
+    Scalars in and out: a row view passed to a call that is not inlined costs about
+    30 ns of reference counting, a third of a row (measured on 1.1e5 apart rows)."""
+    wx, ms = sincos(alpha)  # (wx, wy) = (sin alpha, -cos alpha)
+    wy = -ms
+    fc = x * wx + y * wy - d_o
     if abs(fc) >= size * sp[_RB]:
-        return
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     side = 1.0 if fc >= 0.0 else -1.0
     nx, ny = side * wx, side * wy
-    cs, sn = np.cos(pose[2]), np.sin(pose[2])
+    sn, cs = sincos(theta)
     # deepest point: support toward the wall, direction -n in the body frame
     ux, uy = -(cs * nx + sn * ny), -(-sn * nx + cs * ny)
     if size * _support_bound(sp, ux, uy) <= abs(fc):  # cheap reject: the bound is >= h
-        return
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     _, px, py = _support(sp, ux, uy)
-    ax = pose[0] + size * (cs * px - sn * py)
-    ay = pose[1] + size * (sn * px + cs * py)
+    ax = x + size * (cs * px - sn * py)
+    ay = y + size * (sn * px + cs * py)
     fa = ax * wx + ay * wy - d_o
     depth = -side * fa
     if depth <= 0.0:
-        return
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     lam = fa / (fa - fc)
-    bx, by = ax + lam * (pose[0] - ax), ay + lam * (pose[1] - ay)
-    row[0] = 1.0
-    row[1] = depth
-    row[2], row[3] = 0.5 * (ax + bx), 0.5 * (ay + by)
-    row[4], row[5] = nx, ny
+    bx, by = ax + lam * (x - ax), ay + lam * (y - ay)
+    return 1.0, depth, 0.5 * (ax + bx), 0.5 * (ay + by), nx, ny
 
 
 @numba.njit(cache=True)
 def _wall_rows(sp, size, pose, wall, out, start, stop):
     """Rows start..stop-1 of a wall batch on the calling thread."""
     for i in range(start, stop):
-        _wall_one(sp, size[i], pose[i], wall[i, 0], wall[i, 1], out[i])
+        row = _wall_one(sp, size[i], pose[i, 0], pose[i, 1], pose[i, 2], wall[i, 0], wall[i, 1])
+        for k in range(6):
+            out[i, k] = row[k]
 
 
 @numba.njit(cache=True, parallel=True)

@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from ._sincos import sincos
+from ..geometry._sincos import sincos
 
 APART, EVALUATE, FALLBACK, TOUCHING = 0, 1, 2, 3
 INVALID = 5  # the nets gave NaN or infinity: exact fallback, counted apart

@@ -47,7 +47,7 @@ import numba
 import numpy as np
 
 from ..geometry.kernels import ellipse_pair_features, exact_rows
-from ._sincos import sincos
+from ..geometry._sincos import sincos
 
 _TWO_PI = 2.0 * math.pi
 _MAX_NEWTON = 60  # Newton's steps, or bisections where they leave the bracket

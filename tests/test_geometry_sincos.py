@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from mldem.ml import _sincos
+from mldem.geometry import _sincos
 
 
 def _ulps(got, want):

@@ -560,8 +560,9 @@ def test_seeded_support_is_the_search():
     1e-12 either side of each edge; and the seeds' bound is above h and tight."""
     sp = _packing.pack_shape(GRAIN)
     bins = _shape_layout._SEED_BINS
-    a = np.r_[np.random.default_rng(5).uniform(0.0, 4.0, 100_000), np.arange(bins) * 4.0 / bins]
-    a = np.r_[a, (np.arange(bins) + 0.5) * 4.0 / bins, a[-bins:] + 1e-12, a[-bins:] + 4.0 - 1e-12] % 4.0
+    edges = np.arange(bins) * 4.0 / bins
+    a = np.random.default_rng(5).uniform(0.0, 4.0, 100_000)
+    a = np.r_[a, edges, edges + 2.0 / bins, edges + 1e-12, edges + 4.0 - 1e-12] % 4.0
     directions = np.array([_shape_layout._direction(x) for x in a])
     got = _seeded_against_search(sp, directions)
     assert got[:, 0].max() <= 1e-15  # support values

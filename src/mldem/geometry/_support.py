@@ -31,7 +31,6 @@ from ._shape_layout import (
     _OFF_HULL,
     _OFF_SEED,
     _PX,
-    _PY,
     _SEED_BINS,
     _SEED_W,
     _VX,
@@ -39,8 +38,8 @@ from ._shape_layout import (
     ELLIPSE,
     FOURIER,
     POLYGON,
-    _point,
     _direction,
+    _point,
     _pseudo_angle,
     _row,
 )

@@ -10,7 +10,6 @@ wall, M = midpoint of A and N. Ellipse walls have their closed form in
 from __future__ import annotations
 
 import numba
-import numpy as np
 from numba import prange
 
 from ._shape_layout import _RB

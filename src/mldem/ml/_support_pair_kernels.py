@@ -46,8 +46,8 @@ import math
 import numba
 import numpy as np
 
-from ..geometry.kernels import ellipse_pair_features, exact_rows
 from ..geometry._sincos import sincos
+from ..geometry.kernels import ellipse_pair_features, exact_rows
 
 _TWO_PI = 2.0 * math.pi
 _MAX_NEWTON = 60  # Newton's steps, or bisections where they leave the bracket

@@ -45,3 +45,14 @@ def test_split_of_half_pi_is_exact_enough():
     for p in (_sincos._P1, _sincos._P2):
         m, _ = math.frexp(p)
         assert (m * 2.0**32).is_integer()
+
+
+def test_any_angle_is_libm_beyond_the_reduction_range():
+    """``sincos_any``: the fast path below 3e6 rad, libm's values beyond it (where the
+    three-part reduction is no longer exact)."""
+    x = np.array([1.0, -2.5e6, 2.9e6, 3e6, -4e6, 1e9, 1e15])
+    got = np.array([_sincos.sincos_any(v) for v in x])
+    np.testing.assert_array_equal(got[3:, 0], np.sin(x[3:]))
+    np.testing.assert_array_equal(got[3:, 1], np.cos(x[3:]))
+    assert np.abs(got[:3, 0] - np.sin(x[:3])).max() <= 2.3e-16
+    assert np.abs(got[:3, 1] - np.cos(x[:3])).max() <= 2.3e-16

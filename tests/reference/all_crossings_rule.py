@@ -16,6 +16,7 @@ import numpy as np
 from mldem.geometry._features import _region_features
 from mldem.geometry._generic_kernels import _pair_crossings, _pair_one, _pair_scratch
 from mldem.geometry._regions import _LABEL
+from mldem.geometry._sincos import sincos_any
 
 
 @numba.njit
@@ -25,10 +26,10 @@ def _rows(s1, s2, size1, pose1, size2, pose2, out):
         row = out[i]
         _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], row, scratch)
         ox, oy = pose1[i, 0], pose1[i, 1]
-        f1 = np.array([0.0, 0.0, np.cos(pose1[i, 2]), np.sin(pose1[i, 2]), size1[i]])
-        f2 = np.array(
-            [pose2[i, 0] - ox, pose2[i, 1] - oy, np.cos(pose2[i, 2]), np.sin(pose2[i, 2]), size2[i]]
-        )
+        n1, c1 = sincos_any(pose1[i, 2])  # the kernel's frames, bit for bit
+        n2, c2 = sincos_any(pose2[i, 2])
+        f1 = np.array([0.0, 0.0, c1, n1, size1[i]])
+        f2 = np.array([pose2[i, 0] - ox, pose2[i, 1] - oy, c2, n2, size2[i]])
         ncross = _pair_crossings(s1, s2, f1, f2, scratch)
         if ncross <= 2:
             continue  # both rules agree

@@ -45,6 +45,7 @@ from ._shape_layout import (
     _unit1_to_unit2,
     unit1_to_unit2_tuple,
 )
+from ._sincos import sincos_any
 from ._support import _support_bound
 from ._threads import chunk_bounds, use_threads
 from ._tracked_kernels import (
@@ -196,8 +197,8 @@ def _pair_frames(s1, s2, pose1, pose2, size1, size2):
     dist = np.sqrt(x2 * x2 + y2 * y2)
     if dist >= size1 * s1[_RB] + size2 * s2[_RB]:
         return False, 1.0, 0.0, 1.0, 0.0, x2, y2, dist
-    c1, n1 = np.cos(pose1[2]), np.sin(pose1[2])
-    c2, n2 = np.cos(pose2[2]), np.sin(pose2[2])
+    n1, c1 = sincos_any(pose1[2])
+    n2, c2 = sincos_any(pose2[2])
     if dist > 0.0:  # separating axis along the centre line (convex hulls apart)
         ux, uy = x2 / dist, y2 / dist
         h1 = _support_bound(s1, c1 * ux + n1 * uy, -n1 * ux + c1 * uy)
@@ -393,8 +394,8 @@ def _renewed_row(s1, s2, size1, pose1, size2, pose2, row, scratch, cache):
     (``_tracked_kernels.renew_touching``; a pair apart: ``build_apart`` and no containment
     either way), or False (the track dropped or refused, row undefined)."""
     tr = cache[CACHE_WIDTH:]
-    c1, n1 = np.cos(pose1[2]), np.sin(pose1[2])
-    c2, n2 = np.cos(pose2[2]), np.sin(pose2[2])
+    n1, c1 = sincos_any(pose1[2])
+    n2, c2 = sincos_any(pose2[2])
     x2, y2 = pose2[0] - pose1[0], pose2[1] - pose1[1]
     if x2 == 0.0 and y2 == 0.0:
         tr[0] = 0.0
@@ -440,8 +441,8 @@ def _tracked_row(s1, s2, size1, pose1, size2, pose2, row, cache):
     tr = cache[CACHE_WIDTH:]
     if (tr[0] != TOUCHING and tr[0] != APART) or dist == 0.0:
         return False
-    c1, n1 = np.cos(pose1[2]), np.sin(pose1[2])
-    c2, n2 = np.cos(pose2[2]), np.sin(pose2[2])
+    n1, c1 = sincos_any(pose1[2])
+    n2, c2 = sincos_any(pose2[2])
     xf = unit1_to_unit2_tuple(c1, n1, size1, x2, y2, c2, n2, size2)
     if not tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
         return False

@@ -49,6 +49,7 @@ from ._shape_layout import (
     _to_unit,
     _unit1_to_unit2,
 )
+from ._sincos import sincos_any
 from ._walk import WalkGauge, WalkStep, _eval, _walk
 
 _CAP_STEPS = 8.0  # largest march step, in walk steps of boundary 1 (unless certified)
@@ -148,8 +149,8 @@ def _seeded_one(s1, s2, size1, pose1, size2, pose2, row, scratch):
         return False
     ox, oy = pose1[0], pose1[1]  # local origin: centroid of particle 1, as _pair_one
     x2, y2 = pose2[0] - ox, pose2[1] - oy
-    c1, n1 = np.cos(pose1[2]), np.sin(pose1[2])
-    c2, n2 = np.cos(pose2[2]), np.sin(pose2[2])
+    n1, c1 = sincos_any(pose1[2])
+    n2, c2 = sincos_any(pose2[2])
     f1 = np.array([0.0, 0.0, c1, n1, size1])
     f2 = np.array([x2, y2, c2, n2, size2])
     xf = _unit1_to_unit2(c1, n1, size1, x2, y2, c2, n2, size2)

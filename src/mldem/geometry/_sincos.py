@@ -64,3 +64,13 @@ def sincos_array(x, sin_out, cos_out):
     """``sincos`` of every element of x (n,) into sin_out, cos_out (n,)."""
     for i in range(len(x)):
         sin_out[i], cos_out[i] = sincos(x[i])
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def sincos_any(x):
+    """``sincos`` for |x| < 3e6 rad, libm's sin and cos beyond (any float64 angle; the
+    branch is always taken one way in a simulation's rows, so it costs nothing measurable,
+    but it keeps loops that call this from vectorizing: those call ``sincos``)."""
+    if abs(x) < 3e6:
+        return sincos(x)
+    return np.sin(x), np.cos(x)

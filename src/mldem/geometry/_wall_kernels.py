@@ -13,7 +13,7 @@ import numba
 from numba import prange
 
 from ._shape_layout import _RB
-from ._sincos import sincos
+from ._sincos import sincos_any
 from ._support import _support, _support_bound
 from ._threads import chunk_bounds, use_threads
 
@@ -25,14 +25,14 @@ def _wall_one(sp, size, x, y, theta, alpha, d_o):
 
     Scalars in and out: a row view passed to a call that is not inlined costs about
     30 ns of reference counting, a third of a row (measured on 1.1e5 apart rows)."""
-    wx, ms = sincos(alpha)  # (wx, wy) = (sin alpha, -cos alpha)
+    wx, ms = sincos_any(alpha)  # (wx, wy) = (sin alpha, -cos alpha)
     wy = -ms
     fc = x * wx + y * wy - d_o
     if abs(fc) >= size * sp[_RB]:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     side = 1.0 if fc >= 0.0 else -1.0
     nx, ny = side * wx, side * wy
-    sn, cs = sincos(theta)
+    sn, cs = sincos_any(theta)
     # deepest point: support toward the wall, direction -n in the body frame
     ux, uy = -(cs * nx + sn * ny), -(-sn * nx + cs * ny)
     if size * _support_bound(sp, ux, uy) <= abs(fc):  # cheap reject: the bound is >= h

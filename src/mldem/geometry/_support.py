@@ -176,12 +176,12 @@ def _tangent_terms(sp, u, dx, dy):
         cx, cy, gx, gy = f - 1.0, -f, 1.0, -1.0
     else:
         cx, cy, gx, gy = f, f - 1.0, 1.0, 1.0
-    k = np.sqrt(cx * cx + cy * cy)
-    ex, ey = cx / k, cy / k
+    inv = 1.0 / np.sqrt(cx * cx + cy * cy)  # one division in place of seven (~10 ns)
+    ex, ey = cx * inv, cy * inv
     kp = ex * gx + ey * gy  # d|c|/du
-    e1x, e1y = (gx - ex * kp) / k, (gy - ey * kp) / k
-    kpp = (gx * gx + gy * gy - kp * kp) / k
-    e2x, e2y = (-2.0 * e1x * kp - ex * kpp) / k, (-2.0 * e1y * kp - ey * kpp) / k
+    e1x, e1y = (gx - ex * kp) * inv, (gy - ey * kp) * inv
+    kpp = (gx * gx + gy * gy - kp * kp) * inv
+    e2x, e2y = (-2.0 * e1x * kp - ex * kpp) * inv, (-2.0 * e1y * kp - ey * kpp) * inv
     tx, ty = dr * ex + r * e1x, dr * ey + r * e1y
     ax = ddr * ex + 2.0 * dr * e1x + r * e2x
     ay = ddr * ey + 2.0 * dr * e1y + r * e2y

@@ -347,7 +347,9 @@ def _ray_hit(sp, xf, mapped, neg, pos, start, mx, my, tx, ty, tol):
     """Parameter u in (neg, pos) of outline sp (mapped by xf into particle 2's frame when
     ``mapped``) where t . (q(u) - M) = 0, given that it is < 0 at neg and > 0 at pos and
     monotone between: Newton's method from start, bisecting where a step leaves the
-    bracket. Returns (ok, u)."""
+    bracket. Returns (ok, u, qx, qy), q the point at u: the last evaluation moved on by the
+    last step along the tangent (within |q''| step^2 / 2 of q(u), the order of the error
+    left in u; one evaluation of the outline fewer)."""
     u = start
     if not (neg < u < pos or pos < u < neg):
         u = 0.5 * (neg + pos)
@@ -358,19 +360,20 @@ def _ray_hit(sp, xf, mapped, neg, pos, start, mx, my, tx, ty, tol):
             dx, dy = xf[2] * dx - xf[3] * dy, xf[3] * dx + xf[2] * dy
         g = tx * (px - mx) + ty * (py - my)
         if g == 0.0:
-            return True, u
+            return True, u, px, py
         if g < 0.0:
             neg = u
         else:
             pos = u
         dg = tx * dx + ty * dy
         if dg != 0.0 and abs(g / dg) <= tol:
-            return True, u - g / dg
+            step = -g / dg
+            return True, u + step, px + step * dx, py + step * dy
         un = u - g / dg if dg != 0.0 else 0.5 * (neg + pos)
         if not (neg < un < pos or pos < un < neg):
             un = 0.5 * (neg + pos)
         u = un
-    return False, u
+    return False, u, 0.0, 0.0
 
 
 @numba.njit(cache=True, inline="always")
@@ -440,13 +443,10 @@ def _lens(s1, s2, xf, tr, o, ca, sa, tol1, tol2):
     ):
         return 18, 0.0, 0.0, 0.0, 0.0, 0.0
     mx, my = 0.5 * (px + qx), 0.5 * (py + qy)
-    ok1, un = _ray_hit(s1, xf, True, up, uq, tr[o + _UN], mx, my, tx, ty, tol1)
-    ok2, vn = _ray_hit(s2, xf, False, vp, vq, tr[o + _VN], mx, my, tx, ty, tol2)
+    ok1, un, ax, ay = _ray_hit(s1, xf, True, up, uq, tr[o + _UN], mx, my, tx, ty, tol1)
+    ok2, vn, bx, by = _ray_hit(s2, xf, False, vp, vq, tr[o + _VN], mx, my, tx, ty, tol2)
     if not (ok1 and ok2):
         return 14, 0.0, 0.0, 0.0, 0.0, 0.0
-    ax, ay, _, _ = _point_tangent(s1, 0, un)
-    ax, ay = _map(xf, ax, ay)
-    bx, by, _, _ = _point_tangent(s2, 0, vn)
     tr[o + _UP], tr[o + _VP], tr[o + _UQ], tr[o + _VQ] = up, vp, uq, vq
     tr[o + _UN], tr[o + _VN] = un, vn
     # the lens arcs lie within (|PQ| / 2) / cos(alpha) of M (graphs over the chord)

@@ -208,7 +208,9 @@ def _newton_crossing(s1, s2, xf, p1, u, p2, v, tol_u, tol_v):
 
     Stops after a step shorter than (tol_u, tol_v) (the error is then of the order of the
     step squared). Returns (ok, u, v, qx, qy): ok False when the Jacobian is singular or it
-    does not converge in 12 steps.
+    does not converge in 12 steps. The crossing point q is the last evaluation moved on by
+    the last step along the tangent, q + du t: within |p''| du^2 / 2 of q(u + du), the order
+    of the error already left in u, without an evaluation of the outline.
     """
     for _ in range(12):
         ax, ay, atx, aty = _point_tangent(s1, p1, u)
@@ -227,10 +229,7 @@ def _newton_crossing(s1, s2, xf, p1, u, p2, v, tol_u, tol_v):
         u += du
         v += dv
         if abs(du) <= tol_u and abs(dv) <= tol_v:
-            ax, ay = _point(s1, p1, u)
-            qx = xf[0] + xf[2] * ax - xf[3] * ay
-            qy = xf[1] + xf[3] * ax + xf[2] * ay
-            return True, u, v, qx, qy
+            return True, u, v, qx + du * tx, qy + du * ty
     return False, u, v, 0.0, 0.0
 
 

@@ -345,14 +345,26 @@ def _pair_rows(
 ):
     """Rows start..stop-1 of a pair batch on the calling thread (pair i through the
     near-node row cache[rows[i]] when a cache is given)."""
-    scratch = _pair_scratch()
     if cache is None:
+        scratch = _pair_scratch()
         for i in range(start, stop):
             _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
     else:
-        for i in range(start, stop):
-            c = cache[rows[i]]
-            _row_through_cache(s1, s2, size1, pose1, size2, pose2, out, i, scratch, c, skin)
+        _cached_rows(s1, s2, size1, pose1, size2, pose2, out, start, stop, cache, rows, skin)
+
+
+@numba.njit(cache=True)
+def _cached_rows(s1, s2, size1, pose1, size2, pose2, out, start, stop, cache, rows, skin):
+    """``_pair_rows`` through the cache rows: from the track, else ``_pair_one`` on the
+    near-node list in a call of its own (``_cached_row``). Written out here and in
+    ``pair_row``, not as an inlined helper taking the batch's arrays: numba's inlining kept
+    reference counts on every array argument, and a tracked row cost 0.25 against 0.10 us
+    apart and 0.51 against 0.36 us touching (the committed bed's rows at a fixed pose)."""
+    scratch = _pair_scratch()
+    for i in range(start, stop):
+        c = cache[rows[i]]
+        if not _tracked_row(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], c):
+            _cached_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, c, skin)
 
 
 @numba.njit(cache=True)
@@ -364,18 +376,8 @@ def pair_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache=None, ro
         _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
     else:
         c = cache[rows[i]]
-        _row_through_cache(s1, s2, size1, pose1, size2, pose2, out, i, scratch, c, skin)
-
-
-@numba.njit(cache=True, inline="always")
-def _row_through_cache(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache, skin):
-    """Row i through its cache row: from the track, else ``_pair_one`` on the near-node
-    list, in a call of its own (with _pair_one's call and its row views inlined in the
-    rows' loop, a tracked pair apart cost 0.39 against 0.22 us, measured; an ``is None``
-    test is not pruned after inlining, so the loops that inline this one take the cache
-    as an argument)."""
-    if not _tracked_row(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], cache):
-        _cached_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache, skin)
+        if not _tracked_row(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], c):
+            _cached_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, c, skin)
 
 
 @numba.njit(cache=True)
@@ -427,7 +429,7 @@ def _renewed_row(s1, s2, size1, pose1, size2, pose2, row, scratch, cache):
 def _tracked_row(s1, s2, size1, pose1, size2, pose2, row, cache):
     """The features of a pair into row from its track (``_tracked_kernels``; cache: its
     cache row), or False (row undefined) where the pair holds no valid track. Kept apart
-    from ``_pair_one`` and inlined with ``pair_row`` and ``tracked_features``: a numba call
+    from ``_pair_one`` and inlined with ``_cached_rows`` and ``tracked_features``: a numba call
     taking arrays costs about 0.1 us, as much as a tracked pair apart (measured)."""
     if cache.shape[0] < TRACK_WIDTH or not smooth_pair(s1, s2):
         return False

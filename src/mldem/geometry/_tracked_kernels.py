@@ -73,10 +73,10 @@ bent apart, or the clearance fails; else, with a box per crossing, r = min(R_MAX
 depth), halved up to R_HALVINGS times while the boxes' cones, their overlap or the
 clearance fail. The clearance returns the largest radius its boxes allow: a try at r is
 kept with that radius where it is at least r / 2, and where it is less the next try
-starts from it. A pair apart gets the largest radius up to ``R_APART_MAX`` (at least
-``R_APART``), in one descent. The boxes' half-width BOX_FACTOR r / sin(angle) keeps the
-outlines at least about r apart at the boxes' ends (they diverge at the crossing angle,
-less the lens's curvature, which R_LENS = 0.5 keeps below a quarter of that).
+starts from it. A pair apart gets the largest radius up to R_MAX (at least ``R_APART``),
+in one descent. The boxes' half-width BOX_FACTOR r / sin(angle) keeps the outlines at
+least about r apart at the boxes' ends (they diverge at the crossing angle, less the
+lens's curvature, which R_LENS = 0.5 keeps below a quarter of that).
 
 Features agree with the plain kernel's to the Newton tolerance (about 1e-14 to 1e-11 of a
 size; tests/test_geometry_tracked.py), not bit for bit: the roots are reached from the last
@@ -193,13 +193,6 @@ TRACK_WIDTH = CACHE_WIDTH + TRACK_SLOTS
 BOX_FACTOR = 2.0  # box half-width: BOX_FACTOR r / sin(crossing angle) of arc
 MAX_BOX_LEAVES = 128  # half-width of a box in leaves, at most
 R_MAX = 1e-3  # largest certificate radius (particle 2's unit frame)
-# the largest radius of a pair apart: its certificate is one clearance descent, dearer
-# as the cap grows (more leaf pairs within it), and the track lives while its motion stays
-# below the radius. Renewals of pairs apart in the irregular packing (1.0-3.0 s, 15-138
-# per step, one thread): cap 1e-3 1.2-3.6 us at mean radius 7e-4 - 9e-4, cap 1e-2 2.6-9.4
-# us at 5e-3 - 8.5e-3 (cost per unit radius 3-4x lower), 2e-2 no better, 5e-2 27 us; in
-# two packings they fell from 134-162 to 32-44 per step at 1.0 s, 48-50 to 23-30 at 2.0 s
-R_APART_MAX = 1e-2
 R_LENS = 0.5  # r <= R_LENS * the lens depth
 # the clearance frontier a renewal keeps (``clearance_frontier``): radius FRONTIER_FACTOR
 # times the stale track's, at most FRONTIER_RADIUS, and nodes of at most FRONTIER_LEAVES
@@ -213,7 +206,7 @@ FRONTIER_FACTOR = 8.0
 FRONTIER_LEAVES = 16.0
 R_HALVINGS = 4  # halvings of r tried where the certificate fails
 RETRY_CALLS = 8  # a refused pair is tried again after this many calls (a try: ~5-10 us)
-R_APART = 1e-6  # the smallest radius of a pair apart (at most R_APART_MAX): a pair nearly
+R_APART = 1e-6  # the smallest radius of a pair apart (at most R_MAX): a pair nearly
 # touching is tracked and renewed (a clearance descent) rather than refused and sent down
 # the list path for RETRY_CALLS calls; at 1e-5 the packing at 3.5 s refused 5.4 pairs a
 # step for it, at 1e-6 2.8
@@ -666,15 +659,14 @@ def may_build(tr):
 @numba.njit(cache=True)
 def build_apart(s1, s2, xf, scale, tr, stack):
     """Track a pair without crossing or containment at xf: the largest radius up to
-    ``R_APART_MAX`` (at least ``R_APART``) with no point pair within it (``clearance``),
-    about the point c of outline 1 where the line of centres leaves it for a pair of equal
-    sizes (the line's point a fraction scale / (1 + scale) of the way to particle 2's
-    centre)."""
+    R_MAX (at least ``R_APART``) with no point pair within it (``clearance``), about the
+    point c of outline 1 where the line of centres leaves it for a pair of equal sizes
+    (the line's point a fraction scale / (1 + scale) of the way to particle 2's centre)."""
     boxes = np.zeros((1, 4), np.int64)
     s2_ = xf[2] * xf[2] + xf[3] * xf[3]
     f = -scale / ((1.0 + scale) * s2_)  # particle 2's centre in outline 1's frame: S^-1 (-T)
     cx, cy = f * (xf[2] * xf[0] + xf[3] * xf[1]), f * (-xf[3] * xf[0] + xf[2] * xf[1])
-    r = clearance(s1, s2, xf, scale, R_APART_MAX, R_APART, boxes, 0, cx, cy, stack)
+    r = clearance(s1, s2, xf, scale, R_MAX, R_APART, boxes, 0, cx, cy, stack)
     if r >= R_APART:
         _start(tr, xf, _APART, r, cx, cy)
         tr[_NLENS] = 0.0

@@ -146,77 +146,6 @@ def _outline(sp, per_leaf=24):
     return _points(sp, u), np.arange(n * per_leaf) // per_leaf
 
 
-def _near_map(rng):
-    """A random map (Tx, Ty, S cos, S sin) of a grain onto another of relative size s
-    with their centres 0.75-1.1 of the touching distance apart, and s."""
-    ang = rng.uniform(-np.pi, np.pi)
-    s = rng.uniform(0.7, 1.4)
-    d = rng.uniform(0.0, 2.0 * np.pi)
-    dist = rng.uniform(0.75, 1.1) * (1.0 + s) * 0.5
-    return np.array([dist * np.cos(d), dist * np.sin(d), s * np.cos(ang), s * np.sin(ang)]), s
-
-
-def _points_bound(pts, leaf, tree2, xf, boxes, c, r_max):
-    """min(r_max, the least |p - q| / (1 + |p - c| / MOTION_LENGTH)) over the outline
-    points p (pts mapped by xf) and q (tree2's) outside the boxes (rows (i0, ni, j0, nj) of
-    leaf indices): the clearance the sampled outlines allow."""
-    n = int(leaf.max()) + 1
-    widen_max = 1.0 + 2.0 * GRAIN.bounding_radius / tk.MOTION_LENGTH
-    q = xf[:2] + pts @ np.array([[xf[2], xf[3]], [-xf[3], xf[2]]])
-    near = cKDTree(q).sparse_distance_matrix(tree2, r_max * widen_max, output_type="ndarray")
-    li, lj = leaf[near["i"]], leaf[near["j"]]
-    for box in boxes:
-        near = near[~(((li - box[0]) % n < box[1]) & ((lj - box[2]) % n < box[3]))]
-        li, lj = leaf[near["i"]], leaf[near["j"]]
-    widen = 1.0 + np.hypot(*(pts[near["i"]] - c).T) / tk.MOTION_LENGTH
-    return min(r_max, np.min(near["v"] / widen)) if len(near) else r_max
-
-
-def test_clearance_from_the_frontier_is_the_roots_clearance():
-    """A clearance descent started from a frontier kept at another map
-    (``clearance_frontier``, ``_frontier_holds``) finds the descent from the roots' radius
-    (to the leaves' capsule thickness, and equal in most cases) and never more than the
-    densely sampled outlines allow, for maps moved up to the frontier's radius and motion
-    centres moved off the frontier's; maps moved past it are refused the frontier."""
-    sp = g.pack_shape(GRAIN)
-    pts, leaf = _outline(sp, per_leaf=8)
-    tree2 = cKDTree(pts)
-    stack = np.zeros((512, 2), np.int64)
-    rng = np.random.default_rng(11)
-    n = int(sp[_NLEAF])
-    held = refused = equal = 0
-    for _ in range(120):
-        xf0, s = _near_map(rng)
-        cf = pts[rng.integers(len(pts))]
-        row = np.zeros(ck.CACHE_WIDTH)
-        if not tk.clearance_frontier(sp, sp, xf0, s, tk.FRONTIER_RADIUS, cf[0], cf[1], row, stack):
-            assert row[0] == ck._EMPTY
-            continue
-        assert row[0] == ck._FRONTIER
-        # a motion of up to about the frontier's radius, a nearby centre, a radius
-        rot = rng.normal(0.0, 1e-3)
-        turn = np.array([[np.cos(rot), -np.sin(rot)], [np.sin(rot), np.cos(rot)]])
-        xf = xf0.copy()
-        xf[2:] = turn @ xf0[2:]
-        xf[:2] += rng.normal(0.0, 1.0, 2) * tk.FRONTIER_RADIUS * rng.uniform(0.0, 0.7)
-        c = cf + rng.normal(0.0, 1e-3, 2)
-        r = 10.0 ** rng.uniform(-5, np.log10(tk.R_MAX))
-        i0 = rng.integers(n)
-        boxes = np.array([[i0, rng.integers(1, 64), rng.integers(n), rng.integers(1, 64)]])
-        nbox = int(rng.integers(0, 2))
-        if not tk._frontier_holds(row, xf, r, c[0], c[1]):
-            refused += 1
-            continue
-        held += 1
-        from_roots = tk.clearance(sp, sp, xf, s, r, 0.0, boxes, nbox, c[0], c[1], stack)
-        from_front = tk.clearance(sp, sp, xf, s, r, 0.0, boxes, nbox, c[0], c[1], stack, row)
-        assert from_front <= _points_bound(pts, leaf, tree2, xf, boxes[:nbox], c, r)
-        assert abs(from_front - from_roots) < 2e-4, (from_front, from_roots)
-        equal += from_front == from_roots
-    assert held > 40 and refused > 10, (held, refused)
-    assert equal > 0.9 * held, (equal, held)
-
-
 def test_clearance_bounds_the_outlines_distance():
     """clearance(r) = rho: no two outline points (8 per leaf) outside the boxes are within
     rho (1 + |p - c| / MOTION_LENGTH) of each other (p on outline 1), and rho is the
@@ -229,15 +158,27 @@ def test_clearance_bounds_the_outlines_distance():
     rng = np.random.default_rng(8)
     n = int(sp[_NLEAF])
     r_max = 1e-2
+    widen_max = 1.0 + 2.0 * GRAIN.bounding_radius / tk.MOTION_LENGTH
     clear = limited = 0
     for _ in range(80):
-        xf, s = _near_map(rng)
+        ang = rng.uniform(-np.pi, np.pi)
+        s = rng.uniform(0.7, 1.4)
+        d = rng.uniform(0.0, 2.0 * np.pi)
+        dist = rng.uniform(0.75, 1.1) * (1.0 + s) * 0.5
+        xf = np.array([dist * np.cos(d), dist * np.sin(d), s * np.cos(ang), s * np.sin(ang)])
+        q = xf[:2] + pts @ np.array([[xf[2], xf[3]], [-xf[3], xf[2]]])
         c = pts[rng.integers(len(pts))]
         i0 = rng.integers(n)
         boxes = np.array([[i0, rng.integers(1, 64), rng.integers(n), rng.integers(1, 64)]])
         nbox = int(rng.integers(0, 2))
         rho = tk.clearance(sp, sp, xf, s, r_max, 0.0, boxes, nbox, c[0], c[1], stack)
-        points_bound = _points_bound(pts, leaf, tree2, xf, boxes[:nbox], c, r_max)
+        near = cKDTree(q).sparse_distance_matrix(tree2, r_max * widen_max, output_type="ndarray")
+        li, lj = leaf[near["i"]], leaf[near["j"]]
+        if nbox:
+            boxed = ((li - boxes[0, 0]) % n < boxes[0, 1]) & ((lj - boxes[0, 2]) % n < boxes[0, 3])
+            near = near[~boxed]
+        widen = 1.0 + np.hypot(*(pts[near["i"]] - c).T) / tk.MOTION_LENGTH
+        points_bound = min(r_max, np.min(near["v"] / widen)) if len(near) else r_max
         assert rho <= points_bound, (
             f"clearance {rho:.3g} above the points' bound {points_bound:.3g}"
         )

@@ -44,9 +44,7 @@ pairs rebuilt per step against 3 % at 1e-3).
 
 Cache row layout (float64, ``CACHE_WIDTH``): [state, T0x, T0y, S0cos, S0sin, skin,
 count, then count (node a, node b) pairs]; state 0 empty, 1 list, 2 overflowed at
-the reference pose (the full descent runs until the pose leaves the skin), 3 no list but
-a tracked pair's clearance frontier (``_tracked_kernels.clearance_frontier``), which the
-next call through the list replaces by a list.
+the reference pose (the full descent runs until the pose leaves the skin).
 """
 
 from __future__ import annotations
@@ -65,7 +63,7 @@ from ._tree_kernels import (
 )
 
 _C_STATE, _C_T, _C_S, _C_SKIN, _C_COUNT, _C_LIST = 0, 1, 3, 5, 6, 7
-_EMPTY, _LISTED, _OVERFLOW, _FRONTIER = 0.0, 1.0, 2.0, 3.0
+_EMPTY, _LISTED, _OVERFLOW = 0.0, 1.0, 2.0
 GROUP_LEAVES = 16.0  # leaves of a listed node, at most (measured: docs/contact-geometry.md)
 MAX_NODE_PAIRS = 64
 CACHE_WIDTH = _C_LIST + 2 * MAX_NODE_PAIRS
@@ -144,11 +142,7 @@ def cached_crossings(s1, s2, xf, scale, skin, row, cross, roots, stack, pending)
     ``skin``, particle 2's unit frame) first; the full descent where the list overflows.
     Returns the crossing count, -1 where the descent overflowed (as tree_crossings)."""
     state = row[_C_STATE]
-    if (
-        state == _EMPTY
-        or state == _FRONTIER
-        or _motion(s1, xf, row) * (1.0 + 1e-12) + 1e-15 >= row[_C_SKIN]
-    ):
+    if state == _EMPTY or _motion(s1, xf, row) * (1.0 + 1e-12) + 1e-15 >= row[_C_SKIN]:
         near_node_pairs(s1, s2, xf, scale, skin, row, stack)
         state = row[_C_STATE]
     if state == _LISTED:

@@ -416,7 +416,7 @@ def _renewed_row(s1, s2, size1, pose1, size2, pose2, row, scratch, cache):
         for k in range(6):
             row[k] = 0.0
         return True
-    if not renew_touching(s1, s2, xf, size1 / size2, tr, scratch.stack, cache[:CACHE_WIDTH]):
+    if not renew_touching(s1, s2, xf, size1 / size2, tr, scratch.stack):
         return False
     if not tracked_features(s1, s2, xf, tr, size2, x2, y2, c2, n2, row):
         return False

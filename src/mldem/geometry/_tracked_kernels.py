@@ -103,18 +103,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._coherent_kernels import (
-    _C_COUNT,
-    _C_LIST,
-    _C_S,
-    _C_SKIN,
-    _C_STATE,
-    _C_T,
-    _EMPTY,
-    _FRONTIER,
-    CACHE_WIDTH,
-    MAX_NODE_PAIRS,
-)
+from ._coherent_kernels import CACHE_WIDTH
 from ._shape_layout import (
     _AHI,
     _ALO,
@@ -194,16 +183,6 @@ BOX_FACTOR = 2.0  # box half-width: BOX_FACTOR r / sin(crossing angle) of arc
 MAX_BOX_LEAVES = 128  # half-width of a box in leaves, at most
 R_MAX = 1e-3  # largest certificate radius (particle 2's unit frame)
 R_LENS = 0.5  # r <= R_LENS * the lens depth
-# the clearance frontier a renewal keeps (``clearance_frontier``): radius FRONTIER_FACTOR
-# times the stale track's, at most FRONTIER_RADIUS, and nodes of at most FRONTIER_LEAVES
-# leaves (the near-node lists' GROUP_LEAVES). Measured on the packing's renewals at 1.0,
-# 2.0 and 3.0 s (one thread, same run): a frontier costs about one clearance from the roots
-# (8.1-8.8 us with about 10 node pairs), a renewal from it 0.55-0.65x one from the roots;
-# from checkpoints at 2.5 and 4.0 s (1000 steps) a frontier served 7.8 and 9.3 renewals at
-# a factor of 8, 6.2 and 7.6 at 16
-FRONTIER_RADIUS = 3.0 * R_MAX
-FRONTIER_FACTOR = 8.0
-FRONTIER_LEAVES = 16.0
 R_HALVINGS = 4  # halvings of r tried where the certificate fails
 RETRY_CALLS = 8  # a refused pair is tried again after this many calls (a try: ~5-10 us)
 R_APART = 1e-6  # the smallest radius of a pair apart (at most R_MAX): a pair nearly
@@ -280,88 +259,8 @@ def _cone(sp, i0, count, stack):
     return lo, hi, klo, khi
 
 
-@numba.njit(cache=True, inline="always")
-def _widened_gap(s1, s2, xf, scale, oa, ob, cx, cy, radius):
-    """The widened tests of ``clearance`` on node pair (oa, ob) (offsets) at radius
-    ``radius``: (within, gap, k, ha, hb), k = 1 + (largest |p - c| over node a) /
-    MOTION_LENGTH, within whether bounding circles and capsules come within radius k;
-    gap the capsules' distance (computed only past the circles' test)."""
-    ex, ey = s1[oa + _CX] - cx, s1[oa + _CY] - cy
-    k = 1.0 + (np.sqrt(ex * ex + ey * ey) + s1[oa + _RAD]) / MOTION_LENGTH
-    skin = radius * k
-    d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)
-    if d2 > (ha + hb + skin) ** 2:
-        return False, np.inf, k, ha, hb
-    ax0, ay0, ax1, ay1 = mapped_chord(s1, xf, oa)
-    gap = segments_distance(
-        ax0, ay0, ax1, ay1, s2[ob + _X0], s2[ob + _Y0], s2[ob + _X1], s2[ob + _Y1]
-    ) - (scale * s1[oa + _EPS] + s2[ob + _EPS])
-    return gap <= skin, gap, k, ha, hb
-
-
 @numba.njit(cache=True)
-def clearance_frontier(s1, s2, xf, scale, radius, cx, cy, row, stack):
-    """Keep ``clearance``'s descent at xf down to node pairs of at most
-    ``FRONTIER_LEAVES`` leaves each, run at the radius ``FRONTIER_RADIUS`` about c = (cx,
-    cy) and without boxes, in row (the list part of a cache row, ``CACHE_WIDTH``): state
-    ``_FRONTIER``, the map xf, the radius, the count, then c and the node pairs. Returns
-    False (row emptied) where they do not fit.
-
-    Every point pair below a node pair it left off was farther apart than FRONTIER_RADIUS
-    (1 + |p - c| / MOTION_LENGTH) at xf. At a map whose motion from xf about c is m
-    (``_track_motion``), it is farther than (FRONTIER_RADIUS - m) (1 + |p - c| / L), and
-    for a centre c' that is at least rho (1 + |p - c'| / L) wherever FRONTIER_RADIUS - m
-    >= rho (1 + |c' - c| / L) (|p - c'| <= |p - c| + |c' - c|, and 1 + |p - c| / L >= 1):
-    there ``clearance`` at radius up to rho may start from the frontier's node pairs
-    instead of the roots (``_frontier_holds``)."""
-    row[_C_STATE] = _EMPTY
-    count = 0
-    cap = MAX_NODE_PAIRS - 1  # the first pair's slots hold c
-    stack[0, 0], stack[0, 1] = 0, 0
-    top = 1
-    while top > 0:
-        top -= 1
-        a, b = stack[top, 0], stack[top, 1]
-        oa, ob = _node_off(s1, a), _node_off(s2, b)
-        within, _, _, ha, hb = _widened_gap(s1, s2, xf, scale, oa, ob, cx, cy, radius)
-        if not within:
-            continue
-        wa, wb = s1[oa + _HI] - s1[oa + _LO], s2[ob + _HI] - s2[ob + _LO]
-        if wa <= FRONTIER_LEAVES and wb <= FRONTIER_LEAVES:
-            if count >= cap:
-                return False
-            o = _C_LIST + 2 + 2 * count
-            row[o], row[o + 1] = a, b
-            count += 1
-            continue
-        if top + 2 > stack.shape[0]:
-            return False
-        top = push_split(stack, top, a, b, wa == 1.0, wb == 1.0, ha, hb)
-    row[_C_T], row[_C_T + 1], row[_C_S], row[_C_S + 1] = xf[0], xf[1], xf[2], xf[3]
-    row[_C_SKIN] = radius
-    row[_C_COUNT] = count
-    row[_C_LIST], row[_C_LIST + 1] = cx, cy
-    row[_C_STATE] = _FRONTIER
-    return True
-
-
-@numba.njit(cache=True, inline="always")
-def _frontier_holds(row, xf, r, cx, cy):
-    """Whether ``clearance`` at radius r about c = (cx, cy) may start from the frontier
-    kept in row (``clearance_frontier``) at the map xf."""
-    if row[_C_STATE] != _FRONTIER:
-        return False
-    fx, fy = row[_C_LIST], row[_C_LIST + 1]
-    dtx, dty = xf[0] - row[_C_T], xf[1] - row[_C_T + 1]
-    dsc, dss = xf[2] - row[_C_S], xf[3] - row[_C_S + 1]
-    mx, my = dtx + dsc * fx - dss * fy, dty + dss * fx + dsc * fy
-    m = max(np.sqrt(mx * mx + my * my), np.sqrt(dsc * dsc + dss * dss) * MOTION_LENGTH)
-    shift = np.sqrt((cx - fx) ** 2 + (cy - fy) ** 2)
-    return (m + r * (1.0 + shift / MOTION_LENGTH)) * (1.0 + 1e-12) + 1e-15 <= row[_C_SKIN]
-
-
-@numba.njit(cache=True)
-def clearance(s1, s2, xf, scale, r, floor, boxes, nbox, cx, cy, stack, front=None):
+def clearance(s1, s2, xf, scale, r, floor, boxes, nbox, cx, cy, stack):
     """The largest radius rho <= r (particle 2's unit frame) such that every point pair
     (p on outline 1 mapped by xf, q on outline 2) outside the first nbox boxes is farther
     apart than rho (1 + |p - c| / MOTION_LENGTH), c = (cx, cy) in outline 1's unit frame:
@@ -374,29 +273,27 @@ def clearance(s1, s2, xf, scale, r, floor, boxes, nbox, cx, cy, stack, front=Non
     it to that pair's capsule distance over its widening. Returns as soon as it falls
     below floor (then a value < floor: no radius of at least floor holds, and none above
     the value returned), 0.0 when the stack (k, 2) overflows; floor = r gives the plain
-    test at r (r returned, or a value below it). With ``front`` (the list part of the pair's
-    cache row) holding a frontier that covers r (``_frontier_holds``), the descent starts
-    from its node pairs instead of the roots: the same value (the least widened distance
-    over the leaf pairs, whatever their order), at about a third of the node-pair visits
-    (the packing's renewals at 2.0-4.9 s: 178 visits per clearance from the roots, 130 of
-    them above the frontier's level)."""
+    test at r (r returned, or a value below it)."""
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
     best = r
-    top = 0
-    if front is not None and _frontier_holds(front, xf, r, cx, cy):
-        for e in range(int(front[_C_COUNT])):
-            o = _C_LIST + 2 + 2 * e
-            stack[top, 0], stack[top, 1] = int(front[o]), int(front[o + 1])
-            top += 1
-    else:
-        stack[0, 0], stack[0, 1] = 0, 0
-        top = 1
+    stack[0, 0], stack[0, 1] = 0, 0
+    top = 1
     while top > 0:
         top -= 1
         a, b = stack[top, 0], stack[top, 1]
         oa, ob = _node_off(s1, a), _node_off(s2, b)
-        within, gap, k, ha, hb = _widened_gap(s1, s2, xf, scale, oa, ob, cx, cy, best)
-        if not within:
+        # the widening over node a: 1 + (largest |p - c| there) / MOTION_LENGTH
+        ex, ey = s1[oa + _CX] - cx, s1[oa + _CY] - cy
+        k = 1.0 + (np.sqrt(ex * ex + ey * ey) + s1[oa + _RAD]) / MOTION_LENGTH
+        skin = best * k
+        d2, ha, hb = node_circles(s1, s2, xf, scale, oa, ob)
+        if d2 > (ha + hb + skin) ** 2:
+            continue
+        ax0, ay0, ax1, ay1 = mapped_chord(s1, xf, oa)
+        gap = segments_distance(
+            ax0, ay0, ax1, ay1, s2[ob + _X0], s2[ob + _Y0], s2[ob + _X1], s2[ob + _Y1]
+        ) - (scale * s1[oa + _EPS] + s2[ob + _EPS])
+        if gap > skin:
             continue
         lo_a, lo_b = int(s1[oa + _LO]), int(s2[ob + _LO])
         wa, wb = int(s1[oa + _HI]) - lo_a, int(s2[ob + _HI]) - lo_b
@@ -689,7 +586,7 @@ def _box(sp, u, speed, w, half):
 
 
 @numba.njit(cache=True)
-def build_touching(s1, s2, xf, scale, tr, par, stack, front=None):
+def build_touching(s1, s2, xf, scale, tr, par, stack):
     """Track a pair of one to ``MAX_LENSES`` lenses at xf from their crossings'
     parameters par (nl, 4) = (u1, v1, u2, v2) per lens (outline 1, outline 2;
     ``_tree_kernels._boundary_par``). One box per lens first, from R_MAX down to the
@@ -733,24 +630,24 @@ def build_touching(s1, s2, xf, scale, tr, par, stack, front=None):
     # one box per lens where that allows a larger radius than the crossings' boxes
     if (
         R_MAX > r_two
-        and _halvings(s1, s2, xf, scale, tr, lens, R_MAX, r_two, True, cx, cy, stack, front) == 0
+        and _halvings(s1, s2, xf, scale, tr, lens, R_MAX, r_two, True, cx, cy, stack) == 0
     ):
         return True
     r_stop = r_two * 0.5 ** (R_HALVINGS + 1)
-    why = _halvings(s1, s2, xf, scale, tr, lens, r_two, r_stop, False, cx, cy, stack, front)
+    why = _halvings(s1, s2, xf, scale, tr, lens, r_two, r_stop, False, cx, cy, stack)
     if why == 0:
         return True
     if r_two >= R_MAX and (why == 6 or why == 7):
         # a deep lens whose arcs stay close to parallel (a bump in a pocket): the crossings'
         # boxes share a tangent direction, one box for both may still certify
-        if _halvings(s1, s2, xf, scale, tr, lens, R_MAX, 0.0, True, cx, cy, stack, front) == 0:
+        if _halvings(s1, s2, xf, scale, tr, lens, R_MAX, 0.0, True, cx, cy, stack) == 0:
             return True
     refuse(tr, why)
     return False
 
 
 @numba.njit(cache=True)
-def _halvings(s1, s2, xf, scale, tr, lens, r, r_stop, one_box, cx, cy, stack, front):
+def _halvings(s1, s2, xf, scale, tr, lens, r, r_stop, one_box, cx, cy, stack):
     """``_certify`` from r, up to R_HALVINGS + 1 tries while r > r_stop, each next r at
     most half the last and at most the radius its clearance found, on the failures that
     shrink with r (with one box: a box too wide, boxes overlapping, the clearance, arcs
@@ -760,7 +657,7 @@ def _halvings(s1, s2, xf, scale, tr, lens, r, r_stop, one_box, cx, cy, stack, fr
     for _ in range(R_HALVINGS + 1):
         if not r > r_stop:
             break
-        why, rho = _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack, front)
+        why, rho = _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack)
         if why == 0:
             return 0
         if one_box:
@@ -774,17 +671,14 @@ def _halvings(s1, s2, xf, scale, tr, lens, r, r_stop, one_box, cx, cy, stack, fr
 
 
 @numba.njit(cache=True)
-def renew_touching(s1, s2, xf, scale, tr, stack, front=None):
+def renew_touching(s1, s2, xf, scale, tr, stack):
     """A stale touching track (``_STALE``, lenses kept) certified afresh at xf: each lens's
     crossings by Newton's method from the stale ones, then ``build_touching``'s certificate
     at xf, which alone proves they are all the crossings (the stale certificate says
-    nothing past its radius); the rays' warm starts are kept. With ``front`` (the list part
-    of the pair's cache row) the clearance descents start from a frontier kept there
-    (``clearance_frontier``), made anew where it no longer covers the stale radius.
-    Replaces a list-path call on a list gone stale under the track, plus a build (measured
-    on the packing's bed at 3.5 s: 16 us against 29 us per touching pair). Returns False
-    (track refused or dropped) where a Newton solve fails or the certificate does not
-    hold."""
+    nothing past its radius); the rays' warm starts are kept. Replaces a list-path call on
+    a list gone stale under the track, plus a build (measured on the packing's bed at
+    3.5 s: 16 us against 29 us per touching pair). Returns False (track refused or
+    dropped) where a Newton solve fails or the certificate does not hold."""
     nl = int(tr[_NLENS])
     n1, n2 = int(s1[_NLEAF]), int(s2[_NLEAF])
     tol1 = _NEWTON_TOL * _leaf_range(s1, 0, n1)[2]
@@ -801,12 +695,7 @@ def renew_touching(s1, s2, xf, scale, tr, stack, front=None):
             return False
         par[j, 0], par[j, 1], par[j, 2], par[j, 3] = up, vp, uq, vq
         rays[j, 0], rays[j, 1] = tr[o + _UN], tr[o + _VN]
-    if front is not None:
-        cx, cy = tr[_CENTRE], tr[_CENTRE + 1]
-        if not _frontier_holds(front, xf, tr[_R], cx, cy):
-            radius = min(FRONTIER_FACTOR * tr[_R], FRONTIER_RADIUS)
-            clearance_frontier(s1, s2, xf, scale, radius, cx, cy, front, stack)
-    if not build_touching(s1, s2, xf, scale, tr, par, stack, front):
+    if not build_touching(s1, s2, xf, scale, tr, par, stack):
         return False
     for j in range(nl):
         o = _LENS0 + j * _LW
@@ -824,7 +713,7 @@ def _overlap_mod(a, b, c, d, per):
 
 
 @numba.njit(cache=True)
-def _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack, front):
+def _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack):
     """The certificate of radius r for the lenses (nl, 4) = (uP, vP, uQ, vQ) (Q on P's
     branch), with a box around each crossing, or with ``one_box`` one box per lens holding
     both crossings (the arcs' curvatures as graphs over P Q apart, ``_bent_apart``), the
@@ -927,7 +816,7 @@ def _certify(s1, s2, xf, scale, tr, lens, r, one_box, cx, cy, stack, front):
                 return 9, r
             if not _bent_apart(k1lo, k1hi, k2lo, k2hi, np.cos(alpha)):
                 return 17, r
-    rho = clearance(s1, s2, xf, scale, r, 0.5 * r, boxes, nb, cx, cy, stack, front)
+    rho = clearance(s1, s2, xf, scale, r, 0.5 * r, boxes, nb, cx, cy, stack)
     if not rho >= 0.5 * r:
         return 8, rho
     _start(tr, xf, _TOUCHING, rho, cx, cy)

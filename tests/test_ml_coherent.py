@@ -93,8 +93,8 @@ def test_support_model_fallbacks_through_the_cache(tmp_path):
 
 
 def test_paper_nets_fallbacks_through_the_cache():
-    """grain-1's nets on pairs deeper than their trained range: exact rows, cached."""
-    net = NetworkResolver.load("grain-1")
+    """grain-1-paper's nets on pairs deeper than their trained range: exact rows, cached."""
+    net = NetworkResolver.load("grain-1-paper")
     size1, pose1, size2, pose2 = sample_pairs(GRAIN, GRAIN, 600, np.random.default_rng(4))
     pose2 = pose2.copy()
     pose2[:, :2] = pose1[:, :2] + 0.5 * (pose2[:, :2] - pose1[:, :2])  # deep overlaps

@@ -108,10 +108,10 @@ def test_exact_band_makes_the_status_exact(pairs_and_results):
 
 def test_exact_band_needs_a_model_with_rules():
     with pytest.raises(InputError, match="centre-line rules"):
-        NetworkResolver.load("grain-1+exact-band")
+        NetworkResolver.load("grain-1-paper+exact-band")
 
 
-@pytest.mark.parametrize("name", ["grain-1-gap+refine+exact-band", "grain-1"])
+@pytest.mark.parametrize("name", ["grain-1-gap+refine+exact-band", "grain-1-paper", "grain-1"])
 def test_threads_and_blocks_do_not_change_the_records(name):
     """A call gives the same records and counts on 1 and 2 numba threads (2 and 4 blocks)."""
     import numba

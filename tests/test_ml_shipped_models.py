@@ -11,7 +11,12 @@ from mldem.ml.evaluate import compute_metrics, refined_metrics
 from mldem.ml.inference import resolve_model_path
 from mldem.ml.sampling import SamplingConfig, make_dataset
 
-SHIPPED = ["ellipse-0.5-paper", "ellipse-0.5-gap", "grain-1", "grain-1-gap"]  # the nets models
+SHIPPED = [
+    "ellipse-0.5-paper",
+    "ellipse-0.5-gap",
+    "grain-1-paper",
+    "grain-1-gap",
+]  # the nets models
 SCORED = ["ellipse-0.5", *SHIPPED]  # and the support-function model: no nets to refine
 
 

@@ -23,7 +23,7 @@ from mldem.ml import export
 from mldem.ml.inference import NetworkModel, NetworkResolver, resolve_model_path
 
 runner = CliRunner()
-SHIPPED = ("ellipse-0.5-paper", "ellipse-0.5-gap", "grain-1", "grain-1-gap")
+SHIPPED = ("ellipse-0.5-paper", "ellipse-0.5-gap", "grain-1-paper", "grain-1-gap")
 
 
 def broken(tmp_path, manifest=None, weights=None, name="broken"):
@@ -233,7 +233,7 @@ def test_nan_outputs_raise_in_strict_mode():
 
 
 def test_finite_outputs_count_no_invalid():
-    net = NetworkResolver.load("grain-1")
+    net = NetworkResolver.load("grain-1-paper")
     s1, p1, s2, p2 = sample_pair_cases(
         net.model.shape, net.model.shape, 2000, np.random.default_rng(6)
     )

@@ -16,7 +16,14 @@ from mldem.experiments import common
 from mldem.ml.inference import _shipped_dirs, resolve_model_path
 
 ROOT = Path(__file__).resolve().parents[2]
-SHIPPED = ["ellipse-0.5", "ellipse-0.5-gap", "ellipse-0.5-paper", "grain-1", "grain-1-gap"]
+SHIPPED = [
+    "ellipse-0.5",
+    "ellipse-0.5-gap",
+    "ellipse-0.5-paper",
+    "grain-1",
+    "grain-1-gap",
+    "grain-1-paper",
+]
 PACKAGE_DATA = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"][
     "package-data"
 ]["mldem"]

@@ -180,7 +180,7 @@ def comparison_rows(results: dict) -> list[list[str]]:
         rows += [
             _row("irregular packing: mean coordination (1 % expanded)", "figures only", ip,
                  ("mean_coordination", "mean_coordination_expanded_1pct"),
-                 "Fig. 28; NetDEM here is grain-1, still the paper's design"),
+                 "Fig. 28; NetDEM here is grain-1's tangency table (paper's nets: grain-1-paper)"),
             _row("irregular packing: final kinetic / contact potential", "figures only", ip,
                  "final_relative_kinetic_energy", "Fig. 28"),
             _row("irregular packing fraction (bulk region)", "figures only", ip,

@@ -180,10 +180,12 @@ def register(app: typer.Typer) -> None:
         pp_method: Annotated[
             str,
             typer.Option(
-                help="nets (the paper's) or support-table: pairs of a smooth template (an "
+                help="nets (the paper's); support-table: pairs of a smooth template (an "
                 "ellipse or a Fourier grain) from its hull's support function, exact status, "
-                "no nets and no data (pairs near a grain's pockets go to exact geometry); "
-                "needs --pw-method support-table (models/README.md)"
+                "no nets and no data (pairs near a grain's pockets go to exact geometry); or "
+                "tangency-table: pairs of a Fourier grain at equal sizes from a certified "
+                "table of its tangency distance (about 1.5 minutes to build; the rest go to "
+                "exact geometry); both need --pw-method support-table (models/README.md)"
             ),
         ] = "nets",
         only: Annotated[
@@ -271,23 +273,31 @@ def register(app: typer.Typer) -> None:
     def _support_model(
         shape: str, sh: Shape, out: Path, pp_method: str, pw_method: str, t0: float
     ) -> None:
-        """``mldem train --pp-method support-table``: a model without nets; the manifest
-        records the command that rebuilds it."""
-        from .export import save_support_model
+        """``mldem train --pp-method support-table`` or ``tangency-table``: a model without
+        nets; the manifest records the command that rebuilds it."""
+        from . import tangency_table
+        from .export import save_support_model, save_tangency_model
 
-        if pp_method != "support-table" or pw_method != "support-table":
+        if pp_method not in ("support-table", "tangency-table") or pw_method != "support-table":
             raise InputError(
-                f"--pp-method must be nets or support-table, got {pp_method!r}; "
-                "support-table needs --pw-method support-table"
+                f"--pp-method must be nets, support-table or tangency-table, got {pp_method!r}; "
+                "the tables need --pw-method support-table"
             )
         command = (
             f"mldem train --shape {shape} --out {out} "
-            "--pp-method support-table --pw-method support-table"
+            f"--pp-method {pp_method} --pw-method support-table"
         )
-        training = {"method": "support_table", "command": command}
-        training["seconds"] = time.perf_counter() - t0
-        save_support_model(out, sh, out.name, training)
-        typer.echo(f"wrote {out} (support tables, no nets) in {time.perf_counter() - t0:.1f} s")
+        training = {"method": pp_method.replace("-", "_"), "command": command}
+        if pp_method == "tangency-table":
+            table = tangency_table.build(sh, progress=typer.echo)
+            training["seconds"] = time.perf_counter() - t0
+            save_tangency_model(out, sh, out.name, training, table)
+            what = f"tangency table, {table.safe_fraction:.1%} of its cells certified"
+        else:
+            training["seconds"] = time.perf_counter() - t0
+            save_support_model(out, sh, out.name, training)
+            what = "support tables"
+        typer.echo(f"wrote {out} ({what}, no nets) in {time.perf_counter() - t0:.1f} s")
 
     def _library_model(folder: Path, glob: str, out: Path, t0: float) -> None:
         """``mldem train --shapes DIR``: a library model of the folder's shapes."""

@@ -10,7 +10,9 @@ holds ``<kind>/<net>/W<i>`` (out, in) and ``<kind>/<net>/b<i>`` (out,) float64.
 A pw section with ``"method": "support_table"`` has no scaler and no nets, only
 its ``table_size``: its contacts come from ``wall_table``. A pp section with
 ``"method": "support_table"`` likewise, with its ``table_size`` and ``band``: its
-contacts come from ``support_pairs`` (and ``ranges.pp`` may be absent). A pp section of the
+contacts come from ``support_pairs`` (and ``ranges.pp`` may be absent). A pp section with
+``"method": "tangency_table"`` has its ``table_size``, ``band`` and ``file``
+(``tangency.npz`` beside the manifest, ``tangency_table``). A pp section of the
 centre-line inputs with ``"hull_rule": true`` also applies ``hull_rule``.
 """
 
@@ -27,9 +29,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..shapes import Shape, shape_from_descriptor
-from . import features, support_pairs, wall_table
+from . import features, support_pairs, tangency_table, wall_table
 from .hull_rule import HullRule
-from .manifest import MAX_TABLE, MIN_TABLE, Manifest, check_manifest
+from .manifest import MAX_TABLE, MIN_TABLE, TABLE_METHODS, Manifest, check_manifest
+
+PP_METHODS = ("nets", *TABLE_METHODS)
 
 FORMAT = "mldem-netdem-model"
 FORMAT_VERSION = 1
@@ -55,12 +59,16 @@ def save_model(
     pw_method: str = "nets",
     use_hull_rule: bool = False,
     pp_method: str = "nets",
+    tangency: tangency_table.TangencyTable | None = None,
 ) -> Path:
     """Write a model directory. ``nets`` maps "<kind>/<net>" to dicts with spec, layers,
     columns, output_scaler, and "<kind>/input_scaler" to a scaler dict; ``pp_inputs`` is
     features.PP_INPUTS or PP_INPUTS_CENTRE_LINE; ``pw_method`` "support_table" writes a
     pw section without nets, ``use_hull_rule`` the pp "hull_rule" flag, ``pp_method``
-    "support_table" a pp section without nets (module docstring)."""
+    "support_table" a pp section without nets (module docstring), "tangency_table" with
+    the table ``tangency`` written beside the manifest (``tangency_table.FILE``)."""
+    if (pp_method == "tangency_table") != (tangency is not None):
+        raise ValueError("pp_method 'tangency_table' and a tangency table go together")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, np.ndarray] = {}
@@ -91,6 +99,13 @@ def save_model(
             size, band = support_pairs.TABLE_SIZE, support_pairs.BAND
             manifest[kind] = {**entry, "method": pp_method, "table_size": size, "band": band}
             continue
+        if kind == "pp" and pp_method == "tangency_table":
+            entry["inputs"] = []
+            manifest[kind] = {
+                **entry, "method": pp_method, "table_size": tangency.size, "band": tangency.band,
+                "file": tangency_table.FILE,
+            }  # fmt: skip
+            continue
         entry["input_scaler"] = nets[f"{kind}/input_scaler"]
         if kind == "pp" and use_hull_rule:
             entry["hull_rule"] = True
@@ -113,6 +128,8 @@ def save_model(
             )
         manifest[kind] = entry
     np.savez(out / "weights.npz", **arrays)
+    if tangency is not None:
+        tangency_table.save(out / tangency_table.FILE, tangency)
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2))
     return out
 
@@ -126,6 +143,24 @@ def save_support_model(out: str | Path, shape: Shape, name: str, training: dict)
     return save_model(
         out, shape, features.symmetry_order(shape), {}, {}, training, name, metrics,
         pw_method="support_table", pp_method="support_table",
+    )  # fmt: skip
+
+
+def save_tangency_model(
+    out: str | Path, shape: Shape, name: str, training: dict, table: tangency_table.TangencyTable
+) -> Path:
+    """Write a model without nets whose pairs come from the tangency table ``table``
+    (``tangency_table``) and whose walls come from the support table (``wall_table``);
+    its metrics are the table's size, band and certified fraction of cells."""
+    metrics = {
+        "pp_tangency": {
+            "table_size": table.size, "band": table.band,
+            "tolerance": tangency_table.TOLERANCE, "safe_fraction": table.safe_fraction,
+        }
+    }  # fmt: skip
+    return save_model(
+        out, shape, features.symmetry_order(shape), {}, {}, training, name, metrics,
+        pw_method="support_table", pp_method="tangency_table", tangency=table,
     )  # fmt: skip
 
 
@@ -175,6 +210,17 @@ class LoadedModel:
         return support_pairs.pair_tables(self.shape, int(pp["table_size"]), float(pp["band"]))
 
     @functools.cached_property
+    def tangency_table(self) -> tangency_table.TangencyTable | None:
+        """The model's tangency table (``tangency_table.load``) when the pp method is
+        "tangency_table"; InputError when its file is missing, corrupt or of another size."""
+        if pp_method(self.manifest) != "tangency_table":
+            return None
+        table = tangency_table.load(self.path / tangency_table.FILE)
+        if table.size != int(self.manifest["pp"]["table_size"]):
+            _fail(self.path, f"{tangency_table.FILE} is not of the manifest's table_size")
+        return table
+
+    @functools.cached_property
     def hull_rule(self) -> HullRule | None:
         """The pp hull rule when the manifest asks for it, else None."""
         if not self.manifest["pp"].get("hull_rule"):
@@ -184,7 +230,8 @@ class LoadedModel:
 
 
 def pp_method(manifest: dict) -> str:
-    """How a model resolves pp contacts: "nets" or "support_table" (support_pairs)."""
+    """How a model resolves pp contacts: "nets", "support_table" (support_pairs) or
+    "tangency_table" (tangency_table)."""
     return manifest["pp"].get("method", "nets")
 
 
@@ -234,7 +281,7 @@ def load_model(path: str | Path) -> LoadedModel:
     scalers, nets = {}, {}
     for kind in KINDS:
         entry, spec = manifest[kind], getattr(schema, kind)
-        if spec.method == "support_table":
+        if spec.method in TABLE_METHODS:
             nets[kind] = []
             continue
         scalers[kind] = features.MinMaxScaler.from_dict(entry["input_scaler"])
@@ -267,19 +314,24 @@ def load_model(path: str | Path) -> LoadedModel:
             support_pairs.check_template(shape)
         except InputError as exc:
             _fail(path, str(exc))
+    if pp_method(manifest) == "tangency_table":
+        if not tangency_table.takes(shape):
+            _fail(path, f"the tangency-table pp method needs a Fourier grain, not {shape!r}")
+        if not (path / tangency_table.FILE).is_file():
+            _fail(path, f"its pp method needs {tangency_table.FILE}")
     return LoadedModel(path, manifest, shape, scalers, nets)
 
 
 def _check_pp_method(path: Path, entry: dict) -> None:
-    if entry["method"] not in support_pairs.PP_METHODS:
-        _fail(path, f"pp method {entry['method']!r} is none of {support_pairs.PP_METHODS}")
+    if entry["method"] not in PP_METHODS:
+        _fail(path, f"pp method {entry['method']!r} is none of {PP_METHODS}")
     size = entry.get("table_size")
     ok = type(size) is int and MIN_TABLE <= size <= MAX_TABLE and not size & (size - 1)
-    if entry["method"] == "support_table" and not ok:
+    if entry["method"] in TABLE_METHODS and not ok:
         _fail(
             path,
-            f"pp support table_size must be a power of two in [{MIN_TABLE}, {MAX_TABLE}], "
-            f"got {size!r}",
+            f"pp {entry['method']} table_size must be a power of two in "
+            f"[{MIN_TABLE}, {MAX_TABLE}], got {size!r}",
         )
 
 

@@ -19,7 +19,9 @@ predicted normal is normalized to unit length. A model whose pw method is
 nets, no trained range, no fallback; one whose pp method is "support_table"
 resolves pairs from the support function (``support_pairs``): no nets, no
 trained range, pairs deeper than the manifest's band go to exact geometry
-(counted as fallbacks). ``refine`` and ``exact_band``
+(counted as fallbacks); one whose pp method is "tangency_table" resolves pairs of
+equal sizes from its template's tangency table (``tangency_table``), the others and
+those in uncertified cells by exact geometry (counted as fallbacks). ``refine`` and ``exact_band``
 (``NetworkResolver``) replace the nets' features, and for -gap models the
 classifier's "apart", by exact geometry (``geometry.kernels.refine_rows``).
 
@@ -49,6 +51,7 @@ from . import (
     _mlp_kernels,
     _net_kernels,
     _support_pair_kernels,
+    _tangency_kernels,
     export,
     features,
     wall_table,
@@ -143,6 +146,7 @@ class NetworkModel:
         pw_by_table = export.pw_method(self.manifest) == "support_table"
         self.pw_table = loaded.support_table if pw_by_table else None  # None: pw nets
         self.pp_tables = loaded.pair_tables  # None: pp nets (else support_pairs.PairTables)
+        self.pp_tangency = loaded.tangency_table  # None unless the pp method is tangency_table
         self.pp_band = float(self.manifest["pp"].get("band") or 0.0)
         self.hull_rule = loaded.hull_rule  # None: no hull rule
         self.chord_rule = self.manifest["pp"].get("normal_sign") == "chord"
@@ -201,8 +205,8 @@ class NetworkModel:
         """
         if kind == "pw" and self.pw_table is not None:
             return wall_table.pw_contacts(self.pw_table, inputs)
-        if kind == "pp" and self.pp_tables is not None:  # it has no pp net inputs
-            raise InputError("a support-table model takes raw pp descriptors: predict_pp_raw")
+        if kind == "pp" and self.pp_table_method:  # it has no pp net inputs
+            raise InputError("a table model takes raw pp descriptors: predict_pp_raw")
         nets = self.nets[kind]
         x = self.loaded.input_scalers[kind].forward(inputs).astype(self.dtype)
         feats = np.full((len(x), nets.n_out), np.nan)
@@ -234,6 +238,27 @@ class NetworkModel:
         feats[status] = rec[status][:, [2, 3, 1, 4, 5]]
         return status, feats
 
+    @property
+    def pp_table_method(self) -> bool:
+        """Whether the pairs come from a table (support or tangency), not from nets."""
+        return self.pp_tables is not None or self.pp_tangency is not None
+
+    def _pp_tangency(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``predict_pp_raw`` of a tangency-table pp model: raw (n, 4) [rel, x, y, theta]
+        in the standardized frame; pairs the table leaves by the exact kernels."""
+        raw = np.asarray(raw, dtype=float)
+        n = len(raw)
+        s2, p2 = np.ascontiguousarray(raw[:, 0]), np.ascontiguousarray(raw[:, 1:4])
+        rec = np.empty((n, FEATURE_WIDTH))
+        exact = GeometricResolver(self.shape).packed_shapes
+        _tangency_kernels.pp_tangency_contacts(
+            *self.pp_tangency.kernel_args(), exact, np.ones(n), np.zeros((n, 3)), s2, p2, rec
+        )
+        status = rec[:, 0] > 0.0
+        feats = np.full((n, len(features.PP_OUTPUTS)), np.nan)
+        feats[status] = rec[status][:, [2, 3, 1, 4, 5]]
+        return status, feats
+
     @functools.cached_property
     def pp_support_args(self) -> tuple:
         """(table1, table2, reach, band, exact) of the support-table kernels
@@ -245,6 +270,8 @@ class NetworkModel:
         """Predict from raw standardized descriptors (n, 4) [rel, x, y, theta]."""
         if self.pp_tables is not None:
             return self._pp_support(raw)
+        if self.pp_tangency is not None:
+            return self._pp_tangency(raw)
         return self.predict(
             "pp", features.pp_model_inputs(raw, self.symmetry, self.centre_line_tables)
         )
@@ -346,10 +373,11 @@ class NetworkResolver(PublicFromIntoMixin):
                 f"{model.manifest.get('name')!r} has the paper's inputs, for which every "
                 "candidate pair is left to the classifier"
             )
-        if (refine or exact_band) and model.pp_tables is not None:
+        if (refine or exact_band) and model.pp_table_method:
             raise InputError(
                 f"refine and exact_band refine nets; {model.manifest.get('name')!r} resolves "
-                "pairs from its support table (exact status, no nets to refine)"
+                f"pairs from its {export.pp_method(model.manifest).replace('_', ' ')} "
+                "(no nets to refine)"
             )
         if shape is not None and shape != model.shape:
             raise InputError(
@@ -423,7 +451,7 @@ class NetworkResolver(PublicFromIntoMixin):
 
     def describe(self) -> dict:
         """{"type": "net", "model": name, "shape": descriptor, "strict", "refine",
-        "exact_band", "pp_method": "nets" or "support_table"} (JSON-able)."""
+        "exact_band", "pp_method": "nets", "support_table" or "tangency_table"} (JSON-able)."""
         return {
             "type": "net",
             "model": self.model.manifest.get("name"),
@@ -466,6 +494,9 @@ class NetworkResolver(PublicFromIntoMixin):
         if self.model.pp_tables is not None:
             self._pp_support_into(size1, pose1, size2, pose2, out, cache, rows)
             return
+        if self.model.pp_tangency is not None:
+            self._pp_tangency_into(size1, pose1, size2, pose2, out, cache, rows)
+            return
         block = block_rows(len(size1))
         kernel = _block_kernels.pp_blocks if len(size1) > block else _block_kernels.pp_one_block
         refinement = tuple(
@@ -496,6 +527,21 @@ class NetworkResolver(PublicFromIntoMixin):
             k = _support_pair_kernels.pp_support_blocks(block, *args, *pairs, *coherence)
         else:
             k = _support_pair_kernels.pp_support_contacts(*args, *pairs, *coherence)
+        self._count(np.array([n - k, 0, 0, k, 0]), "particle-particle pairs")
+
+    def _pp_tangency_into(self, size1, pose1, size2, pose2, out, cache=None, rows=None) -> None:
+        """``particle_particle_into`` of a tangency-table pp model (``tangency_table``); the
+        pairs it leaves (uncertified cells, deeper than its band, unequal sizes) get the
+        exact kernels in the same call (fallbacks), through their near-node lists
+        cache[rows[i]] when a cache is given."""
+        n, block = len(size1), block_rows(len(size1))
+        pairs = (size1, pose1, size2, pose2, out)
+        coherence = self._geo.cache_args(cache, rows)
+        args = (*self.model.pp_tangency.kernel_args(), self._geo.packed_shapes)
+        if n > block:
+            k = _tangency_kernels.pp_tangency_blocks(block, *args, *pairs, *coherence)
+        else:
+            k = _tangency_kernels.pp_tangency_contacts(*args, *pairs, *coherence)
         self._count(np.array([n - k, 0, 0, k, 0]), "particle-particle pairs")
 
     def particle_wall_into(self, size, pose, wall, out: np.ndarray) -> None:

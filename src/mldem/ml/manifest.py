@@ -30,6 +30,9 @@ MAX_LAYERS = 16  # weight layers per net
 MAX_NETS = 16  # nets per kind
 MAX_SYMMETRY = 64  # rotation-encoding symmetry order
 MIN_TABLE, MAX_TABLE = 64, 1 << 20  # support table directions
+#: pp / pw methods without nets: "support_table" (support_pairs, wall_table) and, pp only,
+#: "tangency_table" (tangency_table)
+TABLE_METHODS = ("support_table", "tangency_table")
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]  # strict: ints pass, not strings
 Width = Annotated[StrictInt, Field(ge=1, le=MAX_WIDTH)]
@@ -87,13 +90,13 @@ class Kind(_Open):
     input_scaler: Scaler | None = None
     method: StrictStr = "nets"
     table_size: StrictInt | None = None
-    band: Annotated[float, Field(gt=0.0, le=1.0)] | None = None  # pp support_table only
+    band: Annotated[float, Field(gt=0.0, le=1.0)] | None = None  # pp tables only
     hull_rule: StrictBool = False
     normal_sign: Literal["centroid", "chord"] = "centroid"
 
     @model_validator(mode="after")
     def _nets(self):
-        if self.method == "support_table":
+        if self.method in TABLE_METHODS:
             return self
         if self.input_scaler is None:
             raise ValueError("input_scaler is missing")
@@ -155,12 +158,12 @@ class Manifest(_Open):
 
     @model_validator(mode="after")
     def _pw_range(self):
-        if self.pw.method != "support_table" and self.ranges.pw is None:
+        if self.pw.method not in TABLE_METHODS and self.ranges.pw is None:
             raise ValueError("field ranges.pw is missing (the pw nets need their trained range)")
-        if self.pp.method != "support_table" and self.ranges.pp is None:
+        if self.pp.method not in TABLE_METHODS and self.ranges.pp is None:
             raise ValueError("field ranges.pp is missing (the pp nets need their trained range)")
-        if self.pp.method == "support_table" and self.pp.band is None:
-            raise ValueError("field pp.band is missing (the support table's deepest pair)")
+        if self.pp.method in TABLE_METHODS and self.pp.band is None:
+            raise ValueError("field pp.band is missing (the table's deepest pair)")
         return self
 
 

@@ -40,7 +40,6 @@ from ..errors import InputError
 from ..shapes import Ellipse, FourierShape, Shape
 
 TWO_PI = 2.0 * np.pi
-PP_METHODS = ("nets", "support_table")
 TABLE_SIZE = 4096  # samples of h over 2 pi (a power of two); ellipse-0.5 error 1e-13
 BAND = 0.01  # deepest pair (object sizes) resolved from the table; deeper: exact kernels
 N_LEVELS = 10  # cap heights of a non-convex template's tables: BAND / 2^9 .. BAND

@@ -21,7 +21,8 @@ from . import common, compression, dense, packing
 
 PACKING_DECK = "irregular_packing"
 COMPRESSION_DECK = "irregular_compression"
-DEFAULT_MODEL = "grain-1"
+DEFAULT_MODEL = "grain-1"  # the tangency table (models/README.md)
+PAPER_MODEL = "grain-1-paper"  # the paper's nets, for `mldem paper`'s third column
 #: --quick: 20 grains in a 0.3 m x 0.45 m box (about the paper's number density), 0.8 s
 QUICK: dict[str, float] = {"count": 20, "width": 0.3, "height": 0.45, "duration": 0.8}
 

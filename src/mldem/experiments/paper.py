@@ -24,9 +24,10 @@ from . import common, compression, gravel, irregular, packing, pendulum, repose,
 from .report import EXPERIMENTS, collect
 from .report_render import git_commit, write_report
 
-#: experiments whose NetDEM is the default ellipse model: ``mldem paper`` also runs them
-#: with the paper's nets (``common.PAPER_MODEL``) into ``<out>/<name>_paper-nets``
-PAPER_NETS_EXPERIMENTS = ("pendulum", "rockfall", "packing", "compression", "repose")
+#: experiments whose NetDEM is a default model not of the paper's design: ``mldem paper``
+#: also runs them with the paper's nets (``common.PAPER_MODEL`` for the ellipse ones,
+#: ``irregular.PAPER_MODEL`` for the grains) into ``<out>/<name>_paper-nets``
+PAPER_NETS_EXPERIMENTS = ("pendulum", "rockfall", "packing", "compression", "repose", "irregular")
 PAPER_NETS_SUFFIX = "_paper-nets"
 
 
@@ -38,13 +39,13 @@ def run_all(
     "net" or "both", depth law) the ellipse experiments run once more with the paper's
     nets, labelled "NetDEM, paper's nets", into ``<out>/<name>_paper-nets`` (the report
     merges them as a third column): the paper's NetDEM, flaws included, beside ours."""
-    results = _run_each(out, "", quick, resolver, common.DEFAULT_MODEL, progress, only)
+    models = {"ellipse": common.DEFAULT_MODEL, "grain": irregular.DEFAULT_MODEL}
+    results = _run_each(out, "", quick, resolver, models, progress, only)
     if resolver != "geo" and common.contact_choice() == "depth":
         todo = [e for e in (only or EXPERIMENTS) if e in PAPER_NETS_EXPERIMENTS]
+        paper_models = {"ellipse": common.PAPER_MODEL, "grain": irregular.PAPER_MODEL}
         with common.net_label(common.label("net-paper")):
-            ran = _run_each(
-                out, PAPER_NETS_SUFFIX, quick, "net", common.PAPER_MODEL, progress, todo
-            )
+            ran = _run_each(out, PAPER_NETS_SUFFIX, quick, "net", paper_models, progress, todo)
         for name, r in ran.items():
             if "error" in r:
                 results[f"{name}{PAPER_NETS_SUFFIX}"] = r
@@ -54,10 +55,12 @@ def run_all(
 
 
 def _run_each(
-    out: Path, suffix: str, quick: bool, resolver: str, model: str, progress: bool, only
+    out: Path, suffix: str, quick: bool, resolver: str, models: dict, progress: bool, only
 ) -> dict[str, Any]:
     """``run_all``'s loop: each experiment into ``<out>/<name><suffix>``, NetDEM with
-    ``model``."""
+    ``models["ellipse"]`` for the ellipse experiments and ``models["grain"]`` for the
+    irregular one."""
+    model = models["ellipse"]
 
     def folder_of(name: str) -> Path:
         return out / f"{name}{suffix}"
@@ -72,7 +75,7 @@ def _run_each(
         "repose": lambda f: repose.run(
             resolver, f, quick, progress, model, packing_out=folder_of("packing")
         ),
-        "irregular": lambda f: irregular.run(resolver, f, quick, progress),
+        "irregular": lambda f: irregular.run(resolver, f, quick, progress, models["grain"]),
         # GeoDEM only: its NetDEM (a library, exact geometry for 92 % of the bed's pairs,
         # benchmarks/results/library_pairs.json) runs no faster; `experiment gravel
         # --resolver both` runs it

@@ -357,7 +357,7 @@ def _pair_rows(
 def _cached_rows(s1, s2, size1, pose1, size2, pose2, out, start, stop, cache, rows, skin):
     """``_pair_rows`` through the cache rows: from the track, else ``_pair_one`` on the
     near-node list in a call of its own (``_cached_row``). Written out here and in
-    ``pair_row``, not as an inlined helper taking the batch's arrays: numba's inlining kept
+    ``listed_rows``, not as an inlined helper taking the batch's arrays: numba's inlining kept
     reference counts on every array argument, and a tracked row cost 0.25 against 0.10 us
     apart and 0.51 against 0.36 us touching (the committed bed's rows at a fixed pose)."""
     scratch = _pair_scratch()
@@ -368,13 +368,23 @@ def _cached_rows(s1, s2, size1, pose1, size2, pose2, out, start, stop, cache, ro
 
 
 @numba.njit(cache=True)
-def pair_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, cache=None, rows=None, skin=0.0):
-    """Row i of a pair batch (``pair``'s arrays): the full descent, or through the near-node
-    row cache[rows[i]] (skin in particle 2's unit frame) when a cache is given, from the
-    pair's track first when the row has the track's slots."""
+def listed_rows(s1, s2, size1, pose1, size2, pose2, out, listed, cache=None, rows=None, skin=0.0):
+    """The rows ``listed`` (indices) of a pair batch (``pair``'s arrays): the full descent,
+    or through the near-node row cache[rows[i]] (skin in particle 2's unit frame) when a
+    cache is given, from the pair's track first when the row has the track's slots. The
+    loop is written out as ``_cached_rows``'s: a call per row taking the batch's arrays
+    (the former ``pair_row``) made NetDEM's exact rows cost 1.41x GeoDEM's own on the
+    irregular packing's settled bed (benchmarks/investigations/tangency_engine.py at 4.5 s
+    with a table that certifies no cell, so that every row goes to exact geometry: the
+    pair call 1.14 against GeoDEM's 0.81 ms a step; written out, 1.02 against 0.90)."""
+    scratch = _pair_scratch()
     if cache is None:
-        _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
-    else:
+        for j in range(len(listed)):
+            i = listed[j]
+            _pair_one(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], scratch)
+        return
+    for j in range(len(listed)):
+        i = listed[j]
         c = cache[rows[i]]
         if not _tracked_row(s1, s2, size1[i], pose1[i], size2[i], pose2[i], out[i], c):
             _cached_row(s1, s2, size1, pose1, size2, pose2, out, i, scratch, c, skin)

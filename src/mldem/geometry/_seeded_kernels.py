@@ -32,7 +32,7 @@ import numba
 import numpy as np
 
 from ._features import _chord, _line_hit
-from ._generic_kernels import _pair_one, _pair_scratch, pair_row
+from ._generic_kernels import _pair_one, _pair_scratch, listed_rows
 from ._regions import _boundary_param
 from ._shape_layout import (
     _KIND,
@@ -217,6 +217,4 @@ def refine_rows(s1, s2, size1, pose1, size2, pose2, rows, out):
 def exact_rows(s1, s2, size1, pose1, size2, pose2, rows, out, cache=None, crows=None, skin=0.0):
     """The exact kernel's features for the rows ``rows`` of out (n, 6); row i through its
     near-node list cache[crows[i]] when a cache is given (``_generic_kernels.pair``)."""
-    scratch = _pair_scratch()
-    for j in range(len(rows)):
-        pair_row(s1, s2, size1, pose1, size2, pose2, out, rows[j], scratch, cache, crows, skin)
+    listed_rows(s1, s2, size1, pose1, size2, pose2, out, rows, cache, crows, skin)

@@ -202,3 +202,20 @@ def test_build_refuses_bad_input():
         tangency_table.build(Ellipse(0.5), 64)
     with pytest.raises(InputError, match="power of two"):
         tangency_table.build(GRAIN, 100)
+
+
+def test_predict_pp_raw_is_the_resolvers_rows(model):
+    """``NetworkModel.predict_pp_raw`` (``mldem evaluate``'s path) of the tangency model:
+    the status of GeoDEM's rows in the standardized frame (unit object at the origin)."""
+    rng = np.random.default_rng(9)
+    n = 3000
+    phi, dth = rng.uniform(0.0, 2.0 * np.pi, n), rng.uniform(0.0, 2.0 * np.pi, n)
+    rho = rng.uniform(0.9, 1.2, n)
+    raw = np.column_stack([np.ones(n), rho * np.cos(phi), rho * np.sin(phi), dth])
+    status, feats = model.model.predict_pp_raw(raw)
+    want = _rows(
+        GeometricResolver(GRAIN), (np.ones(n), np.zeros((n, 3)), np.ones(n), raw[:, 1:4].copy())
+    )
+    assert np.array_equal(status, want[:, 0] > 0)
+    assert 0.2 < status.mean() < 0.9
+    np.testing.assert_allclose(feats[status][:, 2], want[status, 1], rtol=0.05, atol=1e-5)

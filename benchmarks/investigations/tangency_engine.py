@@ -5,8 +5,12 @@ a checkpoint there; then, alternating the resolvers ``--rounds`` times, loads ea
 checkpoint with each resolver, runs ``--warm`` steps (the pair caches fill, tracks are
 certified) and times the next ``--steps`` steps (process CPU time, one numba thread):
 the whole step and the particle-pair calls alone. Also the share of the pair rows each
-model sent to exact geometry. Same process, same states, so the ratios are paired;
-whole runs on this machine vary by 66-97 s for one code (docs/contact-geometry.md).
+model sent to exact geometry, and the ellipse packing (``examples/packing.toml``, GeoDEM,
+its own states at the same times) in the same rounds: issue 16's speed target is the
+irregular packing at 1.5x the ellipse packing's time (whose pairs the engine resolves in
+its fused closed-form path, so its pair-call time reads 0). Same process, same states,
+so the ratios are paired; whole runs on this machine vary by 66-97 s for one code
+(docs/contact-geometry.md).
 
 Run: ``.venv/bin/python benchmarks/investigations/tangency_engine.py [--model grain-1]
 [--times 1 2.5 4.5] [--steps 1000] [--rounds 3]``; writes
@@ -27,20 +31,21 @@ import numpy as np
 
 from mldem import GeometricResolver, NetworkResolver
 from mldem.deck import build_simulation, load_deck
+from mldem.deck.build import make_resolver
 from mldem.engine.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "benchmarks" / "results" / "tangency_engine.json"
 
 
-def checkpoints(times: list[float], folder: Path) -> list[Path]:
-    """GeoDEM checkpoints of the packing at ``times`` (s)."""
-    sim, _ = build_simulation(load_deck(ROOT / "examples" / "irregular_packing.toml"))
+def checkpoints(times: list[float], folder: Path, deck: str = "irregular_packing") -> list[Path]:
+    """GeoDEM checkpoints of ``examples/<deck>.toml`` at ``times`` (s)."""
+    sim, _ = build_simulation(load_deck(ROOT / "examples" / f"{deck}.toml"))
     paths = []
     for t in sorted(times):
         while sim.time < t - 0.5 * sim.dt:
             sim.step()
-        paths.append(folder / f"state_{t:g}.npz")
+        paths.append(folder / f"{deck}_{t:g}.npz")
         sim.save_checkpoint(paths[-1])
     return paths
 
@@ -95,15 +100,19 @@ def main() -> None:
     numba.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp:
         paths = checkpoints(args.times, Path(tmp))
+        ellipse = checkpoints(args.times, Path(tmp), "packing")
+        ellipse_deck = load_deck(ROOT / "examples" / "packing.toml")
         rows = []
-        for t, path in zip(args.times, paths, strict=True):
-            runs = {"geo": [], "net": []}
+        for t, path, e_path in zip(args.times, paths, ellipse, strict=True):
+            runs = {"geo": [], "net": [], "ellipse": []}
             for _ in range(args.rounds):
                 geo = GeometricResolver(NetworkResolver.load(args.model).model.shape)
                 runs["geo"].append(segment(path, geo, args.warm, args.steps))
                 runs["net"].append(
                     segment(path, NetworkResolver.load(args.model), args.warm, args.steps)
                 )
+                e_geo = make_resolver(ellipse_deck)  # GeoDEM, the engine's fused ellipse path
+                runs["ellipse"].append(segment(e_path, e_geo, args.warm, args.steps))
             row = {"time_s": t}
             for name, rs in runs.items():
                 for key in rs[0]:
@@ -114,6 +123,10 @@ def main() -> None:
                         "max": vals.max(),
                     }
             row["step_ratio_net_over_geo"] = row["net_step_ms"]["min"] / row["geo_step_ms"]["min"]
+            for name in ("net", "geo"):
+                row[f"step_ratio_{name}_over_ellipse"] = (
+                    row[f"{name}_step_ms"]["min"] / row["ellipse_step_ms"]["min"]
+                )
             row["pair_ratio_net_over_geo"] = (
                 row["net_pair_call_ms"]["min"] / row["geo_pair_call_ms"]["min"]
             )

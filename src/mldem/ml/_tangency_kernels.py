@@ -53,27 +53,23 @@ def cell(nodes, phi, dth):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=_FLAGS)
+def _hermite_basis(s):
+    """The cubic Hermite basis (h00, h10, h01, h11) at s in [0, 1] and its derivatives
+    in s."""
+    s2 = s * s
+    h = (2.0 * s2 * s - 3.0 * s2 + 1.0, s2 * s - 2.0 * s2 + s, 3.0 * s2 - 2.0 * s2 * s, s2 * s - s2)
+    g = (6.0 * s2 - 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, 6.0 * s - 6.0 * s2, 3.0 * s2 - 2.0 * s)
+    return h, g
+
+
+@numba.njit(cache=True, nogil=True, fastmath=_FLAGS)
 def interpolate(nodes, i, j, s, t):
     """(r*, r*_phi, r*_dth, a) at position (s, t) of cell (i, j) of ``nodes`` (module
     docstring): bicubic Hermite for r* and its derivatives (rad^-1), bilinear for a."""
     n = nodes.shape[0]
     i1, j1 = (i + 1) % n, (j + 1) % n
-    s2, t2 = s * s, t * t
-    # cubic Hermite basis and derivatives in s (per unit s) and t
-    hs = (
-        2.0 * s2 * s - 3.0 * s2 + 1.0,
-        s2 * s - 2.0 * s2 + s,
-        3.0 * s2 - 2.0 * s2 * s,
-        s2 * s - s2,
-    )
-    gs = (6.0 * s2 - 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, 6.0 * s - 6.0 * s2, 3.0 * s2 - 2.0 * s)
-    ht = (
-        2.0 * t2 * t - 3.0 * t2 + 1.0,
-        t2 * t - 2.0 * t2 + t,
-        3.0 * t2 - 2.0 * t2 * t,
-        t2 * t - t2,
-    )
-    gt = (6.0 * t2 - 6.0 * t, 3.0 * t2 - 4.0 * t + 1.0, 6.0 * t - 6.0 * t2, 3.0 * t2 - 2.0 * t)
+    hs, gs = _hermite_basis(s)
+    ht, gt = _hermite_basis(t)
     r = 0.0
     rs = 0.0
     rt = 0.0

@@ -223,16 +223,20 @@ class NetworkModel:
             feats[idx, 3:5] = features.pp_normal_chord_rule(feats[idx, 0:2], feats[idx, 3:5])
         return status, feats
 
-    def _pp_support(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``predict_pp_raw`` of a support-table pp model: raw (n, 4) [rel, x, y, theta]
-        in the standardized frame; pairs beyond the band by the exact kernel."""
+    def _pp_table(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``predict_pp_raw`` of a table pp model (support or tangency): raw (n, 4) [rel,
+        x, y, theta] in the standardized frame; the pairs the table leaves by the exact
+        kernels."""
         raw = np.asarray(raw, dtype=float)
         n = len(raw)
-        s2, p2 = np.ascontiguousarray(raw[:, 0]), np.ascontiguousarray(raw[:, 1:4])
-        rec = np.empty((n, FEATURE_WIDTH))
-        _support_pair_kernels.pp_support_contacts(
-            *self.pp_support_args, np.ones(n), np.zeros((n, 3)), s2, p2, rec
-        )
+        pairs = (np.ones(n), np.zeros((n, 3)), np.ascontiguousarray(raw[:, 0]))
+        pairs += (np.ascontiguousarray(raw[:, 1:4]), np.empty((n, FEATURE_WIDTH)))
+        if self.pp_tables is not None:
+            _support_pair_kernels.pp_support_contacts(*self.pp_support_args, *pairs)
+        else:
+            exact = GeometricResolver(self.shape).packed_shapes
+            _tangency_kernels.pp_tangency_contacts(*self.pp_tangency.kernel_args(), exact, *pairs)
+        rec = pairs[-1]
         status = rec[:, 0] > 0.0
         feats = np.full((n, len(features.PP_OUTPUTS)), np.nan)
         feats[status] = rec[status][:, [2, 3, 1, 4, 5]]
@@ -243,22 +247,6 @@ class NetworkModel:
         """Whether the pairs come from a table (support or tangency), not from nets."""
         return self.pp_tables is not None or self.pp_tangency is not None
 
-    def _pp_tangency(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``predict_pp_raw`` of a tangency-table pp model: raw (n, 4) [rel, x, y, theta]
-        in the standardized frame; pairs the table leaves by the exact kernels."""
-        raw = np.asarray(raw, dtype=float)
-        n = len(raw)
-        s2, p2 = np.ascontiguousarray(raw[:, 0]), np.ascontiguousarray(raw[:, 1:4])
-        rec = np.empty((n, FEATURE_WIDTH))
-        exact = GeometricResolver(self.shape).packed_shapes
-        _tangency_kernels.pp_tangency_contacts(
-            *self.pp_tangency.kernel_args(), exact, np.ones(n), np.zeros((n, 3)), s2, p2, rec
-        )
-        status = rec[:, 0] > 0.0
-        feats = np.full((n, len(features.PP_OUTPUTS)), np.nan)
-        feats[status] = rec[status][:, [2, 3, 1, 4, 5]]
-        return status, feats
-
     @functools.cached_property
     def pp_support_args(self) -> tuple:
         """(table1, table2, reach, band, exact) of the support-table kernels
@@ -268,10 +256,8 @@ class NetworkModel:
 
     def predict_pp_raw(self, raw: np.ndarray):
         """Predict from raw standardized descriptors (n, 4) [rel, x, y, theta]."""
-        if self.pp_tables is not None:
-            return self._pp_support(raw)
-        if self.pp_tangency is not None:
-            return self._pp_tangency(raw)
+        if self.pp_table_method:
+            return self._pp_table(raw)
         return self.predict(
             "pp", features.pp_model_inputs(raw, self.symmetry, self.centre_line_tables)
         )

@@ -414,3 +414,34 @@ def test_repose_deck_sweep_measures_the_angle(tmp_path):
     angles = [float(t["angle_of_repose_deg"]) for t in table]
     assert all(math.isfinite(a) and 0 < a < 90 for a in angles), table
     assert all(t["particles"] == "500" for t in table)
+
+
+_PROBE = """
+import json, os
+import mldem  # as the mldem command does: a spawned worker re-imports this module first
+from mldem.cluster import open_client
+
+def probe(_):
+    import numba
+    return os.environ.get("NUMBA_NUM_THREADS"), numba.config.NUMBA_NUM_THREADS
+
+if __name__ == "__main__":
+    with open_client(workers=1) as client:
+        print(json.dumps(client.submit(probe, 0).result()))
+"""
+
+
+def test_local_cluster_workers_start_with_one_numba_thread(tmp_path):
+    """``--workers N``: NUMBA_NUM_THREADS=1 is set before the worker process starts. A
+    spawned worker re-imports the main module (the ``mldem`` command: numba with it), so
+    with the Nanny's env= alone numba's config had read the machine's core count, and the
+    first kernel compiled in a worker reloaded it and failed ("Cannot set
+    NUMBA_NUM_THREADS ... once the threads have been launched")."""
+    script = tmp_path / "probe.py"
+    script.write_text(_PROBE)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    done = subprocess.run(
+        [sys.executable, str(script)], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == ["1", 1]

@@ -43,6 +43,7 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     if workers is None and scheduler is None:
         yield None
         return
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -54,13 +55,20 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         with client:
             yield client
         return
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        env=dict(WORKER_ENV),
-        dashboard_address=None,
-    )
+    # before the worker process starts: a Nanny's env= is set only once the worker runs,
+    # after numba has read its config (2 threads on this machine); the first kernel
+    # compiled in the worker then reloads it as 1 and fails ("Cannot set
+    # NUMBA_NUM_THREADS ... once the threads have been launched") where the threads
+    # started already, and the worker runs 2 numba threads where none compiles
+    spawn = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENV}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": spawn}):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            env=dict(WORKER_ENV),
+            dashboard_address=None,
+        )
     with cluster, Client(cluster) as client:
         yield client
 
